@@ -1,0 +1,248 @@
+"""Weng, Huang & Ahuja (1989), Section III: first-order error estimation, in O(n).
+
+Chain: image coordinates -> A (3.20) -> A^T A (3.25)-(3.28) -> h (3.24), E (3.31) -> T_s
+(3.32)-(3.36) -> W (3.42) or (E, T_s) for (2.16) -> B (3.39)-(3.44) / App. C -> q (3.45) -> R
+(3.46)-(3.48).  The paper's Gamma_{A^T} is block-diagonal, 9x9 per point (3.21)-(3.22); we
+never form the 9n x 9n matrix but accumulate ``sum_i K_i Sigma_i K_i^T`` directly, where
+``K_i = (a_i h^T + (a_i . h) I) J_i`` is the 9x4 derivative of ``A^T A h`` with respect to the
+point's coordinates ``(u_i, v_i, u'_i, v'_i)``.  The garbled printed matrices (3.44), App. C and
+(3.46) are replaced by Jacobians derived from (2.17), (2.21) and (2.22) (see quaternion.py).
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import InputError
+from .linalg import eigvec_perturbation, homogeneous, skew, sym_eig, unskew, vec
+from .quaternion import jacobian_q_B, jacobian_R_q, jacobians_B_CD, b_matrix
+from .weng1989 import design_matrix, w_matrix
+
+#: Estimated relative error of E or T-hat above which the configuration is reported as
+#: "degenerate or nearly degenerate".  0.2 is ~11 degrees of translation-direction error:
+#: beyond it the first-order estimate itself stops being trustworthy.
+DEGENERACY_THRESHOLD = 0.2
+
+#: vec(X^T) = PERM_T @ vec(X) for 3x3 X.
+PERM_T = np.eye(9)[[0, 3, 6, 1, 4, 7, 2, 5, 8]]
+
+
+@dataclass(frozen=True)
+class MotionCovariance:
+    """First-order covariances of the Weng et al. estimates (column-stacked vec convention).
+
+    cov_E (9, 9), cov_T (3, 3), cov_q (4, 4), cov_R (9, 9): Gamma_E (3.31), Gamma_T-hat (3.36),
+    Gamma_q (3.47), Gamma_R (3.48).  cov_omega (3, 3): of the right rotation perturbation
+    ``R_est = R exp([omega]_x)``; cov_rotvec (3, 3): of the rotation vector.
+    D_T (3, 9), D_R (9, 9): the Jacobians of T-hat and R with respect to vec(E).
+    """
+
+    cov_E: np.ndarray
+    cov_T: np.ndarray
+    cov_q: np.ndarray
+    cov_R: np.ndarray
+    cov_omega: np.ndarray
+    cov_rotvec: np.ndarray
+    D_T: np.ndarray
+    D_R: np.ndarray
+    rotvec: np.ndarray
+    eigenvalues: np.ndarray
+
+    @property
+    def E_rel(self):
+        """Estimated relative error of E: sqrt(trace Gamma_E) / ||E||, ||E|| = sqrt 2."""
+        return float(np.sqrt(np.trace(self.cov_E)) / np.sqrt(2.0))
+
+    @property
+    def T_rel(self):
+        """Estimated ||delta T-hat|| (3.49); T-hat is a unit vector, so also its relative error."""
+        return float(np.sqrt(np.trace(self.cov_T)))
+
+    @property
+    def R_rel(self):
+        """Estimated ||delta R|| / sqrt 3 (3.50)."""
+        return float(np.sqrt(np.trace(self.cov_R)) / np.sqrt(3.0))
+
+    @property
+    def translation_direction_std_deg(self):
+        """Standard deviation of the direction of T-hat, degrees (its 2-dof tangent plane)."""
+        return float(np.degrees(self.T_rel))
+
+    @property
+    def rotation_angle_std_deg(self):
+        """Standard deviation of the rotation angle, degrees."""
+        n = np.linalg.norm(self.rotvec)
+        axis = self.rotvec / n if n > 0 else np.array([0.0, 0.0, 1.0])
+        return float(np.degrees(np.sqrt(axis @ self.cov_omega @ axis)))
+
+    @property
+    def rotation_std_deg(self):
+        """Root of the expected squared rotation error angle, degrees: sqrt(trace Gamma_omega)."""
+        return float(np.degrees(np.sqrt(np.trace(self.cov_omega))))
+
+    @property
+    def eigenvalue_ratio(self):
+        """lambda_1 / lambda_2 of A^T A: near 1 for a (nearly) degenerate configuration."""
+        return float(self.eigenvalues[0] / self.eigenvalues[1]) if self.eigenvalues[1] > 0 else 1.0
+
+    @property
+    def degenerate(self):
+        """True when E or T-hat has estimated relative error above DEGENERACY_THRESHOLD."""
+        return bool(not (self.E_rel <= DEGENERACY_THRESHOLD and self.T_rel <= DEGENERACY_THRESHOLD))
+
+
+def point_jacobians(X1, X2):
+    """d a_i / d(u_i, v_i, u'_i, v'_i) for the rows a_i = kron(X_i, X'_i) of A (2.8), (3.20).
+
+    X1, X2: (N, 3).  Returns (4, N, 9): derivative k of every row.
+    """
+    n = len(X1)
+    J = np.zeros((4, n, 9))
+    J[0, :, 0:3] = X2            # d/du : kron(e1, X')
+    J[1, :, 3:6] = X2            # d/dv : kron(e2, X')
+    J[2, :, 0::3] = X1           # d/du': kron(X, e1)
+    J[3, :, 1::3] = X1           # d/dv': kron(X, e2)
+    return J
+
+
+def ata_h_jacobians(X1, X2, h):
+    """K_k (4, N, 9): derivative of ``(A^T A) h`` (3.25) w.r.t. coordinate k of point i.
+
+    ``d(A^T A h) = sum_i (a_i h^T + (a_i . h) I) J_i d x_i``; h^T J_i is read off E/sqrt2 = Hm:
+    ``h^T kron(X, X') = X'^T Hm X``.
+    """
+    A = design_matrix(X1, X2)
+    Hm = h.reshape(3, 3, order="F")
+    r = A @ h
+    g = np.stack([(X2 @ Hm)[:, 0], (X2 @ Hm)[:, 1], (X1 @ Hm.T)[:, 0], (X1 @ Hm.T)[:, 1]])
+    return A[None] * g[:, :, None] + r[None, :, None] * point_jacobians(X1, X2)
+
+
+def _noise_blocks(n, sigma, cov1, cov2):
+    """Per-point 2x2 covariances of image 1 and image 2 in focal units, each (N, 2, 2)."""
+    if sigma is not None:
+        if cov1 is not None or cov2 is not None:
+            raise InputError("give either sigma or per-point covariances, not both")
+        c = float(sigma) ** 2 * np.eye(2)
+        cov1 = cov2 = c
+    if cov1 is None or cov2 is None:
+        raise InputError("a noise model is needed: sigma or both cov1 and cov2")
+    c1 = np.broadcast_to(np.asarray(cov1, dtype=float), (n, 2, 2))
+    c2 = np.broadcast_to(np.asarray(cov2, dtype=float), (n, 2, 2))
+    if not (np.isfinite(c1).all() and np.isfinite(c2).all()):
+        raise InputError("noise covariances must be finite")
+    return c1, c2
+
+
+def cov_h(X1, X2, h, w, H, cov1, cov2):
+    """Gamma_h of (3.24)-(3.30) in O(n): ``G_h (sum_i K_i Sigma_i K_i^T) G_h^T``, G_h = H Delta H^T.
+
+    cov1, cov2: (N, 2, 2) noise of (u, v) and (u', v').  Returns (9, 9).
+    """
+    K = ata_h_jacobians(X1, X2, h)
+    S = np.zeros((9, 9))
+    for off, c in ((0, cov1), (2, cov2)):
+        for a in range(2):
+            for b in range(2):
+                cab = c[:, a, b]
+                if np.any(cab):
+                    S += (K[off + a] * cab[:, None]).T @ K[off + b]
+    G_h = eigvec_perturbation(w, H)
+    return G_h @ S @ G_h.T
+
+
+def jacobian_T_E(E, T_s):
+    """D_{T_s} of (3.33)-(3.35): d T_s / d vec(E), (3, 9)."""
+    w, H = sym_eig(E @ E.T)
+    G = eigvec_perturbation(w, H)
+    return G @ (E @ np.kron(np.eye(3), T_s[None, :]) + np.kron((E.T @ T_s)[None, :], np.eye(3)))
+
+
+def jacobian_W_K(E, T_s):
+    """G_W of (3.42): d vec(W) / d (T_s, vec(E)), (9, 12)."""
+    E1, E2, E3 = E.T
+    S = skew
+    return np.block([
+        [S(E1), -S(T_s), -S(E3), S(E2)],
+        [S(E2), S(E3), -S(T_s), -S(E1)],
+        [S(E3), -S(E2), S(E1), -S(T_s)],
+    ])
+
+
+def _skew_matrix_jacobian():
+    """d vec([t]_x) / d t, (9, 3)."""
+    return np.column_stack([vec(skew(e)) for e in np.eye(3)])
+
+
+def jacobian_q_E(E, T_s, D_T, method):
+    """D_q (3.43)-(3.45) for (2.18) ("w") or Appendix C for (2.16) ("e"): (q (4,), D_q (4, 9)).
+
+    For "e" the quaternion is that of R^T (the fit is ``||R^T C - D||``).
+    """
+    if method == "w":
+        C, D = np.eye(3), w_matrix(E, T_s)
+        _, JD = jacobians_B_CD(C, D)
+        D_B = JD @ jacobian_W_K(E, T_s) @ np.vstack([D_T, np.eye(9)])
+    elif method == "e":
+        C, D = skew(-T_s), E.T
+        JC, JD = jacobians_B_CD(C, D)
+        D_B = JC @ (-_skew_matrix_jacobian()) @ D_T + JD @ PERM_T
+    else:
+        raise InputError(f"unknown rotation method {method!r}")
+    wB, HB = sym_eig(b_matrix(C, D))
+    q = HB[:, 0] * (1.0 if HB[0, 0] >= 0 else -1.0)
+    HB = HB.copy()
+    HB[:, 0] = q
+    return q, jacobian_q_B(q, wB, HB) @ D_B
+
+
+def jacobian_R_E(E, T_s, method="w"):
+    """(D_T (3, 9), D_q (4, 9), D_R (9, 9)): Jacobians of T_s, q and vec(R) w.r.t. vec(E)."""
+    D_T = jacobian_T_E(E, T_s)
+    q, D_q = jacobian_q_E(E, T_s, D_T, method)
+    G_R = jacobian_R_q(q)
+    D_R = G_R @ D_q if method == "w" else PERM_T @ G_R @ D_q
+    return D_T, D_q, D_R
+
+
+def omega_from_dR(R):
+    """L (3, 9) with ``omega = L vec(dR)``, the right perturbation ``[omega]_x = R^T dR``."""
+    return np.column_stack([unskew(R.T @ e.reshape(3, 3, order="F")) for e in np.eye(9)])
+
+
+def inverse_right_jacobian(r):
+    """J_r^-1 of SO(3) at rotation vector r (3,): ``d r = J_r^-1 omega``.  -> (3, 3)."""
+    th = np.linalg.norm(r)
+    K = skew(r)
+    if th < 1e-6:
+        c = 1.0 / 12.0
+    else:
+        c = 1.0 / th ** 2 - (1 + np.cos(th)) / (2 * th * np.sin(th))
+    return np.eye(3) + 0.5 * K + c * K @ K
+
+
+def motion_covariance(x1_n, x2_n, result, sigma=None, cov1=None, cov2=None):
+    """First-order covariance of E, T-hat, q, R (Weng et al. (3.20)-(3.50)), O(n) time and memory.
+
+    x1_n, x2_n: (N, 2) calibrated coordinates the result was computed from.
+    result: a MotionResult of ``estimate_motion`` (algorithm "weng").
+    sigma: isotropic image noise std in focal units (the paper's case, (3.21)); or
+    cov1, cov2: per-point 2x2 noise covariances of image 1 and 2, broadcastable to (N, 2, 2).
+    Returns a MotionCovariance.  Perturbations are evaluated at the noisy estimates, as the
+    paper does (Sec. III, end of step 1).
+    """
+    if result.algorithm != "weng":
+        raise InputError(f"error estimation is defined for the Weng et al. algorithm, not {result.algorithm!r}")
+    X1, X2 = homogeneous(np.asarray(x1_n, float)), homogeneous(np.asarray(x2_n, float))
+    c1, c2 = _noise_blocks(len(X1), sigma, cov1, cov2)
+    cov_E = 2.0 * cov_h(X1, X2, result.h, result.eigenvalues, result.eigenvectors, c1, c2)
+    D_T, D_q, D_R = jacobian_R_E(result.E, result.T_s, result.rotation_method)
+    cov_T = D_T @ cov_E @ D_T.T     # Gamma_T-hat = Gamma_T_s (3.36): the sign (2.23) cancels
+    cov_q = D_q @ cov_E @ D_q.T
+    cov_R = D_R @ cov_E @ D_R.T
+    L = omega_from_dR(result.R)
+    cov_omega = L @ cov_R @ L.T
+    r = result.rotvec
+    Jinv = inverse_right_jacobian(r)
+    return MotionCovariance(cov_E, cov_T, cov_q, cov_R, cov_omega, Jinv @ cov_omega @ Jinv.T,
+                            D_T, D_R, r, result.eigenvalues)

@@ -1,0 +1,98 @@
+"""The rotation fit ``||R C - D|| = min`` of Weng et al. (2.19)-(2.22), Appendix B, and its Jacobians.
+
+Quaternions are ``q = (q0, q1, q2, q3)`` (scalar first, Hamilton), ``R X = q * X * conj(q)``.
+"""
+
+import numpy as np
+
+from .linalg import skew, sym_eig, eigvec_perturbation
+
+
+def b_matrix(C, D):
+    """B = sum_i B_i^T B_i of (2.20) with B_i of (2.21).  C, D: (3, 3) -> (4, 4).
+
+    ``||R C - D||^2 = q^T B q`` for the unit quaternion q of R (Appendix B, (B.1)).
+    """
+    B = np.zeros((4, 4))
+    for i in range(3):
+        c, d = C[:, i], D[:, i]
+        Bi = np.zeros((4, 4))
+        Bi[0, 1:] = c - d
+        Bi[1:, 0] = d - c
+        Bi[1:, 1:] = skew(d + c)
+        B += Bi.T @ Bi
+    return B
+
+
+def rotation_from_quaternion(q):
+    """R of (2.22) from a unit quaternion q (4,) -> (3, 3)."""
+    q0, q1, q2, q3 = q
+    return np.array([
+        [q0*q0 + q1*q1 - q2*q2 - q3*q3, 2*(q1*q2 - q0*q3), 2*(q1*q3 + q0*q2)],
+        [2*(q2*q1 + q0*q3), q0*q0 - q1*q1 + q2*q2 - q3*q3, 2*(q2*q3 - q0*q1)],
+        [2*(q3*q1 - q0*q2), 2*(q3*q2 + q0*q1), q0*q0 - q1*q1 - q2*q2 + q3*q3],
+    ])
+
+
+def fit_rotation(C, D):
+    """Solve (2.19): the rotation R minimising ||R C - D||, via the eigenproblem of (2.20).
+
+    C, D: (3, 3).  Returns (R (3, 3), q (4,), w (4,), H (4, 4)) with q the unit eigenvector of B
+    for the smallest eigenvalue (sign fixed so that q0 >= 0), w, H the eigen-decomposition of B.
+    """
+    w, H = sym_eig(b_matrix(C, D))
+    q = H[:, 0] * (1.0 if H[0, 0] >= 0 else -1.0)
+    H = H.copy()
+    H[:, 0] = q
+    return rotation_from_quaternion(q), q, w, H
+
+
+def jacobian_R_q(q):
+    """d vec(R) / d q for (2.22), the correct form of the garbled (3.46).  (4,) -> (9, 4).
+
+    R = (q0^2 - |v|^2) I + 2 v v^T + 2 q0 [v]_x with v = (q1, q2, q3).
+    """
+    q0, v = q[0], np.asarray(q[1:])
+    J = np.empty((9, 4))
+    J[:, 0] = (2 * q0 * np.eye(3) + 2 * skew(v)).reshape(-1, order="F")
+    for k in range(3):
+        e = np.zeros(3)
+        e[k] = 1.0
+        dR = -2 * v[k] * np.eye(3) + 2 * (np.outer(e, v) + np.outer(v, e)) + 2 * q0 * skew(e)
+        J[:, k + 1] = dR.reshape(-1, order="F")
+    return J
+
+
+def _b_linear_part(C, D, dC, dD):
+    """First-order change of B (3.40) for perturbations dC, dD of C, D (all (3, 3)) -> (4, 4)."""
+    dB = np.zeros((4, 4))
+    for i in range(3):
+        c, d, dc, dd = C[:, i], D[:, i], dC[:, i], dD[:, i]
+        Bi = np.zeros((4, 4))
+        Bi[0, 1:], Bi[1:, 0], Bi[1:, 1:] = c - d, d - c, skew(d + c)
+        dBi = np.zeros((4, 4))
+        dBi[0, 1:], dBi[1:, 0], dBi[1:, 1:] = dc - dd, dd - dc, skew(dd + dc)
+        dB += Bi.T @ dBi + dBi.T @ Bi
+    return dB
+
+
+def jacobians_B_CD(C, D):
+    """d vec(B) / d vec(C) and d vec(B) / d vec(D) of (3.39)-(3.40): each (16, 9).
+
+    B is quadratic in (C, D), so its derivative is exactly linear; each column is (3.40)
+    evaluated on one unit perturbation (this replaces the garbled (3.44) and Appendix C).
+    """
+    JC, JD = np.empty((16, 9)), np.empty((16, 9))
+    Z = np.zeros((3, 3))
+    for k in range(9):
+        E = np.zeros(9)
+        E[k] = 1.0
+        Ek = E.reshape(3, 3, order="F")
+        JC[:, k] = _b_linear_part(C, D, Ek, Z).reshape(-1, order="F")
+        JD[:, k] = _b_linear_part(C, D, Z, Ek).reshape(-1, order="F")
+    return JC, JD
+
+
+def jacobian_q_B(q, w, H):
+    """d q / d vec(B) of (3.45): ``H Delta H^T [q0 I4, q1 I4, q2 I4, q3 I4]``.  -> (4, 16)."""
+    return eigvec_perturbation(w, H) @ np.kron(q[None, :], np.eye(4))

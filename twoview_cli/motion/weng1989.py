@@ -1,0 +1,173 @@
+"""Weng, Huang & Ahuja (1989), Section II: the closed-form two-view motion algorithm.
+
+Inputs are (N, 2) arrays of calibrated image coordinates (focal-length units, undistorted) of
+the same points in image 1 and image 2; ``x2 = R @ x1 + T`` maps camera-1 to camera-2 coordinates.
+"""
+
+import numpy as np
+
+from .linalg import check_correspondences, homogeneous, skew, sym_eig
+from .quaternion import fit_rotation
+from .result import MotionResult
+
+#: "w" solves (2.18) ``||R - W||`` (the default: it uses E and T_s symmetrically and is the
+#: method the paper's error analysis (3.41)-(3.44) follows first); "e" solves (2.16)
+#: ``||R^T [-T_s]_x - E^T||`` (Appendix C).  Both agree to 1e-12 without noise.
+ROTATION_METHODS = ("w", "e")
+
+#: lambda_2 / lambda_9 of A^T A below this means rank(A) < 8 numerically (Sec. III, step 1).
+RANK_TOL = 1e-12
+
+
+def design_matrix(X1, X2):
+    """A of (2.8): row i is ``(u u', u v', u, v u', v v', v, u', v', 1) = kron(X_i, X'_i)``.
+
+    X1, X2: (N, 3) image vectors (u, v, 1) -> (N, 9).
+    """
+    return (X1[:, :, None] * X2[:, None, :]).reshape(len(X1), 9)
+
+
+def solve_e(X1, X2):
+    """Step 1, (2.8)-(2.11): h = unit eigenvector of A^T A for its smallest eigenvalue.
+
+    Returns (E (3, 3) = sqrt(2) [h1 h4 h7; h2 h5 h8; h3 h6 h9], h (9,), w (9,), H (9, 9)).
+    """
+    A = design_matrix(X1, X2)
+    w, H = sym_eig(A.T @ A)
+    h = H[:, 0]
+    return np.sqrt(2.0) * h.reshape(3, 3, order="F"), h, w, H
+
+
+def solve_ts(E, X1, X2):
+    """Step 2, (2.12)-(2.13): T_s = unit eigenvector of E E^T for the smallest eigenvalue,
+    its sign chosen by (2.13) summed over all points, so that E = [T_s]_x R.  -> (3,)."""
+    _, H = sym_eig(E @ E.T)
+    T_s = H[:, 0]
+    if np.sum(np.cross(T_s, X2) * (X1 @ E.T)) < 0:
+        T_s = -T_s
+    return T_s
+
+
+def w_matrix(E, T_s):
+    """W of (2.17): columns ``E_1 x T_s + E_2 x E_3`` and cyclic.  -> (3, 3); R = W without noise."""
+    E1, E2, E3 = E.T
+    return np.column_stack([np.cross(E1, T_s) + np.cross(E2, E3),
+                            np.cross(E2, T_s) + np.cross(E3, E1),
+                            np.cross(E3, T_s) + np.cross(E1, E2)])
+
+
+def solve_r(E, T_s, method="w"):
+    """Step 3: R by (2.18) (method "w") or (2.16) (method "e"), both through (2.19)-(2.22).
+
+    (2.16) is ``||R^T C - D||`` with C = [-T_s]_x, D = E^T: we fit R^T and transpose.
+    Returns (R (3, 3), q (4,)) with q the quaternion of the fitted matrix (R, or R^T for "e").
+    """
+    if method == "w":
+        R, q, _, _ = fit_rotation(np.eye(3), w_matrix(E, T_s))
+        return R, q
+    if method == "e":
+        Rt, q, _, _ = fit_rotation(skew(-T_s), E.T)
+        return Rt.T, q
+    raise ValueError(f"rotation method must be one of {ROTATION_METHODS}, got {method!r}")
+
+
+def translation_vanishes(X1, X2, R, alpha):
+    """Step 4 test: ``||X'_i x R X_i|| / (||X'_i|| ||X_i||) <= alpha`` for all i."""
+    RX1 = X1 @ R.T
+    s = np.linalg.norm(np.cross(X2, RX1), axis=1)
+    return bool(np.all(s <= alpha * np.linalg.norm(X2, axis=1) * np.linalg.norm(X1, axis=1)))
+
+
+def translation_sign(T_s, X1, X2, R):
+    """Step 4, (2.23) summed over all points: +1 if T-hat = T_s, else -1."""
+    RX1 = X1 @ R.T
+    return 1.0 if np.sum(np.cross(T_s, X2) * np.cross(X2, RX1)) > 0 else -1.0
+
+
+def relative_depths(X1, X2, R, T):
+    """Step 5, (2.24)-(2.25): least squares ``[X'_i, -R X_i] (z'_i, z_i)^T = T``, vectorised.
+
+    X1, X2: (N, 3); R: (3, 3); T: (3,) unit.  Returns (N, 2) columns (z'_i, z_i) / ||T||;
+    rows are NaN where the two rays are parallel (no depth).
+    """
+    a = -(X1 @ R.T)
+    b = X2
+    # 2x2 normal equations [[b.b, b.a], [a.b, a.a]] (z', z) = (b.T, a.T), solved in closed form.
+    bb, ba, aa = (b * b).sum(1), (b * a).sum(1), (a * a).sum(1)
+    bt, at = b @ T, a @ T
+    det = bb * aa - ba * ba
+    ok = det > 1e-14 * bb * aa
+    det = np.where(ok, det, np.nan)
+    zp = (aa * bt - ba * at) / det
+    z = (bb * at - ba * bt) / det
+    return np.column_stack([zp, z])
+
+
+def corrected_points(X1, X2, R, T, depths):
+    """Rigidity-corrected points (end of Section II), in units of ||T||.
+
+    ``x'_i = (R (z_i X_i) + T + z'_i X'_i) / 2`` at t2 and ``x_i = R^T (x'_i - T)`` at t1.
+    Returns (points1 (N, 3), points2 (N, 3)).
+    """
+    p2 = 0.5 * ((depths[:, 1:2] * X1) @ R.T + T + depths[:, 0:1] * X2)
+    p1 = (p2 - T) @ R
+    return p1, p2
+
+
+def reprojection_residuals(x1_n, x2_n, points1, points2):
+    """Image distances (d_i, d'_i) (N, 2) between projected corrected points and the data (Sec. V-D)."""
+    d1 = np.linalg.norm(points1[:, :2] / points1[:, 2:3] - x1_n, axis=1)
+    d2 = np.linalg.norm(points2[:, :2] / points2[:, 2:3] - x2_n, axis=1)
+    return np.column_stack([d1, d2])
+
+
+def image_error(residuals):
+    """Standard image error ``sqrt(sum(d_i^2 + d'_i^2) / 2n)`` of Section V-D (focal units)."""
+    return float(np.sqrt(np.sum(residuals ** 2) / (2 * len(residuals))))
+
+
+def structure_from_motion(algorithm, rotation_method, x1_n, x2_n, X1, X2, E, h, w, H, T_s, q, R,
+                          alpha, T_hat=None):
+    """Steps 4-5 and the image error, shared by every algorithm.  Returns a MotionResult.
+
+    If T_hat is None its sign is chosen from T_s by (2.23); baselines pass their own.
+    """
+    flags = []
+    if w[1] <= RANK_TOL * max(w[-1], 1e-300):
+        flags.append("rank_deficient")
+    vanishes = translation_vanishes(X1, X2, R, alpha)
+    if vanishes:
+        flags.append("translation_vanishes")
+        return MotionResult(algorithm, rotation_method, E, h, w, H, T_s, q, R, None, True,
+                            None, None, None, None, float("nan"), tuple(flags))
+    T = T_s * translation_sign(T_s, X1, X2, R) if T_hat is None else T_hat
+    depths = relative_depths(X1, X2, R, T)
+    p1, p2 = corrected_points(X1, X2, R, T, depths)
+    if np.any(~(depths > 0)) or np.any(~(p1[:, 2] > 0)) or np.any(~(p2[:, 2] > 0)):
+        flags.append("negative_depths")
+    with np.errstate(invalid="ignore", divide="ignore"):
+        res = reprojection_residuals(x1_n, x2_n, p1, p2)
+    err = image_error(res)
+    return MotionResult(algorithm, rotation_method, E, h, w, H, T_s, q, R, T, False,
+                        depths, p1, p2, res, err, tuple(flags))
+
+
+def estimate_motion(x1_n, x2_n, rotation_method="w", alpha=1e-9):
+    """Weng, Huang & Ahuja (1989) Section II, steps 1-5, eqs. (2.8)-(2.25).
+
+    x1_n, x2_n: (N, 2) calibrated coordinates in images 1 and 2, N >= 8.
+    rotation_method: "w" for (2.18) (default) or "e" for (2.16).
+    alpha: threshold of the step-4 test T ~ 0 (radians of ray misalignment; 0 without noise).
+    Returns a MotionResult; raises InputError/ShapeError for invalid input.  A degenerate but
+    valid configuration is flagged ("rank_deficient", with the eigenvalues as evidence).
+    """
+    if rotation_method not in ROTATION_METHODS:
+        from ..errors import InputError
+        raise InputError(f"rotation method must be one of {ROTATION_METHODS}, got {rotation_method!r}")
+    x1, x2 = check_correspondences(x1_n, x2_n)
+    X1, X2 = homogeneous(x1), homogeneous(x2)
+    E, h, w, H = solve_e(X1, X2)
+    T_s = solve_ts(E, X1, X2)
+    R, q = solve_r(E, T_s, rotation_method)
+    return structure_from_motion("weng", rotation_method, x1, x2, X1, X2, E, h, w, H, T_s, q, R,
+                                 alpha)

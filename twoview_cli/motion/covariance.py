@@ -19,9 +19,10 @@ from .quaternion import jacobian_q_B, jacobian_R_q, jacobians_B_CD, b_matrix
 from .weng1989 import design_matrix, w_matrix
 
 #: Estimated relative error of E or T-hat above which the configuration is reported as
-#: "degenerate or nearly degenerate".  0.2 is ~11 degrees of translation-direction error:
-#: beyond it the first-order estimate itself stops being trustworthy.
-DEGENERACY_THRESHOLD = 0.2
+#: "degenerate or nearly degenerate".  0.1 is ~6 degrees of translation-direction error.
+#: Near degeneracy the first-order estimate itself saturates (it reads ~0.2 when the actual
+#: error is ~1, e.g. for |T| -> 0), so the threshold must sit well below that.
+DEGENERACY_THRESHOLD = 0.1
 
 #: vec(X^T) = PERM_T @ vec(X) for 3x3 X.
 PERM_T = np.eye(9)[[0, 3, 6, 1, 4, 7, 2, 5, 8]]

@@ -273,5 +273,11 @@ class TestDegeneracyIndicator:
         assert c.degenerate and c.T_rel > 0.1
 
     def test_narrow_field_of_view(self):
-        s = make_scene(30, image_size=0.1, object_distance=220.0, rng=np.random.default_rng(4))
-        assert self.estimate(s).degenerate
+        """Fig. 15 direction: a narrower field of view (object moved away to fill it) confounds
+        rotation about Y with translation along X."""
+        kw = dict(n_points=12, axis=(0, 1, 0), T=(3.0, 0.0, 0.0))
+        wide = self.estimate(make_scene(**kw, rng=np.random.default_rng(5)))
+        narrow = self.estimate(make_scene(**kw, image_size=0.5, object_distance=44.0,
+                                          rng=np.random.default_rng(5)))
+        assert not wide.degenerate
+        assert narrow.degenerate and narrow.E_rel > 4 * wide.E_rel

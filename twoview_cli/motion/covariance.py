@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import InputError
+from ..errors import InputError, ShapeError
 from .linalg import eigvec_perturbation, homogeneous, skew, sym_eig, unskew, vec
 from .quaternion import jacobian_q_B, jacobian_R_q, jacobians_B_CD, b_matrix
 from .weng1989 import design_matrix, w_matrix
@@ -92,62 +92,66 @@ class MotionCovariance:
         return bool(not (self.E_rel <= DEGENERACY_THRESHOLD and self.T_rel <= DEGENERACY_THRESHOLD))
 
 
-def point_jacobians(X1, X2):
-    """d a_i / d(u_i, v_i, u'_i, v'_i) for the rows a_i = kron(X_i, X'_i) of A (2.8), (3.20).
+def ata_h_jacobian(A, X1, X2, h, k):
+    """K_k (N, 9): derivative of ``(A^T A) h`` (3.25) w.r.t. coordinate k of each point.
 
-    X1, X2: (N, 3).  Returns (4, N, 9): derivative k of every row.
+    ``d(A^T A h) = sum_i (a_i h^T + (a_i . h) I) J_i d x_i`` with J_i = d a_i / d x_i from
+    (3.20): for k = 0, 1, 2, 3 (u, v, u', v') it is kron(e1, X'), kron(e2, X'), kron(X, e1),
+    kron(X, e2).  h^T J_i is read off E/sqrt2 = Hm: ``h^T kron(X, X') = X'^T Hm X``.
     """
-    n = len(X1)
-    J = np.zeros((4, n, 9))
-    J[0, :, 0:3] = X2            # d/du : kron(e1, X')
-    J[1, :, 3:6] = X2            # d/dv : kron(e2, X')
-    J[2, :, 0::3] = X1           # d/du': kron(X, e1)
-    J[3, :, 1::3] = X1           # d/dv': kron(X, e2)
-    return J
+    Hm = h.reshape(3, 3, order="F")
+    g = (X2 @ Hm[:, k]) if k < 2 else (X1 @ Hm[k - 2, :])
+    K = A * g[:, None]
+    r = (A @ h)[:, None]
+    if k < 2:
+        K[:, 3 * k:3 * k + 3] += r * X2
+    else:
+        K[:, k - 2::3] += r * X1
+    return K
 
 
 def ata_h_jacobians(X1, X2, h):
-    """K_k (4, N, 9): derivative of ``(A^T A) h`` (3.25) w.r.t. coordinate k of point i.
-
-    ``d(A^T A h) = sum_i (a_i h^T + (a_i . h) I) J_i d x_i``; h^T J_i is read off E/sqrt2 = Hm:
-    ``h^T kron(X, X') = X'^T Hm X``.
-    """
+    """All four K_k stacked, (4, N, 9) (for tests and per-point analysis; O(n) memory x 36)."""
     A = design_matrix(X1, X2)
-    Hm = h.reshape(3, 3, order="F")
-    r = A @ h
-    g = np.stack([(X2 @ Hm)[:, 0], (X2 @ Hm)[:, 1], (X1 @ Hm.T)[:, 0], (X1 @ Hm.T)[:, 1]])
-    return A[None] * g[:, :, None] + r[None, :, None] * point_jacobians(X1, X2)
+    return np.stack([ata_h_jacobian(A, X1, X2, h, k) for k in range(4)])
 
 
 def _noise_blocks(n, sigma, cov1, cov2):
-    """Per-point 2x2 covariances of image 1 and image 2 in focal units, each (N, 2, 2)."""
+    """Noise covariances of image 1 and image 2 in focal units: each (2, 2) (the same for all
+    points) or (N, 2, 2) (per point)."""
     if sigma is not None:
         if cov1 is not None or cov2 is not None:
             raise InputError("give either sigma or per-point covariances, not both")
-        c = float(sigma) ** 2 * np.eye(2)
-        cov1 = cov2 = c
+        cov1 = cov2 = float(sigma) ** 2 * np.eye(2)
     if cov1 is None or cov2 is None:
         raise InputError("a noise model is needed: sigma or both cov1 and cov2")
-    c1 = np.broadcast_to(np.asarray(cov1, dtype=float), (n, 2, 2))
-    c2 = np.broadcast_to(np.asarray(cov2, dtype=float), (n, 2, 2))
-    if not (np.isfinite(c1).all() and np.isfinite(c2).all()):
-        raise InputError("noise covariances must be finite")
-    return c1, c2
+    out = []
+    for c in (cov1, cov2):
+        c = np.asarray(c, dtype=float)
+        if c.shape not in ((2, 2), (n, 2, 2)):
+            raise ShapeError("noise covariance", f"(2, 2) or ({n}, 2, 2)", c.shape)
+        if not np.isfinite(c).all():
+            raise InputError("noise covariances must be finite")
+        out.append(c)
+    return out
 
 
 def cov_h(X1, X2, h, w, H, cov1, cov2):
     """Gamma_h of (3.24)-(3.30) in O(n): ``G_h (sum_i K_i Sigma_i K_i^T) G_h^T``, G_h = H Delta H^T.
 
-    cov1, cov2: (N, 2, 2) noise of (u, v) and (u', v').  Returns (9, 9).
+    cov1, cov2: (2, 2) or (N, 2, 2) noise of (u, v) and (u', v').  Streams one image at a
+    time, so peak memory is two (N, 9) arrays beyond A.  Returns (9, 9).
     """
-    K = ata_h_jacobians(X1, X2, h)
+    A = design_matrix(X1, X2)
     S = np.zeros((9, 9))
     for off, c in ((0, cov1), (2, cov2)):
-        for a in range(2):
-            for b in range(2):
-                cab = c[:, a, b]
-                if np.any(cab):
-                    S += (K[off + a] * cab[:, None]).T @ K[off + b]
+        Ka, Kb = ata_h_jacobian(A, X1, X2, h, off), ata_h_jacobian(A, X1, X2, h, off + 1)
+        wts = c[..., 0, 0], c[..., 1, 1], c[..., 0, 1]
+        wts = [wt if np.ndim(wt) == 0 else wt[:, None] for wt in wts]
+        S += (Ka * wts[0]).T @ Ka + (Kb * wts[1]).T @ Kb
+        if np.any(wts[2]):
+            cross = (Ka * wts[2]).T @ Kb
+            S += cross + cross.T
     G_h = eigvec_perturbation(w, H)
     return G_h @ S @ G_h.T
 

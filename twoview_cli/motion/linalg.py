@@ -22,7 +22,15 @@ def vec(M):
 
 def homogeneous(x):
     """(N, 2) image coordinates -> (N, 3) image vectors ``(u, v, 1)``."""
-    return np.column_stack([x, np.ones(len(x))])
+    X = np.empty((len(x), 3))
+    X[:, :2] = x
+    X[:, 2] = 1.0
+    return X
+
+
+def rowdot(a, b):
+    """Row-wise dot products of two (N, k) arrays -> (N,)."""
+    return np.einsum("ij,ij->i", a, b)
 
 
 def sym_eig(M):

@@ -6,7 +6,7 @@ the same points in image 1 and image 2; ``x2 = R @ x1 + T`` maps camera-1 to cam
 
 import numpy as np
 
-from .linalg import check_correspondences, homogeneous, skew, sym_eig
+from .linalg import check_correspondences, homogeneous, rowdot, skew, sym_eig
 from .quaternion import fit_rotation
 from .result import MotionResult
 
@@ -24,7 +24,10 @@ def design_matrix(X1, X2):
 
     X1, X2: (N, 3) image vectors (u, v, 1) -> (N, 9).
     """
-    return (X1[:, :, None] * X2[:, None, :]).reshape(len(X1), 9)
+    A = np.empty((len(X1), 9))
+    for j in range(3):
+        np.multiply(X2, X1[:, j:j + 1], out=A[:, 3 * j:3 * j + 3])
+    return A
 
 
 def solve_e(X1, X2):
@@ -43,7 +46,10 @@ def solve_ts(E, X1, X2):
     its sign chosen by (2.13) summed over all points, so that E = [T_s]_x R.  -> (3,)."""
     _, H = sym_eig(E @ E.T)
     T_s = H[:, 0]
-    if np.sum(np.cross(T_s, X2) * (X1 @ E.T)) < 0:
+    # sum_i (T_s x X'_i) . (E X_i) = -sum_i X'_i^T [T_s]_x E X_i = -trace([T_s]_x E S),
+    # S = sum_i X_i X'_i^T: one 3x3 moment matrix instead of n cross products.
+    S = X1.T @ X2
+    if -np.sum((skew(T_s) @ E) * S.T) < 0:
         T_s = -T_s
     return T_s
 
@@ -74,14 +80,17 @@ def solve_r(E, T_s, method="w"):
 def translation_vanishes(X1, X2, R, alpha):
     """Step 4 test: ``||X'_i x R X_i|| / (||X'_i|| ||X_i||) <= alpha`` for all i."""
     RX1 = X1 @ R.T
-    s = np.linalg.norm(np.cross(X2, RX1), axis=1)
-    return bool(np.all(s <= alpha * np.linalg.norm(X2, axis=1) * np.linalg.norm(X1, axis=1)))
+    n1, n2 = rowdot(X1, X1), rowdot(X2, X2)        # |R X| = |X|
+    cross2 = np.clip(n1 * n2 - rowdot(X2, RX1) ** 2, 0.0, None)   # |a x b|^2 = |a|^2|b|^2 - (a.b)^2
+    return bool(np.all(cross2 <= alpha ** 2 * n1 * n2))
 
 
 def translation_sign(T_s, X1, X2, R):
     """Step 4, (2.23) summed over all points: +1 if T-hat = T_s, else -1."""
     RX1 = X1 @ R.T
-    return 1.0 if np.sum(np.cross(T_s, X2) * np.cross(X2, RX1)) > 0 else -1.0
+    # (T x X').(X' x RX) = (T.X')(X'.RX) - (T.RX)(X'.X')  (Binet-Cauchy)
+    s = np.sum((X2 @ T_s) * rowdot(X2, RX1) - (RX1 @ T_s) * rowdot(X2, X2))
+    return 1.0 if s > 0 else -1.0
 
 
 def relative_depths(X1, X2, R, T):
@@ -93,7 +102,7 @@ def relative_depths(X1, X2, R, T):
     a = -(X1 @ R.T)
     b = X2
     # 2x2 normal equations [[b.b, b.a], [a.b, a.a]] (z', z) = (b.T, a.T), solved in closed form.
-    bb, ba, aa = (b * b).sum(1), (b * a).sum(1), (a * a).sum(1)
+    bb, ba, aa = rowdot(b, b), rowdot(b, a), rowdot(a, a)
     bt, at = b @ T, a @ T
     det = bb * aa - ba * ba
     ok = det > 1e-14 * bb * aa
@@ -109,16 +118,21 @@ def corrected_points(X1, X2, R, T, depths):
     ``x'_i = (R (z_i X_i) + T + z'_i X'_i) / 2`` at t2 and ``x_i = R^T (x'_i - T)`` at t1.
     Returns (points1 (N, 3), points2 (N, 3)).
     """
-    p2 = 0.5 * ((depths[:, 1:2] * X1) @ R.T + T + depths[:, 0:1] * X2)
+    p2 = (depths[:, 1:2] * X1) @ R.T
+    p2 += depths[:, 0:1] * X2
+    p2 += T
+    p2 *= 0.5
     p1 = (p2 - T) @ R
     return p1, p2
 
 
 def reprojection_residuals(x1_n, x2_n, points1, points2):
     """Image distances (d_i, d'_i) (N, 2) between projected corrected points and the data (Sec. V-D)."""
-    d1 = np.linalg.norm(points1[:, :2] / points1[:, 2:3] - x1_n, axis=1)
-    d2 = np.linalg.norm(points2[:, :2] / points2[:, 2:3] - x2_n, axis=1)
-    return np.column_stack([d1, d2])
+    out = np.empty((len(x1_n), 2))
+    for k, (p, x) in enumerate(((points1, x1_n), (points2, x2_n))):
+        d = p[:, :2] / p[:, 2:3] - x
+        out[:, k] = np.sqrt(rowdot(d, d))
+    return out
 
 
 def image_error(residuals):

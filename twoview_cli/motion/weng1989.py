@@ -80,8 +80,9 @@ def solve_r(E, T_s, method="w"):
 def translation_vanishes(X1, X2, R, alpha):
     """Step 4 test: ``||X'_i x R X_i|| / (||X'_i|| ||X_i||) <= alpha`` for all i."""
     RX1 = X1 @ R.T
-    n1, n2 = rowdot(X1, X1), rowdot(X2, X2)        # |R X| = |X|
-    cross2 = np.clip(n1 * n2 - rowdot(X2, RX1) ** 2, 0.0, None)   # |a x b|^2 = |a|^2|b|^2 - (a.b)^2
+    n1, n2 = rowdot(X1, X1), rowdot(X2, X2)
+    # |a x b|^2 = |a|^2 |b|^2 - (a.b)^2 with a = X', b = R X (R need not be orthonormal: L-T)
+    cross2 = np.clip(n2 * rowdot(RX1, RX1) - rowdot(X2, RX1) ** 2, 0.0, None)
     return bool(np.all(cross2 <= alpha ** 2 * n1 * n2))
 
 

@@ -80,10 +80,10 @@ def solve_r(E, T_s, method="w"):
 def translation_vanishes(X1, X2, R, alpha):
     """Step 4 test: ``||X'_i x R X_i|| / (||X'_i|| ||X_i||) <= alpha`` for all i."""
     RX1 = X1 @ R.T
-    n1, n2 = rowdot(X1, X1), rowdot(X2, X2)
-    # |a x b|^2 = |a|^2 |b|^2 - (a.b)^2 with a = X', b = R X (R need not be orthonormal: L-T)
-    cross2 = np.clip(n2 * rowdot(RX1, RX1) - rowdot(X2, RX1) ** 2, 0.0, None)
-    return bool(np.all(cross2 <= alpha ** 2 * n1 * n2))
+    a, b = X2.T, RX1.T
+    cross = np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+    cross2 = np.einsum("ij,ij->j", cross, cross)
+    return bool(np.all(cross2 <= alpha ** 2 * rowdot(X1, X1) * rowdot(X2, X2)))
 
 
 def translation_sign(T_s, X1, X2, R):

@@ -1,0 +1,116 @@
+"""PairResult -> the versioned JSON report (``twoview.report/1``) and the text table
+(like Table I of Weng et al. 1989, plus estimated errors)."""
+
+import json
+from importlib import metadata
+
+import numpy as np
+
+SCHEMA = "twoview.report/1"
+
+
+def versions():
+    """Versions of twoview and its libraries, read from package metadata (no heavy imports)."""
+    out = {}
+    for name, dist in (("twoview", "twoview"), ("numpy", "numpy"), ("scipy", "scipy"),
+                       ("opencv", "opencv-contrib-python-headless"), ("pycolmap", "pycolmap"),
+                       ("open3d", "open3d-cpu")):
+        try:
+            out[name] = metadata.version(dist)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
+def _list(a):
+    return None if a is None else np.asarray(a, float).tolist()
+
+
+def build_report(result):
+    """The report dict of one pair (see README for the schema)."""
+    from .pipeline import options_dict
+    m, c = result.motion, result.cov
+    f = 0.5 * (np.mean(result.calib1.focal_px) + np.mean(result.calib2.focal_px))
+    err = {"sigma_px": result.sigma_px, "sigma_source": result.sigma_source,
+           "E_rel": None, "T_rel": None, "R_rel": None, "rotation_angle_std_deg": None,
+           "rotation_std_deg": None, "translation_direction_std_deg": None,
+           "rotation_vector_covariance": None, "eigenvalue_ratio": None,
+           "degenerate": result.degenerate}
+    if c is not None:
+        err.update(E_rel=c.E_rel, T_rel=c.T_rel, R_rel=c.R_rel,
+                   rotation_angle_std_deg=c.rotation_angle_std_deg,
+                   rotation_std_deg=c.rotation_std_deg,
+                   translation_direction_std_deg=c.translation_direction_std_deg,
+                   rotation_vector_covariance=_list(c.cov_rotvec),
+                   eigenvalue_ratio=c.eigenvalue_ratio)
+    return {
+        "schema": SCHEMA,
+        "images": [result.image1, result.image2],
+        "calibration": [result.calib1.to_dict(), result.calib2.to_dict()],
+        "options": options_dict(result.options),
+        "versions": versions(),
+        "correspondences": result.counts,
+        "motion": {
+            "convention": "x2 = R @ x1 + T (camera 1 to camera 2)",
+            "algorithm": m.algorithm, "rotation_method": m.rotation_method,
+            "R": _list(m.R), "translation_direction": _list(m.T),
+            "rotation_axis": _list(m.rotation_axis), "rotation_angle_deg": m.rotation_angle_deg,
+            "rotation_vector_rad": _list(m.rotvec), "translation_vanishes": m.translation_vanishes,
+            "flags": list(m.flags),
+        },
+        "estimated_errors": err,
+        "image_error": {"focal_units": None if np.isnan(m.image_error) else m.image_error,
+                        "pixels": None if np.isnan(m.image_error) else m.image_error * f,
+                        "pixel_width_focal_units": 1.0 / f},
+        "crosscheck": result.crosscheck,
+        "warnings": result.warnings,
+        "timing_s": result.timing_s,
+        "outputs": {},
+    }
+
+
+def to_json(report):
+    return json.dumps(report, indent=2, allow_nan=False) + "\n"
+
+
+def _vec(v):
+    return "  ".join(f"{x: .6f}" for x in v)
+
+
+def format_text(report):
+    """Human-readable table (stdout)."""
+    m, e, ie, c = report["motion"], report["estimated_errors"], report["image_error"], report["correspondences"]
+    lines = [f"twoview {report['versions']['twoview']}   {report['images'][0]} -> {report['images'][1]}",
+             f"algorithm: {m['algorithm']} (rotation {m['rotation_method']})   x2 = R x1 + T", ""]
+    rej = ", ".join(f"{k.replace('_', '-')} {v}" for k, v in c["rejected"].items())
+    lines.append(f"correspondences    {c['sampled']} sampled, {c['used']} used (rejected: {rej})")
+    t = m["translation_direction"]
+    lines.append("translation        " + (_vec(t) if t is not None else "T ~ 0 (vanishes)"))
+    lines.append("rotation axis      " + _vec(m["rotation_axis"]))
+    lines.append(f"rotation angle     {m['rotation_angle_deg']:.6f} deg")
+    if ie["focal_units"] is not None:
+        lines.append(f"image error        {ie['focal_units']:.6f} focal units = {ie['pixels']:.3f} px"
+                     f"   (pixel width {ie['pixel_width_focal_units']:.6f})")
+    lines.append("")
+    lines.append(f"sigma              {e['sigma_px']:.3f} px ({e['sigma_source']})")
+    if e["R_rel"] is not None:
+        lines.append(f"estimated error R  {e['R_rel']:.2e} relative, {e['rotation_std_deg']:.4f} deg"
+                     f" (angle std {e['rotation_angle_std_deg']:.4f} deg)")
+        lines.append(f"estimated error T  {e['T_rel']:.2e} relative, "
+                     f"{e['translation_direction_std_deg']:.4f} deg")
+        lines.append(f"estimated error E  {e['E_rel']:.2e} relative   (lambda1/lambda2 {e['eigenvalue_ratio']:.3f})")
+    else:
+        lines.append("estimated errors   not available for this algorithm (Weng et al. only)")
+    lines.append("verdict            " + ("DEGENERATE or nearly degenerate" if e["degenerate"] else "well conditioned"))
+    x = report["crosscheck"]
+    if x is not None and x["rotation_diff_deg"] is not None:
+        td = x["translation_diff_deg"]
+        lines.append(f"pycolmap check     rotation {x['rotation_diff_deg']:.4f} deg, translation "
+                     + (f"{td:.4f} deg" if td is not None else "n/a")
+                     + ("  DISAGREES" if x["disagrees"] else "  agrees"))
+    lines.append("time               " + ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in report["timing_s"].items()))
+    for w in report["warnings"]:
+        lines.append(f"warning: {w}")
+    for k, p in report["outputs"].items():
+        lines.append(f"wrote {k:<14s} {p}")
+    return "\n".join(lines)

@@ -15,14 +15,15 @@ from .errors import EstimationError, InputError, OutputError
 class RunOptions:
     """Every option of a run (recorded in the report).
 
-    grid: samples (columns, rows).  The default 32 x 24 puts samples 48 px apart at 1536 x
-    1024 (six DIS patches of 8 px): well beyond the flow's error-correlation length, so the
-    independence assumed by Section III holds roughly (checked by the coverage in bench/).
+    grid: samples (columns, rows).  The default 40 x 30 puts samples ~38 px apart at 1536 x
+    1024 (almost five DIS patches of 8 px), beyond the flow's error-correlation length, so the
+    independence assumed by Section III roughly holds: on fountain-P11 the actual error fell
+    within two estimated std in 10/10 pairs for R and T (bench/bench_fountain.py).
     """
 
     flow: str = "dis"
     preset: str = "medium"
-    grid: tuple = (32, 24)
+    grid: tuple = (40, 30)
     max_side: "int | None" = None
     fb_threshold_px: float = 1.0
     ransac_threshold_px: float = 1.0

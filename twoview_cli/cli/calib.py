@@ -1,0 +1,34 @@
+"""``twoview calib IMAGES... --board 6x9 -o calib/NAME.yaml``."""
+
+import click
+
+from .options import LengthParam, SizeParam
+
+
+@click.command()
+@click.argument("images", nargs=-1, required=True, type=click.Path(dir_okay=False))
+@click.option("--board", type=SizeParam(), default="6x9", show_default=True,
+              help="Inner corners of the chessboard, COLSxROWS.")
+@click.option("--square", type=LengthParam(), default="1", show_default=True,
+              help="Square side (e.g. 25mm); sets the unit of the board poses only.")
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
+              help="Calibration file to write (OpenCV FileStorage YAML).")
+@click.option("--debug-dir", "--debug", "debug_dir", type=click.Path(file_okay=False), default=None,
+              help="Write images with the detected corners here.")
+def calib(images, board, square, output, debug_dir):
+    """Calibrate a camera from chessboard images (cv2.calibrateCameraExtended)."""
+    from ..camera import calibrate_chessboard, write_calibration
+
+    r = calibrate_chessboard(images, board, square, debug_dir)
+    for p in r.skipped:
+        click.echo(f"skipped (board not found): {p}", err=True)
+    click.echo(f"views used          {len(r.per_view_errors)} of {len(images)}")
+    click.echo(f"RMS reprojection    {r.rms_px:.4f} px")
+    for p, e in r.per_view_errors.items():
+        click.echo(f"  {e:.4f} px  {p}")
+    K, s = r.calibration.K, r.std_intrinsics
+    click.echo(f"fx = {K[0, 0]:.3f} +- {s['fx']:.3f}   fy = {K[1, 1]:.3f} +- {s['fy']:.3f}")
+    click.echo(f"cx = {K[0, 2]:.3f} +- {s['cx']:.3f}   cy = {K[1, 2]:.3f} +- {s['cy']:.3f}")
+    click.echo("distortion          " + "  ".join(f"{v:.5f}" for v in r.calibration.dist))
+    write_calibration(output, r.calibration)
+    click.echo(f"wrote {output}")

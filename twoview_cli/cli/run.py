@@ -1,0 +1,44 @@
+"""``twoview run IMG1 IMG2 --calib FILE``."""
+
+import logging
+
+import click
+
+from .options import build_run_options, run_options
+
+log = logging.getLogger("twoview")
+
+
+@click.command()
+@click.argument("image1", type=click.Path(dir_okay=False))
+@click.argument("image2", type=click.Path(dir_okay=False))
+@click.option("--calib", required=True, type=click.Path(dir_okay=False),
+              help="Calibration (OpenCV YAML/XML or JSON) of the first camera.")
+@run_options
+@click.option("-o", "--out", type=click.Path(file_okay=False), default=None,
+              help="Output folder (default: IMG1STEM__IMG2STEM).")
+@click.option("--json", "as_json", is_flag=True, help="Print the JSON report on stdout.")
+@click.pass_context
+def run(ctx, image1, image2, calib, out, as_json, **kw):
+    """Motion, structure and estimated errors between two images.
+
+    Writes report.json, points.ply (camera-1 coordinates, baseline = 1; the last two vertices
+    are the camera centres, red = camera 1, green = camera 2) and flow.png.  Exit code 3 when
+    the configuration is degenerate (the report is still written).
+    """
+    from ..camera import read_calibration
+    from ..pipeline import default_out_dir, run_pair, write_outputs
+    from ..report import build_report, format_text, to_json
+
+    calib2 = kw.pop("calib2")
+    options = build_run_options(kw)
+    cal1 = read_calibration(calib)
+    cal2 = read_calibration(calib2) if calib2 else None
+    result = run_pair(image1, image2, cal1, cal2, options, progress=lambda s: log.info("%s ...", s))
+    report = build_report(result)
+    write_outputs(result, out or default_out_dir(image1, image2), report)
+    click.echo(to_json(report) if as_json else format_text(report), nl=not as_json)
+    for w in result.warnings:
+        log.warning(w)
+    if result.degenerate:
+        ctx.exit(3)

@@ -1,0 +1,26 @@
+# Quick start: `make demo` (install + run on the bundled pair), `make test` (install + tests).
+VENV ?= .venv
+SUDO := $(shell [ "$$(id -u)" -eq 0 ] || echo sudo)
+
+.PHONY: setup demo test bench
+
+setup: $(VENV)/.installed
+
+$(VENV)/.installed: pyproject.toml
+	@python3 -c 'import ctypes.util, sys; sys.exit(0 if ctypes.util.find_library("usb-1.0") else 1)' \
+	  || ($(SUDO) apt-get update -q && $(SUDO) apt-get install -y -q libusb-1.0-0)
+	python3 -m venv $(VENV)
+	$(VENV)/bin/pip install -q --upgrade pip
+	$(VENV)/bin/pip install -q -e '.[test]'
+	touch $@
+
+demo: setup
+	$(VENV)/bin/twoview run samples/fountain-P11/0004.jpg samples/fountain-P11/0005.jpg \
+	  --calib calib/fountain-P11.yaml --out out/fountain-0004__0005
+
+test: setup
+	$(VENV)/bin/python -m pytest -q -p no:dash
+
+bench: setup
+	OMP_NUM_THREADS=1 $(VENV)/bin/python bench/bench_motion.py
+	$(VENV)/bin/python bench/bench_fountain.py

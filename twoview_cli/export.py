@@ -28,7 +28,7 @@ def write_ply(path, points, colours, camera_centres=None):
     return len(pts)
 
 
-def write_flow_overlay(path, image_rgb, x1_px, x2_px, inliers, max_side=1600):
+def write_flow_overlay(path, image_rgb, x1_px, x2_px, inliers, max_side=1024):
     """Sampled displacement vectors over image 1 (like Fig. 17c): inliers green, rejected red.
 
     image_rgb (H, W, 3) uint8; x1_px, x2_px (N, 2); inliers (N,) bool.
@@ -45,5 +45,5 @@ def write_flow_overlay(path, image_rgb, x1_px, x2_px, inliers, max_side=1600):
         cv2.arrowedLine(img, tuple(int(round(v)) for v in a), tuple(int(round(v)) for v in b),
                         colour, 1, cv2.LINE_AA, tipLength=0.25)
     with atomic_path(path) as tmp:
-        if not cv2.imwrite(str(tmp), img):
+        if not cv2.imwrite(str(tmp), img, [cv2.IMWRITE_PNG_COMPRESSION, 1]):
             raise OSError(f"OpenCV could not write {path}")

@@ -57,6 +57,7 @@ class PairResult:
     degenerate: bool
     crosscheck: "dict | None"
     colours: np.ndarray
+    image1_rgb: np.ndarray
     timing_s: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)
 
@@ -175,7 +176,7 @@ def run_pair(image1, image2, calib1, calib2=None, options=RunOptions(), progress
     xy = np.clip(np.round(corr.x1_px[used]).astype(int), 0, [g1.shape[1] - 1, g1.shape[0] - 1])
     colours = c1[xy[:, 1], xy[:, 0]]
     return PairResult(str(image1), str(image2), cal1, cal2, options, corr.x1_px, corr.x2_px, used,
-                      counts, motion, cov, sigma_px, source, degenerate, cross, colours, t, warnings)
+                      counts, motion, cov, sigma_px, source, degenerate, cross, colours, c1, t, warnings)
 
 
 def crosscheck(motion, cov, x1_n, x2_n, cal1, cal2, threshold_px):
@@ -230,7 +231,7 @@ def write_outputs(result, out_dir, report):
             centres = np.array([[0.0, 0.0, 0.0], -m.R.T @ m.T])
             write_ply(paths["points"], m.points1[ok], result.colours[ok], centres)
             written.append(paths["points"])
-        write_flow_overlay(paths["flow_overlay"], load_image(result.image1)[1], result.x1_px,
+        write_flow_overlay(paths["flow_overlay"], result.image1_rgb, result.x1_px,
                            result.x2_px, result.used)
         written.append(paths["flow_overlay"])
         write_bytes_atomic(paths["report"], to_json(report))

@@ -1,0 +1,63 @@
+"""Accuracy, honesty of the error estimates, and speed of ``run_pair`` on the ten consecutive
+fountain-P11 pairs (1536 x 1024), next to pycolmap on the same correspondences.
+
+Usage: python bench/bench_fountain.py [DATA_DIR]   (default ../shared/data/fountain-P11)
+Prints one row per pair and a summary; timings exclude the cross-check (timed separately).
+"""
+
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from twoview_cli.camera import Calibration
+from twoview_cli.evaluation import (load_ground_truth, relative_motion, rotation_error_deg,
+                                    translation_error_deg)
+from twoview_cli.pipeline import RunOptions, run_pair, write_outputs
+from twoview_cli.report import build_report
+
+
+def main(data=Path(__file__).resolve().parents[1].parent / "shared/data/fountain-P11"):
+    data = Path(data)
+    gt = load_ground_truth(data / "cameras.json")
+    names = sorted(gt)
+    K = gt[names[0]][0]
+    cal = Calibration(K, np.zeros(5), 1536, 1024)
+    run_pair(data / "images" / names[0], data / "images" / names[1], cal,
+             options=RunOptions(crosscheck=False))      # warm-up: imports
+    rows = []
+    print(f"{'pair':>11} | {'rot err':>8} | {'rot std':>8} | {'tr err':>7} | {'tr std':>7} | "
+          f"{'colmap rot':>10} | {'colmap tr':>9} | {'s/pair':>6} | {'xcheck s':>8}")
+    with tempfile.TemporaryDirectory() as tmp:
+        for a, b in zip(names[:-1], names[1:]):
+            t0 = time.perf_counter()
+            r = run_pair(data / "images" / a, data / "images" / b, cal, options=RunOptions())
+            write_outputs(r, Path(tmp) / f"{a}_{b}", build_report(r))
+            total = time.perf_counter() - t0 - r.timing_s.get("crosscheck", 0.0)
+            R, T = relative_motion(gt, a, b)
+            er, et = rotation_error_deg(r.motion.R, R), translation_error_deg(r.motion.T, T)
+            x = r.crosscheck
+            # pycolmap's own error against ground truth: rotate the difference back
+            from twoview_cli.crosscheck import colmap_relative_pose
+            idx = r.used
+            x1n, x2n = r.calib1.undistort(r.x1_px[idx]), r.calib2.undistort(r.x2_px[idx])
+            Rc, tc, _ = colmap_relative_pose(x1n, x2n, cal.K, (1536, 1024), cal.K, (1536, 1024), 1.0)
+            cr, ct = rotation_error_deg(Rc, R), translation_error_deg(tc, T)
+            rows.append((er, r.cov.rotation_std_deg, et, r.cov.translation_direction_std_deg, cr, ct,
+                         total, r.timing_s.get("crosscheck", np.nan)))
+            print(f"{a[:4]}-{b[:4]} | {er:8.4f} | {rows[-1][1]:8.4f} | {et:7.4f} | {rows[-1][3]:7.4f} | "
+                  f"{cr:10.4f} | {ct:9.4f} | {total:6.3f} | {rows[-1][7]:8.3f}")
+    a = np.array(rows)
+    print(f"median rotation error {np.median(a[:, 0]):.4f} deg, translation {np.median(a[:, 2]):.4f} deg "
+          f"(pycolmap on the same samples: {np.median(a[:, 4]):.4f} / {np.median(a[:, 5]):.4f})")
+    for k in (1, 2, 3):
+        print(f"actual within {k} estimated std: rotation {np.sum(a[:, 0] <= k * a[:, 1])}/10, "
+              f"translation {np.sum(a[:, 2] <= k * a[:, 3])}/10")
+    print(f"mean s/pair (flow, rejection, algorithm, covariance, outputs): {a[:, 6].mean():.3f}; "
+          f"cross-check {np.nanmean(a[:, 7]):.3f}")
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:])

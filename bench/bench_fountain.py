@@ -13,6 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from twoview_cli.camera import Calibration
+from twoview_cli.crosscheck import colmap_relative_pose
 from twoview_cli.evaluation import (load_ground_truth, relative_motion, rotation_error_deg,
                                     translation_error_deg)
 from twoview_cli.pipeline import RunOptions, run_pair, write_outputs
@@ -38,9 +39,7 @@ def main(data=Path(__file__).resolve().parents[1].parent / "shared/data/fountain
             total = time.perf_counter() - t0 - r.timing_s.get("crosscheck", 0.0)
             R, T = relative_motion(gt, a, b)
             er, et = rotation_error_deg(r.motion.R, R), translation_error_deg(r.motion.T, T)
-            x = r.crosscheck
-            # pycolmap's own error against ground truth: rotate the difference back
-            from twoview_cli.crosscheck import colmap_relative_pose
+            # pycolmap on the same used samples, against ground truth
             idx = r.used
             x1n, x2n = r.calib1.undistort(r.x1_px[idx]), r.calib2.undistort(r.x2_px[idx])
             Rc, tc, _ = colmap_relative_pose(x1n, x2n, cal.K, (1536, 1024), cal.K, (1536, 1024), 1.0)

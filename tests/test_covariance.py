@@ -12,7 +12,7 @@ from twoview_cli.motion.quaternion import (b_matrix, fit_rotation, jacobian_R_q,
 from twoview_cli.motion.weng1989 import design_matrix, solve_r, solve_ts
 from twoview_cli.synthetic import make_scene
 
-from conftest import actual_errors, rel_err_E
+from conftest import actual_errors
 
 
 def relerr(a, b):

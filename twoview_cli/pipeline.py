@@ -75,11 +75,6 @@ def estimate_sigma_px(motion, f1, f2):
     return float(np.sqrt(ss / max(n - 5, 1)))
 
 
-def _check_size(calib, grey, path):
-    h, w = grey.shape
-    return calib.scaled_to(w, h) if calib is not None else None
-
-
 def run_pair(image1, image2, calib1, calib2=None, options=RunOptions(), progress=None):
     """Motion and structure between two images.  -> PairResult.
 

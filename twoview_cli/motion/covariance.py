@@ -15,7 +15,7 @@ import numpy as np
 
 from ..errors import InputError, ShapeError
 from .linalg import eigvec_perturbation, homogeneous, skew, sym_eig, unskew, vec
-from .quaternion import jacobian_q_B, jacobian_R_q, jacobians_B_CD, b_matrix
+from .quaternion import fit_rotation, jacobian_q_B, jacobian_R_q, jacobians_B_CD
 from .weng1989 import design_matrix, w_matrix
 
 #: Estimated relative error of E or T-hat above which the configuration is reported as
@@ -194,10 +194,7 @@ def jacobian_q_E(E, T_s, D_T, method):
         D_B = JC @ (-_skew_matrix_jacobian()) @ D_T + JD @ PERM_T
     else:
         raise InputError(f"unknown rotation method {method!r}")
-    wB, HB = sym_eig(b_matrix(C, D))
-    q = HB[:, 0] * (1.0 if HB[0, 0] >= 0 else -1.0)
-    HB = HB.copy()
-    HB[:, 0] = q
+    _, q, wB, HB = fit_rotation(C, D)
     return q, jacobian_q_B(q, wB, HB) @ D_B
 
 

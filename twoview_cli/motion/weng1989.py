@@ -6,6 +6,7 @@ the same points in image 1 and image 2; ``x2 = R @ x1 + T`` maps camera-1 to cam
 
 import numpy as np
 
+from ..errors import InputError
 from .linalg import check_correspondences, homogeneous, rowdot, skew, sym_eig
 from .quaternion import fit_rotation
 from .result import MotionResult
@@ -74,7 +75,7 @@ def solve_r(E, T_s, method="w"):
     if method == "e":
         Rt, q, _, _ = fit_rotation(skew(-T_s), E.T)
         return Rt.T, q
-    raise ValueError(f"rotation method must be one of {ROTATION_METHODS}, got {method!r}")
+    raise InputError(f"rotation method must be one of {ROTATION_METHODS}, got {method!r}")
 
 
 def translation_vanishes(X1, X2, R, alpha):
@@ -177,7 +178,6 @@ def estimate_motion(x1_n, x2_n, rotation_method="w", alpha=1e-9):
     valid configuration is flagged ("rank_deficient", with the eigenvalues as evidence).
     """
     if rotation_method not in ROTATION_METHODS:
-        from ..errors import InputError
         raise InputError(f"rotation method must be one of {ROTATION_METHODS}, got {rotation_method!r}")
     x1, x2 = check_correspondences(x1_n, x2_n)
     X1, X2 = homogeneous(x1), homogeneous(x2)

@@ -201,9 +201,12 @@ def default_out_dir(image1, image2):
     return Path(f"{Path(image1).stem}__{Path(image2).stem}")
 
 
-def write_outputs(result, out_dir, report):
+def write_outputs(result, out_dir, report, record_dir=None):
     """Write report.json, points.ply and flow.png into out_dir, each atomically; if any write
-    fails, the files already written by this call are removed.  -> {name: path}."""
+    fails, the files already written by this call are removed.  -> {name: path}.
+
+    record_dir: the folder the report names as the files' location (default out_dir; batch
+    writes into a staging folder that is renamed to record_dir when complete)."""
     from .export import write_flow_overlay, write_ply
     from .fileio import write_bytes_atomic
     from .report import to_json
@@ -218,7 +221,7 @@ def write_outputs(result, out_dir, report):
     paths = {"report": out_dir / "report.json", "flow_overlay": out_dir / "flow.png"}
     if m.points1 is not None:
         paths["points"] = out_dir / "points.ply"
-    report["outputs"] = {k: str(p) for k, p in paths.items()}
+    report["outputs"] = {k: str(Path(record_dir or out_dir) / p.name) for k, p in paths.items()}
     written = []
     try:
         if "points" in paths:

@@ -46,10 +46,12 @@ def cli(ctx, verbose, debug):
 
 
 def _register():
+    from .batch import batch
     from .calib import calib
     from .run import run
     cli.add_command(run)
     cli.add_command(calib)
+    cli.add_command(batch)
 
 
 _register()

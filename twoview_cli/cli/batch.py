@@ -1,0 +1,104 @@
+"""``twoview batch DIR... --out OUT``."""
+
+import logging
+import os
+import sys
+
+import click
+
+from .options import build_run_options, run_options
+
+log = logging.getLogger("twoview")
+
+EXIT_SOME_FAILED = 4
+EXIT_INTERRUPTED = 130
+
+
+@click.command()
+@click.argument("dirs", nargs=-1, required=True, type=click.Path(file_okay=False))
+@click.option("--calib", type=click.Path(dir_okay=False), default=None,
+              help="Calibration of every folder without its own calib.yaml.")
+@click.option("-o", "--out", required=True, type=click.Path(file_okay=False),
+              help="Output folder: OUT/<folder>/<img1>__<img2>/ per pair, OUT/summary.*.")
+@click.option("--pairs", default="consecutive", show_default=True,
+              help="consecutive, all, or step=K (image i with image i+K).")
+@click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
+              help="Pairs processed in parallel (worker processes).")
+@click.option("--resume", "mode", flag_value="resume", help="Skip pairs already complete.")
+@click.option("--overwrite", "mode", flag_value="overwrite", help="Redo every pair.")
+@click.option("--ground-truth", type=click.Path(dir_okay=False), default=None,
+              help="cameras.json (world-to-camera K, R, t per image name) to evaluate against.")
+@click.option("--scheduler", default=None, metavar="ADDRESS|local",
+              help="Run on a Dask cluster (tcp://host:8786) or a local one (needs twoview[dask]).")
+@click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
+@run_options
+@click.pass_context
+def batch(ctx, dirs, calib, out, pairs, jobs, mode, ground_truth, scheduler, quiet, **kw):
+    """Motion between the pairs of image sequences, one folder per sequence.
+
+    Images of each DIR are sorted naturally (img2 before img10); a calib.yaml inside a DIR
+    overrides --calib.  Every pair goes through the same pipeline as `twoview run` and gets
+    the same files in OUT/<folder>/<img1>__<img2>/, committed atomically with a completion
+    marker.  OUT/summary.csv, summary.json and summary.png list every pair.  A failed pair
+    (corrupt image, too few correspondences, degenerate configuration) is recorded with its
+    reason and the others go on.  Exit code 0 when every pair succeeded, 4 when some failed,
+    2 for usage errors, 130 when interrupted (rerun with --resume).
+    """
+    from ..batch import add_ground_truth, plan_batch, run_batch, summarize, write_summary
+    from ..evaluation import load_ground_truth
+    from ..pipeline import options_dict
+
+    if kw.pop("calib2"):
+        raise click.UsageError("batch uses one calibration per folder (--calib or DIR/calib.yaml); "
+                               "--calib2 is for `twoview run`")
+    options = build_run_options(kw)
+    if scheduler and not log.isEnabledFor(logging.DEBUG):    # Dask logs its start-up at INFO
+        os.environ.setdefault("DASK_DISTRIBUTED__LOGGING__DISTRIBUTED", "warning")
+    gt = load_ground_truth(ground_truth) if ground_truth else None
+    plan = plan_batch(dirs, calib, out, pairs)
+    failures = 0
+    bar = None if quiet else click.progressbar(length=len(plan), label="pairs", file=sys.stderr,
+                                               show_eta=True, show_pos=True)
+
+    def progress(row, done, total):
+        nonlocal failures
+        failures += row["status"] != "ok"
+        if row["status"] != "ok":
+            log.warning("%s/%s__%s: %s: %s", row["folder"], row["image1"], row["image2"],
+                        row["status"], row["error"])
+        if bar is not None:
+            bar.label = f"pairs ({failures} failed)"
+            bar.update(1)
+
+    try:
+        if bar is not None:
+            bar.__enter__()
+        rows = run_batch(plan, options, mode or "new", jobs, scheduler, progress)
+    except KeyboardInterrupt:
+        click.echo("\ntwoview: interrupted; completed pairs are kept: rerun with --resume",
+                   err=True)
+        ctx.exit(EXIT_INTERRUPTED)
+    finally:
+        if bar is not None:
+            bar.__exit__(None, None, None)
+    if gt is not None:
+        add_ground_truth(rows, gt)
+    stats = summarize(rows)
+    meta = {"folders": [str(d) for d in dirs], "pairs": pairs, "options": options_dict(options),
+            "ground_truth": ground_truth}
+    paths = write_summary(out, rows, stats, meta)
+    click.echo(format_summary(stats, paths))
+    if stats["failed"] or stats["degenerate"]:
+        ctx.exit(EXIT_SOME_FAILED)
+
+
+def format_summary(stats, paths):
+    lines = [f"{stats['pairs']} pairs: {stats['ok']} ok, {stats['degenerate']} degenerate, "
+             f"{stats['failed']} failed ({stats['resumed']} from an earlier run)"]
+    for key, g in stats.get("ground_truth", {}).items():
+        w = g["within_std"]
+        lines.append(f"{key:<11s} error median {g['median_error_deg']:.4f} deg, mean "
+                     f"{g['mean_error_deg']:.4f} deg; within 1/2/3 estimated std: "
+                     f"{w['1']}/{w['2']}/{w['3']} of {g['evaluated']}")
+    lines += [f"wrote {k:<5s} {p}" for k, p in paths.items()]
+    return "\n".join(lines)

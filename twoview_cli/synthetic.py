@@ -73,10 +73,14 @@ def make_scene(n_points=12, axis=(1.0, 0.9, 0.8), angle_deg=5.0, T=(0.5, -0.5, -
                rounding=True, rng=None, points=None, max_tries=1000):
     """Generate one Section-V scene with ``n_points`` points visible in both views.
 
+    image_size: side of the square image; ``numpy.inf`` for no field-of-view limit (the 1984
+    paper's set-up; needs rounding=False).
     rng: a numpy Generator or an int seed.  points: optional (M, 3) points at t1 to use instead
     of the random cube (for planar or other special configurations; invisible ones are dropped).
     Raises InputError if the motion leaves too few points visible.
     """
+    if rounding and not np.isfinite(image_size):
+        raise InputError("rounding needs a finite image size (pixels of image_size / resolution)")
     rng = np.random.default_rng(rng)
     R = rotation_matrix(axis, angle_deg)
     T = np.asarray(T, dtype=float)

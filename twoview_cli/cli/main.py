@@ -49,8 +49,10 @@ def _register():
     from .batch import batch
     from .calib import calib
     from .run import run
+    from .simulate import simulate
     cli.add_command(run)
     cli.add_command(calib)
+    cli.add_command(simulate)
     cli.add_command(batch)
 
 

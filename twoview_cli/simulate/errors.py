@@ -1,0 +1,68 @@
+"""The relative errors of Weng et al. (1989), Section V, in one place (tests and simulate share them).
+
+"Relative error of a matrix, or a vector, is defined by the norm of the error matrix, or
+vector, divided by the Euclidean norm of the correct matrix, or vector" (Sec. V):
+
+* E: ``||E_est - E|| / ||E||`` with the sign of E_est chosen to agree (E is defined up to sign);
+* T-hat: ``||T_est - T/|T| ||`` (unit vectors, so also the relative error);
+* R: ``||R_est - R|| / sqrt(3)`` (||R|| = sqrt 3);
+* relative depths: ``||D_est - D|| / ||D||`` over the (N, 2) matrix of ``(z'_i, z_i) / ||T||``;
+* rotation axis: ``||n_est - n||`` (unit vectors); rotation angle: ``|theta_est - theta| / theta``.
+"""
+
+import numpy as np
+
+from ..motion.linalg import unskew
+
+
+def rel_err_E(E_est, E_true):
+    """Relative error of E (3, 3) up to the sign the maths leaves free: ``||E - E_true|| / ||E_true||``."""
+    s = 1.0 if np.sum(E_est * E_true) >= 0 else -1.0
+    return float(np.linalg.norm(s * E_est - E_true) / np.linalg.norm(E_true))
+
+
+def rel_err_T(T_est, T_true):
+    """``||T_est - T_true / ||T_true|| ||`` for a unit T_est (3,); NaN when T_est is None."""
+    if T_est is None:
+        return float("nan")
+    return float(np.linalg.norm(T_est - np.asarray(T_true) / np.linalg.norm(T_true)))
+
+
+def rel_err_R(R_est, R_true):
+    """``||R_est - R_true|| / sqrt(3)`` for (3, 3) matrices."""
+    return float(np.linalg.norm(R_est - R_true) / np.sqrt(3.0))
+
+
+def rel_err_depths(depths_est, depths_true):
+    """``||D_est - D|| / ||D||`` over (N, 2) relative depths; NaN when D_est is None."""
+    if depths_est is None:
+        return float("nan")
+    return float(np.linalg.norm(depths_est - depths_true) / np.linalg.norm(depths_true))
+
+
+def axis_angle(R):
+    """Rotation axis (3,) and angle (radians) of a rotation matrix R (3, 3), angle in [0, pi).
+
+    Axis (0, 0, 1) by convention for a null rotation.  Numerically fine away from 180 degrees.
+    """
+    c = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
+    theta = float(np.arccos(c))
+    a = unskew(R)
+    n = np.linalg.norm(a)
+    return (a / n if n > 0 else np.array([0.0, 0.0, 1.0])), theta
+
+
+def rel_err_axis_angle(R_est, R_true):
+    """(axis error ``||n_est - n||``, angle error ``|theta_est - theta| / theta``) of Fig. 14.
+
+    The angle error is NaN for a null true rotation.
+    """
+    n_e, th_e = axis_angle(R_est)
+    n_t, th_t = axis_angle(R_true)
+    return (float(np.linalg.norm(n_e - n_t)),
+            float(abs(th_e - th_t) / th_t) if th_t > 0 else float("nan"))
+
+
+def actual_errors(result, scene):
+    """(E, T-hat, R) relative errors of Sec. V of a MotionResult against a Scene's truth."""
+    return (rel_err_E(result.E, scene.E), rel_err_T(result.T, scene.T), rel_err_R(result.R, scene.R))

@@ -1,0 +1,123 @@
+"""Figs. 11 and 15 of Weng et al. (1989): relative errors vs the direction of translation.
+
+Set-up (Sec. V-C): 12 points, 5 degrees about (a) (1, 0, 0), (b) (0, 1, 0), (c) (0, 0, 1);
+|T| = 3, direction turning from (1, 0, 0) (parallel to the image plane, index 0) to (0, 0, 1)
+(orthogonal, index 20) in evenly spaced angles; rounding to 256 x 256; 100 trials each.
+Fig. 15 repeats Fig. 11 with the image size halved (1) and the object distance doubled (22);
+it also runs the Fig. 11 set-up (``reference_*`` parameters) with its own seeds to compare.
+
+Fig. 11 CSV columns: ``panel, axis_x, axis_y, axis_z, index, T_x, T_y, T_z, R_error, T_error,
+depth_error``.  Fig. 15 adds ``R_error_ref, T_error_ref, depth_error_ref`` (the Fig. 11 set-up).
+"""
+
+import numpy as np
+
+from . import plotting
+from .core import SCENE_DEFAULTS, SWEEP_ERRORS, Experiment, direction_sweep, mean_errors, motion_units
+
+PANELS = "abc"
+COLUMNS = ("panel", "axis_x", "axis_y", "axis_z", "index", "T_x", "T_y", "T_z") + SWEEP_ERRORS
+FIG15_COLUMNS = COLUMNS + tuple(f"{c}_ref" for c in SWEEP_ERRORS)
+FIG11_DEFAULTS = dict(trials=100, n_points=12, axes=[(1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0)],
+                      angle_deg=5.0, t_norm=3.0, n_directions=21, **SCENE_DEFAULTS)
+FIG15_DEFAULTS = dict(FIG11_DEFAULTS, image_size=1.0, object_distance=22.0,
+                      reference_image_size=2.0, reference_object_distance=11.0)
+
+
+def _motions(params, extra=None):
+    Ts = params["t_norm"] * direction_sweep(params["n_directions"], (1, 0, 0), (0, 0, 1))
+    return [(ax, params["angle_deg"], T, extra or {}) for ax in params["axes"] for T in Ts]
+
+
+def fig11_units(params):
+    return motion_units(params, _motions(params))
+
+
+def fig15_units(params):
+    ref = dict(image_size=params["reference_image_size"], object_distance=params["reference_object_distance"])
+    return motion_units(params, _motions(params)) + motion_units(params, _motions(params, ref))
+
+
+def _rows(params, results):
+    Ts = params["t_norm"] * direction_sweep(params["n_directions"], (1, 0, 0), (0, 0, 1))
+    rows, k = [], 0
+    for p, ax in zip(PANELS + "defghijklmnopqrstuvwxyz", params["axes"]):
+        for i, T in enumerate(Ts):
+            rows.append((p, *ax, i, *T, *mean_errors(results[k])))
+            k += 1
+    return rows
+
+
+def _index_ratios(rows, n):
+    """(panels, 3) ratios error[index 0] / error[last index] for R, T, depth."""
+    a = np.array([r[8:11] for r in rows]).reshape(-1, n, 3)
+    return a[:, 0, :] / a[:, -1, :], a
+
+
+def fig11_finish(params, results):
+    rows = _rows(params, results)
+    n = params["n_directions"]
+    ratio, _ = _index_ratios(rows, n)
+    ok_RT = bool(np.all(ratio[:, :2] > 1))
+    ok = ok_RT and bool(np.all(ratio[:, 2] > 1))
+    per = "; ".join(f"({p}) {ratio[k, 0]:.1f}x, {ratio[k, 1]:.1f}x, {ratio[k, 2]:.1f}x"
+                    for k, p in enumerate(PANELS[:len(ratio)]))
+    head = "reproduced" if ok else ("reproduced for R and T-hat, NOT for the depths" if ok_RT else "NOT reproduced")
+    verdict = (f"{head}: errors at index 0 (T parallel to the image plane) / errors at index {n - 1} "
+               f"(orthogonal) for R, T-hat, depths: {per}.")
+    return rows, verdict, ok
+
+
+def fig15_finish(params, results):
+    half = len(results) // 2
+    rows = _rows(params, results[:half])
+    ref = _rows(params, results[half:])
+    rows = [r + tuple(q[8:11]) for r, q in zip(rows, ref)]
+    n = params["n_directions"]
+    a = np.array([r[8:11] for r in rows]).reshape(-1, n, 3)
+    b = np.array([r[11:14] for r in rows]).reshape(-1, n, 3)
+    worse = a / b                                  # narrow / wide, (panels, n, 3)
+    w0, wN = worse[:, 0, :], worse[:, -1, :]
+    steeper = (a[:, 0, :] / a[:, -1, :]) / (b[:, 0, :] / b[:, -1, :])
+    ok = bool(np.all(np.mean(worse, axis=1) > 1) and np.mean(w0) > np.mean(wN))
+    verdict = (f"{'reproduced' if ok else 'NOT reproduced'}: with the image size halved and the object "
+               f"twice as far, the errors are {np.mean(worse):.1f}x those of Fig. 11 on average "
+               f"(R, T-hat, depths: {', '.join(f'{v:.1f}x' for v in np.mean(worse, axis=(0, 1)))}); "
+               f"{np.mean(w0):.1f}x at index 0 (T parallel to the image plane) vs {np.mean(wN):.1f}x at "
+               f"index {n - 1}, so the curves rise {np.mean(steeper):.1f}x more steeply towards index 0.")
+    return rows, verdict, ok
+
+
+def _plot(result, fig_no, ref=False):
+    panels = sorted(set(result.column("panel")))
+    titles = []
+    for p in panels:
+        ax = result.column("axis_x", lambda r: r["panel"] == p)[0], \
+             result.column("axis_y", lambda r: r["panel"] == p)[0], result.column("axis_z", lambda r: r["panel"] == p)[0]
+        titles.append(f"({p}) rotation axis ({ax[0]:g}, {ax[1]:g}, {ax[2]:g})")
+    fig, axes = plotting.panels(len(panels), titles, "horizontal index", "relative error",
+                                f"Fig. {fig_no} - {result.figure}", logy=True)
+    for a, p in zip(axes, panels):
+        sel = lambda r: r["panel"] == p       # noqa: E731
+        x = result.column("index", sel)
+        for c, lab in zip(SWEEP_ERRORS, ("R", "T", "relative depths")):
+            st = plotting.STYLES[c.split("_")[0]]
+            line, = a.plot(x, result.column(c, sel), st, marker="o", ms=2.5, label=lab)
+            if ref:
+                a.plot(x, result.column(c + "_ref", sel), st, color=line.get_color(), alpha=0.35, lw=1,
+                       label=f"{lab}, Fig. 11 set-up")
+    return plotting.finish(fig, axes)
+
+
+FIG11 = Experiment(
+    "fig11", "relative errors vs direction of translation (|T| = 3), three rotation axes",
+    "the errors of R, T-hat and relative depths all significantly decrease as the translation "
+    "turns from parallel to orthogonal to the image plane, whatever the rotation axis",
+    FIG11_DEFAULTS, COLUMNS, fig11_units, fig11_finish, lambda r: _plot(r, 11))
+
+FIG15 = Experiment(
+    "fig15", "as Fig. 11 with the image size halved and the object distance doubled",
+    "compared with Fig. 11 the errors are much larger and increase more drastically as the "
+    "horizontal index decreases: a smaller image particularly worsens translations parallel to "
+    "the image plane", FIG15_DEFAULTS, FIG15_COLUMNS, fig15_units, fig15_finish,
+    lambda r: _plot(r, 15, ref=True))

@@ -1,0 +1,73 @@
+"""Fig. 12 of Weng et al. (1989): relative errors vs rotation angle (0 to 30 degrees).
+
+Set-up (Sec. V-C): 12 points, rounding to 256 x 256, 100 trials per angle, three panels:
+(a) axis (0, 1, 0)*, T = (1.732, 0, -1.732); (b) axis (0, 0, 1), T = (1.732, 0, -1.732);
+(c) axis (1, 1, 1), T = (1.732, 1.732, -1.732).  (*) The OCR lost panel (a)'s axis; (0, 1, 0)
+is our choice (override with ``--set axes=...``).  Angles: 21 values, 0 to 30 degrees.
+
+CSV columns: ``panel, axis_x, axis_y, axis_z, T_x, T_y, T_z, angle_deg, R_error, T_error,
+depth_error``.
+"""
+
+import numpy as np
+
+from . import plotting
+from .core import SCENE_DEFAULTS, SWEEP_ERRORS, Experiment, mean_errors, motion_units
+from .fig11_15 import PANELS
+
+COLUMNS = ("panel", "axis_x", "axis_y", "axis_z", "T_x", "T_y", "T_z", "angle_deg") + SWEEP_ERRORS
+DEFAULTS = dict(trials=100, n_points=12, axes=[(0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (1.0, 1.0, 1.0)],
+                translations=[(1.732, 0.0, -1.732), (1.732, 0.0, -1.732), (1.732, 1.732, -1.732)],
+                angles_deg=[float(v) for v in np.linspace(0.0, 30.0, 21)], **SCENE_DEFAULTS)
+
+
+def _panels(params):
+    from ..errors import InputError
+    if len(params["axes"]) != len(params["translations"]):
+        raise InputError(f"fig12 needs one translation per rotation axis, got {len(params['axes'])} "
+                         f"axes and {len(params['translations'])} translations")
+    return list(zip(PANELS + "defghijklmnopqrstuvwxyz", params["axes"], params["translations"]))
+
+
+def units(params):
+    return motion_units(params, [(ax, a, T) for _, ax, T in _panels(params) for a in params["angles_deg"]])
+
+
+def finish(params, results):
+    rows, k = [], 0
+    for p, ax, T in _panels(params):
+        for a in params["angles_deg"]:
+            rows.append((p, *ax, *T, a, *mean_errors(results[k])))
+            k += 1
+    arr = np.array([r[8:] for r in rows]).reshape(len(params["axes"]), len(params["angles_deg"]), 3)
+    spread = np.max(arr, axis=1) / np.min(arr, axis=1)       # (panels, 3)
+    ok = bool(np.all(spread <= 2))
+    per = "; ".join(f"({p}) {s[0]:.2f}, {s[1]:.2f}, {s[2]:.2f}" for (p, _, _), s in zip(_panels(params), spread))
+    verdict = (f"{'reproduced' if ok else 'NOT reproduced'}: over {params['angles_deg'][0]:g}-"
+               f"{params['angles_deg'][-1]:g} degrees the max/min of the mean errors of R, T-hat, depths "
+               f"is {per} (not significant: within a factor of 2).")
+    return rows, verdict, ok
+
+
+def plot(result):
+    panels = sorted(set(result.column("panel")))
+    titles = []
+    for p in panels:
+        sel = lambda r: r["panel"] == p       # noqa: E731
+        ax = [result.column(c, sel)[0] for c in ("axis_x", "axis_y", "axis_z")]
+        T = [result.column(c, sel)[0] for c in ("T_x", "T_y", "T_z")]
+        titles.append(f"({p}) axis ({ax[0]:g}, {ax[1]:g}, {ax[2]:g}), T ({T[0]:g}, {T[1]:g}, {T[2]:g})")
+    fig, axes = plotting.panels(len(panels), titles, "rotation angle (degrees)", "relative error",
+                                f"Fig. 12 - {result.figure}", logy=True)
+    for a, p in zip(axes, panels):
+        sel = lambda r: r["panel"] == p       # noqa: E731
+        x = result.column("angle_deg", sel)
+        for c, lab in zip(SWEEP_ERRORS, ("R", "T", "relative depths")):
+            a.plot(x, result.column(c, sel), plotting.STYLES[c.split("_")[0]], marker="o", ms=2.5, label=lab)
+    return plotting.finish(fig, axes)
+
+
+EXPERIMENT = Experiment(
+    "fig12", "relative errors vs rotation angle, three axis/translation pairs",
+    "errors in R, T-hat and relative depths are not significantly affected by the change of "
+    "rotation angle (0 to 30 degrees)", DEFAULTS, COLUMNS, units, finish, plot)

@@ -1,0 +1,65 @@
+"""Fig. 16 of Weng et al. (1989): relative errors vs image resolution 2^m x 2^m.
+
+Set-up (Sec. V-C): 12 points, rotation axis (1, 1, 1), 5 degrees; (a) T = (0, 0, -3)
+(orthogonal to the image plane), (b) T = (3, 0, 0) (parallel); rounding to 2^m levels,
+m = 6..10 (the OCR does not give the range); 100 trials each.
+
+CSV columns: ``panel, T_x, T_y, T_z, m, resolution, R_error, T_error, depth_error``.
+"""
+
+import numpy as np
+
+from . import plotting
+from .core import SCENE_DEFAULTS, SWEEP_ERRORS, Experiment, mean_errors, motion_units
+from .fig11_15 import PANELS
+
+COLUMNS = ("panel", "T_x", "T_y", "T_z", "m", "resolution") + SWEEP_ERRORS
+DEFAULTS = dict(trials=100, n_points=12, axis=(1.0, 1.0, 1.0), angle_deg=5.0,
+                translations=[(0.0, 0.0, -3.0), (3.0, 0.0, 0.0)], m_values=[6, 7, 8, 9, 10],
+                **{k: v for k, v in SCENE_DEFAULTS.items() if k not in ("resolution", "rounding")})
+
+
+def units(params):
+    return motion_units(params, [(params["axis"], params["angle_deg"], T, {"resolution": 2 ** m})
+                                 for T in params["translations"] for m in params["m_values"]])
+
+
+def finish(params, results):
+    rows, k = [], 0
+    for p, T in zip(PANELS + "defghijklmnopqrstuvwxyz", params["translations"]):
+        for m in params["m_values"]:
+            rows.append((p, *T, m, 2 ** m, *mean_errors(results[k])))
+            k += 1
+    arr = np.array([r[6:] for r in rows]).reshape(len(params["translations"]), len(params["m_values"]), 3)
+    ratio = arr[:, :-1, :] / arr[:, 1:, :]          # error at 2^m / error at 2^(m+1)
+    # Per curve, the geometric mean of the consecutive ratios (= the fitted factor per halving).
+    per_curve = np.exp(np.mean(np.log(ratio), axis=1))  # (panels, 3)
+    ok = bool(ratio.size and np.all((per_curve >= 1.5) & (per_curve <= 2.7)))
+    per = "; ".join(f"({p}) R {g[0]:.2f}, T-hat {g[1]:.2f}, depths {g[2]:.2f}" for p, g in zip(PANELS, per_curve))
+    verdict = (f"{'reproduced' if ok else 'NOT reproduced'}: halving the resolution multiplies the errors "
+               f"by (geometric mean over consecutive m) {per} (paper: roughly 2; band 1.5-2.7); single "
+               f"consecutive ratios range {ratio.min():.2f}-{ratio.max():.2f} (trial noise).")
+    return rows, verdict, ok
+
+
+def plot(result):
+    panels = sorted(set(result.column("panel")))
+    titles = []
+    for p in panels:
+        sel = lambda r: r["panel"] == p       # noqa: E731
+        T = [result.column(c, sel)[0] for c in ("T_x", "T_y", "T_z")]
+        titles.append(f"({p}) T = ({T[0]:g}, {T[1]:g}, {T[2]:g})")
+    fig, axes = plotting.panels(len(panels), titles, "m (resolution 2^m x 2^m)", "relative error",
+                                f"Fig. 16 - {result.figure}", logy=True)
+    for a, p in zip(axes, panels):
+        sel = lambda r: r["panel"] == p       # noqa: E731
+        x = result.column("m", sel)
+        for c, lab in zip(SWEEP_ERRORS, ("R", "T", "relative depths")):
+            a.plot(x, result.column(c, sel), plotting.STYLES[c.split("_")[0]], marker="o", ms=3, label=lab)
+    return plotting.finish(fig, axes)
+
+
+EXPERIMENT = Experiment(
+    "fig16", "relative errors vs image resolution 2^m x 2^m; axis (1, 1, 1), 5 deg",
+    "reducing the resolution by a factor of two roughly doubles the errors", DEFAULTS, COLUMNS,
+    units, finish, plot)

@@ -339,14 +339,13 @@ def _execute_dask(jobs, options, n_jobs, scheduler):
 def add_ground_truth(rows, gt):
     """Fill rotation_error_deg and translation_error_deg of each row whose two images are in
     the ground truth ``gt`` (evaluation.load_ground_truth), in place."""
-    from scipy.spatial.transform import Rotation
-
     from .evaluation import relative_motion, rotation_error_deg, translation_error_deg
+    from .motion.linalg import rotation_exp
     for row in rows:
         if row["status"] == "failed" or row["image1"] not in gt or row["image2"] not in gt:
             continue
         R_gt, T_gt = relative_motion(gt, row["image1"], row["image2"])
-        R = Rotation.from_rotvec([row["rotvec_x"], row["rotvec_y"], row["rotvec_z"]]).as_matrix()
+        R = rotation_exp(np.array([row["rotvec_x"], row["rotvec_y"], row["rotvec_z"]]))
         row["rotation_error_deg"] = rotation_error_deg(R, R_gt)
         if row["t_x"] is not None:
             row["translation_error_deg"] = translation_error_deg(

@@ -30,9 +30,9 @@ def relative_motion(gt, name1, name2):
 
 
 def rotation_error_deg(R_est, R_gt):
-    """Angle of R_est R_gt^T in degrees (orthonormalised first: ground truth is rounded)."""
-    from scipy.spatial.transform import Rotation
-    return float(np.degrees(Rotation.from_matrix(R_est @ R_gt.T).magnitude()))
+    """Angle of R_est R_gt^T in degrees."""
+    from .motion.linalg import rotation_log
+    return float(np.degrees(np.linalg.norm(rotation_log(R_est @ R_gt.T))))
 
 
 def translation_error_deg(T_est, T_gt):

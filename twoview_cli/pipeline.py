@@ -31,6 +31,7 @@ class RunOptions:
     rotation_method: str = "w"
     sigma: "float | str" = "auto"
     alpha_px: float = 1.0
+    refine: bool = True
     crosscheck: bool = True
     seed: int = 0
 
@@ -39,7 +40,9 @@ class RunOptions:
 class PairResult:
     """Everything one pair produced.  Coordinates: x*_px pixels of the input images, x*_n
     calibrated.  ``motion``: MotionResult on the used (inlier) points; ``cov``:
-    MotionCovariance or None (baselines); ``sigma_px``/``sigma_source``: the noise level used."""
+    MotionCovariance or None (baselines); ``sigma_px``/``sigma_source``: the noise level used.
+    ``linear``/``linear_cov``: the Section II solution and its Section III covariance when
+    ``motion`` is its Sampson refinement (else None)."""
 
     image1: str
     image2: str
@@ -58,6 +61,8 @@ class PairResult:
     crosscheck: "dict | None"
     colours: np.ndarray
     image1_rgb: np.ndarray
+    linear: object = None
+    linear_cov: object = None
     timing_s: dict = field(default_factory=dict)
     warnings: list = field(default_factory=list)
 
@@ -87,6 +92,7 @@ def run_pair(image1, image2, calib1, calib2=None, options=RunOptions(), progress
     from . import flow as flowmod
     from .motion import ALGORITHMS
     from .motion.covariance import motion_covariance
+    from .motion.refine import refine_motion, refined_covariance
     from .robust import essential_inliers
 
     say = progress or (lambda stage: None)
@@ -134,6 +140,12 @@ def run_pair(image1, image2, calib1, calib2=None, options=RunOptions(), progress
     kw = {"rotation_method": options.rotation_method} if options.algorithm == "weng" else {}
     motion = fn(x1u, x2u, alpha=options.alpha_px / f_mean, **kw)
     t["motion"] = time.perf_counter() - t0
+    linear = None
+    if options.refine and options.algorithm == "weng" and motion.T is not None:
+        t0 = time.perf_counter()
+        say("refine")
+        linear, motion = motion, refine_motion(x1u, x2u, motion, alpha=options.alpha_px / f_mean)
+        t["refine"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
     say("covariance")
@@ -146,13 +158,18 @@ def run_pair(image1, image2, calib1, calib2=None, options=RunOptions(), progress
         source = "auto: reprojection residuals of the corrected points, n - 5 degrees of freedom"
     else:
         sigma_px, source = float(options.sigma), "given"
-    cov = None
+    cov = linear_cov = None
     if options.algorithm == "weng":
         (fx1, fy1), (fx2, fy2) = cal1.focal_px, cal2.focal_px
-        cov = motion_covariance(x1u, x2u, motion,
-                                cov1=np.diag([(sigma_px / fx1) ** 2, (sigma_px / fy1) ** 2]),
-                                cov2=np.diag([(sigma_px / fx2) ** 2, (sigma_px / fy2) ** 2]))
-    degenerate = bool((cov is not None and cov.degenerate) or "rank_deficient" in motion.flags)
+        noise = {"cov1": np.diag([(sigma_px / fx1) ** 2, (sigma_px / fy1) ** 2]),
+                 "cov2": np.diag([(sigma_px / fx2) ** 2, (sigma_px / fy2) ** 2])}
+        if linear is None:
+            cov = motion_covariance(x1u, x2u, motion, **noise)
+        else:
+            cov = refined_covariance(x1u, x2u, motion, **noise)
+            linear_cov = motion_covariance(x1u, x2u, linear, **noise)
+    degenerate = bool(any(c is not None and c.degenerate for c in (cov, linear_cov))
+                      or "rank_deficient" in motion.flags)
     if degenerate:
         warnings.append("degenerate or nearly degenerate configuration: the estimates are unreliable")
     if "negative_depths" in motion.flags:
@@ -171,7 +188,8 @@ def run_pair(image1, image2, calib1, calib2=None, options=RunOptions(), progress
     xy = np.clip(np.round(corr.x1_px[used]).astype(int), 0, [g1.shape[1] - 1, g1.shape[0] - 1])
     colours = c1[xy[:, 1], xy[:, 0]]
     return PairResult(str(image1), str(image2), cal1, cal2, options, corr.x1_px, corr.x2_px, used,
-                      counts, motion, cov, sigma_px, source, degenerate, cross, colours, c1, t, warnings)
+                      counts, motion, cov, sigma_px, source, degenerate, cross, colours, c1,
+                      linear, linear_cov, t, warnings)
 
 
 def crosscheck(motion, cov, x1_n, x2_n, cal1, cal2, threshold_px):

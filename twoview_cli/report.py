@@ -26,6 +26,21 @@ def _list(a):
     return None if a is None else np.asarray(a, float).tolist()
 
 
+def _linear(result):
+    """The Section II solution and its Section III errors when the motion is its refinement."""
+    lin, c = result.linear, result.linear_cov
+    if lin is None:
+        return None
+    from .evaluation import rotation_error_deg, translation_error_deg
+    return {"R": _list(lin.R), "translation_direction": _list(lin.T),
+            "rotation_angle_deg": lin.rotation_angle_deg,
+            "rotation_diff_to_refined_deg": rotation_error_deg(lin.R, result.motion.R),
+            "translation_diff_to_refined_deg": translation_error_deg(lin.T, result.motion.T),
+            "rotation_std_deg": None if c is None else c.rotation_std_deg,
+            "translation_direction_std_deg": None if c is None else c.translation_direction_std_deg,
+            "degenerate": None if c is None else c.degenerate}
+
+
 def build_report(result):
     """The report dict of one pair (see README for the schema)."""
     from .pipeline import options_dict
@@ -57,6 +72,7 @@ def build_report(result):
             "rotation_axis": _list(m.rotation_axis), "rotation_angle_deg": m.rotation_angle_deg,
             "rotation_vector_rad": _list(m.rotvec), "translation_vanishes": m.translation_vanishes,
             "flags": list(m.flags),
+            "linear": _linear(result),
         },
         "estimated_errors": err,
         "image_error": {"focal_units": None if np.isnan(m.image_error) else m.image_error,
@@ -101,6 +117,11 @@ def format_text(report):
         lines.append(f"estimated error E  {e['E_rel']:.2e} relative   (lambda1/lambda2 {e['eigenvalue_ratio']:.3f})")
     else:
         lines.append("estimated errors   not available for this algorithm (Weng et al. only)")
+    lin = m["linear"]
+    if lin is not None:
+        lines.append(f"linear (Sec. II)   differs from the refined by {lin['rotation_diff_to_refined_deg']:.4f} deg "
+                     f"(R), {lin['translation_diff_to_refined_deg']:.4f} deg (T); its Sec. III std "
+                     f"{lin['rotation_std_deg']:.4f} / {lin['translation_direction_std_deg']:.4f} deg")
     lines.append("verdict            " + ("DEGENERATE or nearly degenerate" if e["degenerate"] else "well conditioned"))
     x = report["crosscheck"]
     if x is not None and x["rotation_diff_deg"] is not None:

@@ -73,6 +73,10 @@ def run_options(f):
                      help="Image noise std in pixels, or auto (from the residuals)."),
         click.option("--alpha", "alpha_px", type=click.FloatRange(min=0), default=1.0, show_default=True,
                      help="Threshold of the T ~ 0 test, in pixels."),
+        click.option("--refine/--no-refine", default=True, show_default=True,
+                     help="Refine the linear (Sec. II) solution by Levenberg-Marquardt on the Sampson "
+                          "distances; errors are then estimated for the refined motion.  "
+                          "--no-refine reports the paper's linear algorithm alone."),
         click.option("--crosscheck/--no-crosscheck", default=True, show_default=True,
                      help="Compare with pycolmap's relative pose."),
         click.option("--seed", type=int, default=0, show_default=True, help="RANSAC seed."),
@@ -89,4 +93,4 @@ def build_run_options(kw):
                       max_side=kw.pop("max_side"), fb_threshold_px=kw.pop("fb_threshold"),
                       ransac_threshold_px=kw.pop("ransac_threshold"), algorithm=kw.pop("algorithm"),
                       rotation_method=kw.pop("rotation_method"), sigma=kw.pop("sigma"),
-                      alpha_px=kw.pop("alpha_px"), crosscheck=kw.pop("crosscheck"), seed=kw.pop("seed"))
+                      alpha_px=kw.pop("alpha_px"), refine=kw.pop("refine"), crosscheck=kw.pop("crosscheck"), seed=kw.pop("seed"))

@@ -69,3 +69,38 @@ def check_correspondences(x1_n, x2_n, min_points=8):
     if len(x1) < min_points:
         raise InputError(f"at least {min_points} correspondences are needed, got {len(x1)}")
     return x1, x2
+
+
+def rotation_exp(w):
+    """Rodrigues: ``exp([w]_x)`` for a rotation vector w (3,) -> (3, 3)."""
+    th = float(np.linalg.norm(w))
+    if th < 1e-12:
+        return np.eye(3) + skew(w)
+    K = skew(np.asarray(w) / th)
+    return np.eye(3) + np.sin(th) * K + (1.0 - np.cos(th)) * (K @ K)
+
+
+def rotation_log(R):
+    """Rotation vector (3,) of a rotation matrix R (3, 3), angle in [0, pi]: through the unit
+    quaternion (Shepperd's largest-component choice), robust at every angle."""
+    R = np.asarray(R, float)
+    tr = np.trace(R)
+    d = np.array([tr, R[0, 0], R[1, 1], R[2, 2]])
+    k = int(np.argmax(d))
+    if k == 0:
+        w = np.sqrt(max(1.0 + tr, 0.0)) / 2
+        q = np.array([w, (R[2, 1] - R[1, 2]) / (4 * w), (R[0, 2] - R[2, 0]) / (4 * w),
+                      (R[1, 0] - R[0, 1]) / (4 * w)])
+    else:
+        i, j, l = k - 1, k % 3, (k + 1) % 3
+        v = np.zeros(3)
+        v[i] = np.sqrt(max(1.0 + 2 * R[i, i] - tr, 0.0)) / 2
+        v[j] = (R[j, i] + R[i, j]) / (4 * v[i])
+        v[l] = (R[l, i] + R[i, l]) / (4 * v[i])
+        q = np.array([(R[l, j] - R[j, l]) / (4 * v[i]), *v])
+    if q[0] < 0:
+        q = -q
+    s = np.linalg.norm(q[1:])
+    if s < 1e-15:
+        return 2.0 * q[1:]
+    return 2.0 * np.arctan2(s, q[0]) * q[1:] / s

@@ -53,8 +53,8 @@ class MotionResult:
     @property
     def rotvec(self):
         """Rotation vector (3,), radians: axis * angle."""
-        from scipy.spatial.transform import Rotation
-        return Rotation.from_matrix(self.R).as_rotvec()
+        from .linalg import rotation_log
+        return rotation_log(self.R)
 
     @property
     def rotation_angle_deg(self):

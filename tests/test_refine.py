@@ -1,0 +1,136 @@
+"""Sampson refinement of the Section II solution and its first-order covariance."""
+
+import numpy as np
+import pytest
+
+from twoview_cli.errors import InputError
+from twoview_cli.motion import estimate_motion, estimate_motion_lt
+from twoview_cli.motion.linalg import homogeneous, skew
+from twoview_cli.motion.refine import (_retract, coordinate_gradients, refine_motion,
+                                       refined_covariance, residual_jacobian, sampson_residuals)
+from twoview_cli.synthetic import make_scene
+
+
+def noisy(scene, sigma, rng):
+    n = len(scene.x1_n)
+    return (scene.x1_n + rng.normal(scale=sigma, size=(n, 2)),
+            scene.x2_n + rng.normal(scale=sigma, size=(n, 2)))
+
+
+class TestRefineMotion:
+    @pytest.mark.parametrize("seed", range(5))
+    def test_noise_free_recovery(self, seed):
+        s = make_scene(20, rounding=False, rng=np.random.default_rng(seed))
+        r = refine_motion(s.x1_n, s.x2_n, estimate_motion(s.x1_n, s.x2_n))
+        assert r.algorithm == "weng+sampson"
+        assert np.abs(r.R - s.R).max() < 1e-9
+        assert np.abs(r.T - s.T / np.linalg.norm(s.T)).max() < 1e-9
+        assert np.allclose(r.depths, s.depths, rtol=1e-9)
+
+    def test_lowers_the_sampson_cost_from_a_perturbed_start(self):
+        rng = np.random.default_rng(3)
+        s = make_scene(50, rounding=False, rng=rng)
+        x1, x2 = noisy(s, 2e-3, rng)
+        lin = estimate_motion(x1, x2)
+        X1, X2 = homogeneous(x1), homogeneous(x2)
+        ref = refine_motion(x1, x2, lin)
+        c_lin = np.sum(sampson_residuals(X1, X2, skew(lin.T) @ lin.R) ** 2)
+        c_ref = np.sum(sampson_residuals(X1, X2, skew(ref.T) @ ref.R) ** 2)
+        assert c_ref < c_lin
+        J, r = residual_jacobian(X1, X2, ref.R, ref.T)
+        assert np.linalg.norm(J.T @ r) < 1e-6 * np.linalg.norm(J) * np.linalg.norm(r)   # stationary
+
+    def test_more_accurate_than_linear(self):
+        """Monte Carlo, Fig. 7/8 motion, 30 points, sigma = 1 pixel of 256."""
+        rng = np.random.default_rng(4)
+        err = np.zeros(2)
+        for _ in range(200):
+            s = make_scene(30, rounding=False, rng=rng)
+            x1, x2 = noisy(s, 2 / 256, rng)
+            lin = estimate_motion(x1, x2)
+            ref = refine_motion(x1, x2, lin)
+            t = s.T / np.linalg.norm(s.T)
+            err += [np.linalg.norm(lin.T - t), np.linalg.norm(ref.T - t)]
+        assert err[1] < 0.8 * err[0], err
+
+    def test_only_from_weng(self):
+        s = make_scene(12, rounding=False, rng=np.random.default_rng(1))
+        with pytest.raises(InputError):
+            refine_motion(s.x1_n, s.x2_n, estimate_motion_lt(s.x1_n, s.x2_n))
+
+
+class TestJacobians:
+    @pytest.fixture
+    def data(self):
+        rng = np.random.default_rng(7)
+        s = make_scene(25, rounding=False, rng=rng)
+        x1, x2 = noisy(s, 1e-3, rng)
+        return homogeneous(x1), homogeneous(x2), s.R, s.T / np.linalg.norm(s.T)
+
+    def test_parameters(self, data):
+        X1, X2, R, T = data
+        J, _ = residual_jacobian(X1, X2, R, T)
+        eps = 1e-7
+
+        def r(p):
+            R2, T2 = _retract(R, T, p)
+            return sampson_residuals(X1, X2, skew(T2) @ R2)
+
+        num = np.column_stack([(r(eps * e) - r(-eps * e)) / (2 * eps) for e in np.eye(5)])
+        assert np.abs(J - num).max() < 1e-6 * np.abs(J).max()
+
+    def test_coordinates(self, data):
+        X1, X2, R, T = data
+        E = skew(T) @ R
+        g = coordinate_gradients(X1, X2, E)
+        eps = 1e-7
+        for k in range(4):
+            d = [np.zeros_like(X1), np.zeros_like(X2)]
+            d[k // 2][:, k % 2] = eps
+            num = (sampson_residuals(X1 + d[0], X2 + d[1], E)
+                   - sampson_residuals(X1 - d[0], X2 - d[1], E)) / (2 * eps)
+            assert np.abs(g[:, k] - num).max() < 1e-6 * np.abs(g).max(), k
+
+
+class TestRefinedCovariance:
+    def test_matches_monte_carlo(self):
+        rng = np.random.default_rng(11)
+        sigma, n = 1e-3, 40
+        s = make_scene(n, rounding=False, rng=rng)
+        ref = refine_motion(s.x1_n, s.x2_n, estimate_motion(s.x1_n, s.x2_n))
+        c = refined_covariance(s.x1_n, s.x2_n, ref, sigma=sigma)
+        rv, T, ang = [], [], []
+        for _ in range(1500):
+            x1, x2 = noisy(s, sigma, rng)
+            m = refine_motion(x1, x2, estimate_motion(x1, x2))
+            rv.append(m.rotvec)
+            T.append(m.T)
+        rv, T = np.array(rv), np.array(T)
+        emp_rv, emp_T = np.cov(rv.T), np.cov(T.T)
+        assert np.linalg.norm(c.cov_rotvec - emp_rv) < 0.15 * np.linalg.norm(emp_rv)
+        assert np.linalg.norm(c.cov_T - emp_T) < 0.15 * np.linalg.norm(emp_T)
+        t = s.T / np.linalg.norm(s.T)
+        assert c.T_rel == pytest.approx(np.sqrt(np.mean(np.sum((T - t) ** 2, 1))), rel=0.15)
+
+    def test_anisotropic_noise(self):
+        s = make_scene(30, rounding=False, rng=np.random.default_rng(2))
+        ref = refine_motion(s.x1_n, s.x2_n, estimate_motion(s.x1_n, s.x2_n))
+        iso = refined_covariance(s.x1_n, s.x2_n, ref, sigma=1e-3)
+        same = refined_covariance(s.x1_n, s.x2_n, ref, cov1=1e-6 * np.eye(2), cov2=1e-6 * np.eye(2))
+        assert np.allclose(iso.cov_T, same.cov_T)
+        more = refined_covariance(s.x1_n, s.x2_n, ref, cov1=np.diag([4e-6, 1e-6]), cov2=1e-6 * np.eye(2))
+        assert np.trace(more.cov_T) > np.trace(iso.cov_T)
+
+
+class TestRotationLogExp:
+    def test_inverse_of_each_other_and_of_scipy(self):
+        from scipy.spatial.transform import Rotation
+
+        from twoview_cli.motion.linalg import rotation_exp, rotation_log
+        rng = np.random.default_rng(0)
+        for angle in (0.0, 1e-9, 1e-4, 0.3, 2.0, np.pi - 1e-6):
+            axis = rng.normal(size=3)
+            rv = axis / np.linalg.norm(axis) * angle
+            R = Rotation.from_rotvec(rv).as_matrix()
+            assert np.abs(rotation_exp(rv) - R).max() < 1e-12
+            assert np.abs(rotation_log(R) - rv).max() < 1e-9

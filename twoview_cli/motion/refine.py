@@ -1,0 +1,175 @@
+"""Optional refinement of the Section II solution: Gauss-Newton (Levenberg-Marquardt) on the
+Sampson distances, and its first-order covariance, both O(n).
+
+Weng, Huang & Ahuja (1989) Section II is linear: E minimises the algebraic ``||A h||`` (2.10),
+which weights points unequally and is not the statistically optimal criterion (the authors'
+later "optimal" estimation minimises image-plane errors).  Starting from the linear solution,
+this module minimises the first-order geometric (Sampson) distance
+
+    r_i = X'_i^T E X_i / sqrt((E X_i)_1^2 + (E X_i)_2^2 + (E^T X'_i)_1^2 + (E^T X'_i)_2^2),
+
+E = [T]_x R, over the 5 degrees of freedom of (R, T-hat): ``R = exp([omega]_x) R0`` and
+``T = normalise(T0 + B delta)`` with B (3, 2) an orthonormal basis of T0's tangent plane.
+
+Covariance: at the optimum ``J^T r = 0``; to first order ``dp = -(J^T J)^-1 J^T (dr/dx) dx``,
+so ``Gamma_p = (J^T J)^-1 (sum_i s_i J_i^T J_i) (J^T J)^-1`` with ``s_i = g_i Sigma_i g_i^T``
+and g_i (4,) the derivative of r_i with respect to (u_i, v_i, u'_i, v'_i).  Each r_i depends on
+its own point only, so the sum is over points: no n x n matrix.
+"""
+
+import numpy as np
+
+from ..errors import InputError
+from .covariance import MotionCovariance, _noise_blocks, inverse_right_jacobian
+from .linalg import check_correspondences, homogeneous, rotation_exp, skew, vec
+from .quaternion import fit_rotation
+from .weng1989 import structure_from_motion
+
+
+def tangent_basis(T):
+    """Orthonormal (3, 2) basis of the plane orthogonal to the unit vector T (3,)."""
+    return np.linalg.svd(T[None, :])[2][1:].T
+
+
+def sampson_residuals(X1, X2, E):
+    """Sampson distances r (N,) of image vectors X1, X2 (N, 3) for E (3, 3), focal units."""
+    Ex1, Etx2 = X1 @ E.T, X2 @ E
+    num = np.sum(X2 * Ex1, axis=1)
+    den = Ex1[:, 0] ** 2 + Ex1[:, 1] ** 2 + Etx2[:, 0] ** 2 + Etx2[:, 1] ** 2
+    return num / np.sqrt(den)
+
+
+def _num_den(X1, X2, E):
+    Ex1, Etx2 = X1 @ E.T, X2 @ E
+    num = np.sum(X2 * Ex1, axis=1)
+    den = Ex1[:, 0] ** 2 + Ex1[:, 1] ** 2 + Etx2[:, 0] ** 2 + Etx2[:, 1] ** 2
+    return Ex1, Etx2, num, den
+
+
+def essential_jacobian(R, T):
+    """dE/dp at p = 0 for ``R = exp([omega]_x) R0``, ``T = normalise(T0 + B delta)``:
+    (5, 3, 3), p = (omega (3), delta (2)).  -> (dE, B)."""
+    B = tangent_basis(T)
+    dE = [skew(T) @ skew(e) @ R for e in np.eye(3)] + [skew(B[:, j]) @ R for j in range(2)]
+    return np.array(dE), B
+
+
+def residual_jacobian(X1, X2, R, T):
+    """J (N, 5) = dr/dp of the Sampson distances at (R, T), and r (N,)."""
+    E = skew(T) @ R
+    Ex1, Etx2, num, den = _num_den(X1, X2, E)
+    dE, _ = essential_jacobian(R, T)
+    J = np.empty((len(X1), 5))
+    for k in range(5):
+        dEx1, dEtx2 = X1 @ dE[k].T, X2 @ dE[k]
+        dnum = np.sum(X2 * dEx1, axis=1)
+        dden = 2 * (Ex1[:, 0] * dEx1[:, 0] + Ex1[:, 1] * dEx1[:, 1]
+                    + Etx2[:, 0] * dEtx2[:, 0] + Etx2[:, 1] * dEtx2[:, 1])
+        J[:, k] = dnum / np.sqrt(den) - 0.5 * num * dden / den ** 1.5
+    return J, num / np.sqrt(den)
+
+
+def coordinate_gradients(X1, X2, E):
+    """g (N, 4): dr_i / d(u_i, v_i, u'_i, v'_i) of the Sampson distances."""
+    Ex1, Etx2, num, den = _num_den(X1, X2, E)
+    g = np.empty((len(X1), 4))
+    for k, (img, c) in enumerate(((0, 0), (0, 1), (1, 0), (1, 1))):
+        if img == 0:        # d/du_c of X1: E X1 changes by E[:, c], E^T X2 does not
+            dnum = Etx2[:, c]
+            dden = 2 * (Ex1[:, 0] * E[0, c] + Ex1[:, 1] * E[1, c])
+        else:               # d/du'_c of X2
+            dnum = Ex1[:, c]
+            dden = 2 * (Etx2[:, 0] * E[c, 0] + Etx2[:, 1] * E[c, 1])
+        g[:, k] = dnum / np.sqrt(den) - 0.5 * num * dden / den ** 1.5
+    return g
+
+
+def _retract(R, T, p):
+    R = rotation_exp(p[:3]) @ R
+    T = T + tangent_basis(T) @ p[3:]
+    return R, T / np.linalg.norm(T)
+
+
+def refine_rt(X1, X2, R, T, max_iter=50, tol=1e-12):
+    """Levenberg-Marquardt on the Sampson distances from (R (3, 3), T (3,) unit).
+    -> (R, T, iterations, cost) with cost = sum r_i^2."""
+    J, r = residual_jacobian(X1, X2, R, T)
+    cost, lam = r @ r, 1e-3
+    for it in range(1, max_iter + 1):
+        JtJ, g = J.T @ J, J.T @ r
+        while True:
+            try:
+                p = -np.linalg.solve(JtJ + lam * np.diag(np.diag(JtJ)), g)
+            except np.linalg.LinAlgError:
+                return R, T, it, cost
+            R2, T2 = _retract(R, T, p)
+            r2 = sampson_residuals(X1, X2, skew(T2) @ R2)
+            c2 = r2 @ r2
+            if c2 <= cost:
+                break
+            lam *= 10
+            if lam > 1e12:
+                return R, T, it, cost
+        R, T, lam = R2, T2, max(lam / 10, 1e-12)
+        done = np.linalg.norm(p) < tol or cost - c2 <= tol * cost
+        cost = c2
+        if done:
+            break
+        J, r = residual_jacobian(X1, X2, R, T)
+    return R, T, it, cost
+
+
+def refine_motion(x1_n, x2_n, result, alpha=1e-9, max_iter=50):
+    """Refine a Weng et al. MotionResult by minimising the Sampson distances.  -> MotionResult
+    (algorithm "weng+sampson"; E = [T]_x R, T_s = T; eigenvalues/eigenvectors stay those of
+    the linear step, depths and corrected points recomputed by (2.24)-(2.25)).
+
+    x1_n, x2_n: (N, 2) calibrated coordinates the result came from.  A result whose
+    translation vanishes (step 4) is returned unchanged: the Sampson cost needs T-hat.
+    """
+    if result.algorithm != "weng":
+        raise InputError(f"refinement starts from the Weng et al. solution, not {result.algorithm!r}")
+    if result.T is None:
+        return result
+    x1, x2 = check_correspondences(x1_n, x2_n)
+    X1, X2 = homogeneous(x1), homogeneous(x2)
+    R, T, _, _ = refine_rt(X1, X2, result.R, result.T, max_iter)
+    _, q, _, _ = fit_rotation(np.eye(3), R)
+    E = skew(T) @ R
+    return structure_from_motion("weng+sampson", result.rotation_method, x1, x2, X1, X2, E,
+                                 vec(E) / np.sqrt(2.0), result.eigenvalues, result.eigenvectors,
+                                 T, q, R, alpha, T_hat=T)
+
+
+def refined_covariance(x1_n, x2_n, result, sigma=None, cov1=None, cov2=None):
+    """First-order covariance of the refined (R, T-hat), as a MotionCovariance (same fields and
+    conventions as covariance.motion_covariance; D_T and D_R are the Jacobians with respect to
+    the 5 parameters p instead of vec(E)).  Noise model as motion_covariance.  O(n)."""
+    if result.T is None:
+        raise InputError("the translation vanishes: the refined covariance needs T-hat")
+    X1, X2 = homogeneous(np.asarray(x1_n, float)), homogeneous(np.asarray(x2_n, float))
+    c1, c2 = _noise_blocks(len(X1), sigma, cov1, cov2)
+    R, T = result.R, result.T
+    J, _ = residual_jacobian(X1, X2, R, T)
+    g = coordinate_gradients(X1, X2, skew(T) @ R)
+    s = (np.einsum("ni,...ij,nj->n", g[:, :2], c1, g[:, :2])
+         + np.einsum("ni,...ij,nj->n", g[:, 2:], c2, g[:, 2:]))
+    JtJ = J.T @ J
+    if np.linalg.cond(JtJ) > 1e14:
+        cov_p = 1e6 * np.eye(5)     # unbounded in practice: finite, so reports stay valid JSON,
+                                    # and far above DEGENERACY_THRESHOLD
+    else:
+        Hinv = np.linalg.inv(JtJ)
+        cov_p = Hinv @ ((J * s[:, None]).T @ J) @ Hinv
+    dE, B = essential_jacobian(R, T)
+    D_E = np.array([vec(d) for d in dE]).T                               # (9, 5)
+    D_T = np.hstack([np.zeros((3, 3)), B])                               # (3, 5)
+    D_R = np.hstack([np.array([vec(skew(e) @ R) for e in np.eye(3)]).T, np.zeros((9, 2))])
+    w, v = result.q[0], result.q[1:]
+    D_q = np.hstack([0.5 * np.vstack([-v, w * np.eye(3) - skew(v)]), np.zeros((4, 2))])
+    cov_omega = R.T @ cov_p[:3, :3] @ R          # left perturbation -> right (as motion_covariance)
+    r = result.rotvec
+    Jinv = inverse_right_jacobian(r)
+    return MotionCovariance(D_E @ cov_p @ D_E.T, D_T @ cov_p @ D_T.T, D_q @ cov_p @ D_q.T,
+                            D_R @ cov_p @ D_R.T, cov_omega, Jinv @ cov_omega @ Jinv.T,
+                            D_T, D_R, r, result.eigenvalues)

@@ -24,3 +24,5 @@ test: setup
 bench: setup
 	OMP_NUM_THREADS=1 $(VENV)/bin/python bench/bench_motion.py
 	$(VENV)/bin/python bench/bench_fountain.py
+	$(VENV)/bin/python bench/bench_batch.py
+	$(VENV)/bin/python bench/bench_simulate.py

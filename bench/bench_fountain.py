@@ -3,6 +3,8 @@ fountain-P11 pairs (1536 x 1024), next to pycolmap on the same correspondences.
 
 Usage: python bench/bench_fountain.py [DATA_DIR]   (default ../shared/data/fountain-P11)
 Prints one row per pair and a summary; timings exclude the cross-check (timed separately).
+The default run refines the linear solution (Sampson, LM); the "linear" columns are the paper's
+Section II solution of the same run with its Section III estimated std.
 """
 
 import sys
@@ -30,6 +32,7 @@ def main(data=Path(__file__).resolve().parents[1].parent / "shared/data/fountain
              options=RunOptions(crosscheck=False))      # warm-up: imports
     rows = []
     print(f"{'pair':>11} | {'rot err':>8} | {'rot std':>8} | {'tr err':>7} | {'tr std':>7} | "
+          f"{'lin rot':>7} | {'lin rstd':>8} | {'lin tr':>7} | {'lin tstd':>8} | "
           f"{'colmap rot':>10} | {'colmap tr':>9} | {'s/pair':>6} | {'xcheck s':>8}")
     with tempfile.TemporaryDirectory() as tmp:
         for a, b in zip(names[:-1], names[1:]):
@@ -44,16 +47,23 @@ def main(data=Path(__file__).resolve().parents[1].parent / "shared/data/fountain
             x1n, x2n = r.calib1.undistort(r.x1_px[idx]), r.calib2.undistort(r.x2_px[idx])
             Rc, tc, _ = colmap_relative_pose(x1n, x2n, cal.K, (1536, 1024), cal.K, (1536, 1024), 1.0)
             cr, ct = rotation_error_deg(Rc, R), translation_error_deg(tc, T)
+            lin, lc = r.linear, r.linear_cov
             rows.append((er, r.cov.rotation_std_deg, et, r.cov.translation_direction_std_deg, cr, ct,
-                         total, r.timing_s.get("crosscheck", np.nan)))
-            print(f"{a[:4]}-{b[:4]} | {er:8.4f} | {rows[-1][1]:8.4f} | {et:7.4f} | {rows[-1][3]:7.4f} | "
-                  f"{cr:10.4f} | {ct:9.4f} | {total:6.3f} | {rows[-1][7]:8.3f}")
+                         total, r.timing_s.get("crosscheck", np.nan),
+                         rotation_error_deg(lin.R, R), lc.rotation_std_deg,
+                         translation_error_deg(lin.T, T), lc.translation_direction_std_deg))
+            x = rows[-1]
+            print(f"{a[:4]}-{b[:4]} | {er:8.4f} | {x[1]:8.4f} | {et:7.4f} | {x[3]:7.4f} | "
+                  f"{x[8]:7.4f} | {x[9]:8.4f} | {x[10]:7.4f} | {x[11]:8.4f} | "
+                  f"{cr:10.4f} | {ct:9.4f} | {total:6.3f} | {x[7]:8.3f}")
     a = np.array(rows)
     print(f"median rotation error {np.median(a[:, 0]):.4f} deg, translation {np.median(a[:, 2]):.4f} deg "
-          f"(pycolmap on the same samples: {np.median(a[:, 4]):.4f} / {np.median(a[:, 5]):.4f})")
+          f"(linear: {np.median(a[:, 8]):.4f} / {np.median(a[:, 10]):.4f}; "
+          f"pycolmap on the same samples: {np.median(a[:, 4]):.4f} / {np.median(a[:, 5]):.4f})")
     for k in (1, 2, 3):
         print(f"actual within {k} estimated std: rotation {np.sum(a[:, 0] <= k * a[:, 1])}/10, "
-              f"translation {np.sum(a[:, 2] <= k * a[:, 3])}/10")
+              f"translation {np.sum(a[:, 2] <= k * a[:, 3])}/10; linear with its Sec. III std: "
+              f"{np.sum(a[:, 8] <= k * a[:, 9])}/10, {np.sum(a[:, 10] <= k * a[:, 11])}/10")
     print(f"mean s/pair (flow, rejection, algorithm, covariance, outputs): {a[:, 6].mean():.3f}; "
           f"cross-check {np.nanmean(a[:, 7]):.3f}")
 

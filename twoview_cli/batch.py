@@ -246,7 +246,7 @@ def remove_stale_staging(jobs):
 
 # ---------------------------------------------------------------- many pairs
 
-def run_batch(jobs, options, mode="new", n_jobs=1, scheduler=None, progress=None):
+def run_batch(jobs, options, mode="new", n_jobs=1, scheduler=None, progress=None, cv_threads=None):
     """Process every job.  -> rows (dicts with COLUMNS) in job order.
 
     mode: "new" (refuse to touch existing pair folders), "resume" (skip complete pairs made
@@ -256,6 +256,8 @@ def run_batch(jobs, options, mode="new", n_jobs=1, scheduler=None, progress=None
     LocalCluster of n_jobs single-threaded workers) or a Dask scheduler address; Dask workers
     must see the same file system paths (images and OUT).
     progress: callable(row, done, total) after each pair (resumed pairs first).
+    cv_threads: OpenCV threads per worker (default: cores // n_jobs with a pool or local
+    cluster, OpenCV's own default in this process, untouched on a remote cluster).
     Every pair is seeded the same way whatever the order or worker (RunOptions.seed is reset
     before its RANSAC), so results do not depend on n_jobs or the scheduler.
     """
@@ -275,26 +277,26 @@ def run_batch(jobs, options, mode="new", n_jobs=1, scheduler=None, progress=None
         if r is not None:
             done += 1
             say(r, done, total)
-    for i, row in _execute([jobs[i] for i in todo], options, n_jobs, scheduler):
+    for i, row in _execute([jobs[i] for i in todo], options, n_jobs, scheduler, cv_threads):
         rows[todo[i]] = row
         done += 1
         say(row, done, total)
     return rows
 
 
-def _execute(jobs, options, n_jobs, scheduler):
+def _execute(jobs, options, n_jobs, scheduler, cv_threads):
     """Yield (index into jobs, row) as pairs finish."""
     if not jobs:
         return
     if scheduler is not None:
-        yield from _execute_dask(jobs, options, n_jobs, scheduler)
+        yield from _execute_dask(jobs, options, n_jobs, scheduler, cv_threads)
     elif n_jobs <= 1:
         for i, job in enumerate(jobs):
-            yield i, process_pair(job, options)
+            yield i, process_pair(job, options, cv_threads)
     else:
         import multiprocessing
         from concurrent.futures import ProcessPoolExecutor, as_completed
-        threads = max(1, (os.cpu_count() or 1) // n_jobs)
+        threads = cv_threads or max(1, (os.cpu_count() or 1) // n_jobs)
         # spawn: a forked child of a process that already ran OpenCV's thread pool can hang.
         with ProcessPoolExecutor(n_jobs, mp_context=multiprocessing.get_context("spawn")) as pool:
             futures = {pool.submit(process_pair, job, options, threads): i for i, job in enumerate(jobs)}
@@ -306,7 +308,7 @@ def _execute(jobs, options, n_jobs, scheduler):
                 raise
 
 
-def _execute_dask(jobs, options, n_jobs, scheduler):
+def _execute_dask(jobs, options, n_jobs, scheduler, cv_threads):
     try:
         from distributed import Client, LocalCluster, as_completed
     except ImportError as e:
@@ -321,7 +323,7 @@ def _execute_dask(jobs, options, n_jobs, scheduler):
             client = Client(scheduler, timeout="10s")
         except (OSError, TimeoutError, ValueError) as e:
             raise InputError(f"cannot connect to the Dask scheduler {scheduler!r}: {e}") from e
-    threads = max(1, (os.cpu_count() or 1) // max(1, n_jobs)) if cluster else None
+    threads = cv_threads or (max(1, (os.cpu_count() or 1) // max(1, n_jobs)) if cluster else None)
     try:
         futures = [client.submit(process_pair, job, options, threads, pure=False,
                                  key=f"twoview-{i}-{uuid.uuid4().hex}") for i, job in enumerate(jobs)]

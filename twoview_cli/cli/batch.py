@@ -24,6 +24,8 @@ EXIT_INTERRUPTED = 130
               help="consecutive, all, or step=K (image i with image i+K).")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
               help="Pairs processed in parallel (worker processes).")
+@click.option("--threads", type=click.IntRange(min=1), default=None,
+              help="OpenCV threads per worker [default: cores / jobs].")
 @click.option("--resume", "mode", flag_value="resume", help="Skip pairs already complete.")
 @click.option("--overwrite", "mode", flag_value="overwrite", help="Redo every pair.")
 @click.option("--ground-truth", type=click.Path(dir_okay=False), default=None,
@@ -33,7 +35,7 @@ EXIT_INTERRUPTED = 130
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @run_options
 @click.pass_context
-def batch(ctx, dirs, calib, out, pairs, jobs, mode, ground_truth, scheduler, quiet, **kw):
+def batch(ctx, dirs, calib, out, pairs, jobs, threads, mode, ground_truth, scheduler, quiet, **kw):
     """Motion between the pairs of image sequences, one folder per sequence.
 
     Images of each DIR are sorted naturally (img2 before img10); a calib.yaml inside a DIR
@@ -73,7 +75,7 @@ def batch(ctx, dirs, calib, out, pairs, jobs, mode, ground_truth, scheduler, qui
     try:
         if bar is not None:
             bar.__enter__()
-        rows = run_batch(plan, options, mode or "new", jobs, scheduler, progress)
+        rows = run_batch(plan, options, mode or "new", jobs, scheduler, progress, threads)
     except KeyboardInterrupt:
         click.echo("\ntwoview: interrupted; completed pairs are kept: rerun with --resume",
                    err=True)

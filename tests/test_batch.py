@@ -232,6 +232,44 @@ class TestBatchCommand:
         assert r.exit_code == 0, r.output
         assert stable(read_csv(tmp_path / "out" / "summary.csv")) == stable(read_csv(out / "summary.csv"))
 
+    def test_killed_run_leaves_no_incomplete_pair(self, tmp_path):
+        """SIGKILL part-way: every folder under a pair's name is complete; --resume finishes."""
+        import os
+        import signal
+        import subprocess
+        import sys
+        import time
+        seq = tmp_path / "seq"
+        seq.mkdir()
+        for k in range(6):      # 5 pairs from the three views, renamed into a longer sequence
+            shutil.copy(SAMPLES / f"000{4 + k % 3}.jpg", seq / f"f{k}.jpg")
+        out = tmp_path / "out"
+        exe = Path(sys.executable).with_name("twoview")
+        p = subprocess.Popen([exe, "batch", seq, "--calib", CALIB, "--out", out, "-q", "--no-crosscheck"],
+                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+        deadline = time.time() + 60
+        while time.time() < deadline and not any((out / "seq").glob("f*__f*")):
+            time.sleep(0.05)
+        os.kill(p.pid, signal.SIGKILL)
+        p.wait()
+        done = sorted((out / "seq").glob("f*__f*"))
+        assert 1 <= len(done) < 5
+        for d in done:
+            assert {f.name for f in d.iterdir()} == {"report.json", "points.ply", "flow.png", B.MARKER}
+        r = batch(seq, out, "--resume")
+        assert r.exit_code == 0, r.output
+        rows = read_csv(out / "summary.csv")
+        assert [r["status"] for r in rows] == ["ok"] * 5
+        assert sum(r["resumed"] == "true" for r in rows) == len(done)
+        assert not [p for p in (out / "seq").iterdir() if p.name.startswith(".")]
+
+    def test_progress_on_stderr_unless_quiet(self, reference, tmp_path):
+        seq, _ = reference
+        loud = run(["batch", seq, "--calib", CALIB, "--out", tmp_path / "a", "--no-crosscheck"])
+        quiet = run(["batch", seq, "--calib", CALIB, "--out", tmp_path / "b", "--no-crosscheck", "-q"])
+        assert "pairs" in loud.stderr and quiet.stderr == ""
+        assert "2 pairs: 2 ok" in loud.stdout and "2 pairs: 2 ok" in quiet.stdout
+
     def test_calib2_rejected(self, seq, tmp_path):
         r = batch(seq, tmp_path / "out", "--calib2", CALIB)
         assert r.exit_code == 2

@@ -121,6 +121,13 @@ class TestFig8:
         assert e[0] > 1.5 * e[-1]                     # errors fall quickly beyond 8 points
 
 
+class TestFig9:
+    def test_depth_error_falls_with_points(self):
+        r = run1("fig9", 9, trials=40, n_points=[8, 12, 20])
+        e = r.column("depth_error")
+        assert e[0] > 2 * e[-1] and e[1] > e[-1]
+
+
 class TestFig10:
     def test_translation_magnitude(self):
         r = run1("fig10", 10, trials=40, t_norms=[0.5, 1.5, 2.5, 3.5, 4.5])

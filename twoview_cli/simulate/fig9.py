@@ -29,10 +29,13 @@ def finish(params, results):
     e = np.array([r[1] for r in rows])
     ns = np.array(params["n_points"])
     falls = int(np.sum(np.diff(e) < 0))
-    ok = len(e) > 1 and e[-1] < e[0] and falls >= 0.6 * (len(e) - 1)
+    # Rank correlation of the error with n: trial noise makes single steps go up now and then.
+    rho = float(np.corrcoef(np.argsort(np.argsort(ns)), np.argsort(np.argsort(e)))[0, 1]) if len(e) > 2 else -1.0
+    ok = len(e) > 1 and e[0] > 2 * e[-1] and rho <= -0.6
     verdict = (f"{'reproduced' if ok else 'NOT reproduced'}: mean relative depth error falls from "
                f"{e[0]:.3g} at {ns[0]} points to {e[-1]:.3g} at {ns[-1]} points "
-               f"({e[0] / e[-1]:.1f}x); it decreases at {falls} of {len(e) - 1} steps.")
+               f"({e[0] / e[-1]:.1f}x); rank correlation with n {rho:.2f}, lower at {falls} of "
+               f"{len(e) - 1} steps.")
     return rows, verdict, ok
 
 

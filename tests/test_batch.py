@@ -270,9 +270,11 @@ class TestBatchCommand:
         assert "pairs" in loud.stderr and quiet.stderr == ""
         assert "2 pairs: 2 ok" in loud.stdout and "2 pairs: 2 ok" in quiet.stdout
 
-    def test_calib2_rejected(self, seq, tmp_path):
-        r = batch(seq, tmp_path / "out", "--calib2", CALIB)
-        assert r.exit_code == 2
+    @pytest.mark.parametrize("extra", [["--calib2", CALIB], ["--resume", "--overwrite"],
+                                       ["--pairs", "step=0"], ["--jobs", "0"]])
+    def test_usage_errors_exit_2(self, seq, tmp_path, extra):
+        r = batch(seq, tmp_path / "out", *extra)
+        assert r.exit_code == 2 and not (tmp_path / "out").exists()
 
 
 @pytest.mark.skipif(not (FOUNTAIN / "cameras.json").is_file(),

@@ -26,8 +26,8 @@ EXIT_INTERRUPTED = 130
               help="Pairs processed in parallel (worker processes).")
 @click.option("--threads", type=click.IntRange(min=1), default=None,
               help="OpenCV threads per worker [default: cores / jobs].")
-@click.option("--resume", "mode", flag_value="resume", help="Skip pairs already complete.")
-@click.option("--overwrite", "mode", flag_value="overwrite", help="Redo every pair.")
+@click.option("--resume", is_flag=True, help="Skip pairs already complete (made with the same options).")
+@click.option("--overwrite", is_flag=True, help="Redo every pair.")
 @click.option("--ground-truth", type=click.Path(dir_okay=False), default=None,
               help="cameras.json (world-to-camera K, R, t per image name) to evaluate against.")
 @click.option("--scheduler", default=None, metavar="ADDRESS|local",
@@ -35,7 +35,8 @@ EXIT_INTERRUPTED = 130
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @run_options
 @click.pass_context
-def batch(ctx, dirs, calib, out, pairs, jobs, threads, mode, ground_truth, scheduler, quiet, **kw):
+def batch(ctx, dirs, calib, out, pairs, jobs, threads, resume, overwrite, ground_truth, scheduler,
+          quiet, **kw):
     """Motion between the pairs of image sequences, one folder per sequence.
 
     Images of each DIR are sorted naturally (img2 before img10); a calib.yaml inside a DIR
@@ -50,6 +51,9 @@ def batch(ctx, dirs, calib, out, pairs, jobs, threads, mode, ground_truth, sched
     from ..evaluation import load_ground_truth
     from ..pipeline import options_dict
 
+    if resume and overwrite:
+        raise click.UsageError("--resume and --overwrite exclude each other")
+    mode = "resume" if resume else "overwrite" if overwrite else "new"
     if kw.pop("calib2"):
         raise click.UsageError("batch uses one calibration per folder (--calib or DIR/calib.yaml); "
                                "--calib2 is for `twoview run`")
@@ -75,7 +79,7 @@ def batch(ctx, dirs, calib, out, pairs, jobs, threads, mode, ground_truth, sched
     try:
         if bar is not None:
             bar.__enter__()
-        rows = run_batch(plan, options, mode or "new", jobs, scheduler, progress, threads)
+        rows = run_batch(plan, options, mode, jobs, scheduler, progress, threads)
     except KeyboardInterrupt:
         click.echo("\ntwoview: interrupted; completed pairs are kept: rerun with --resume",
                    err=True)

@@ -83,6 +83,23 @@ class TestRunEndToEnd:
         assert np.allclose(np.asarray(pc.points)[-2], 0)                  # camera 1 centre
         assert np.isclose(np.linalg.norm(np.asarray(pc.points)[-1]), 1)   # baseline = 1
 
+    def test_refined_keeps_linear_solution(self, pair45):
+        m = json.loads(pair45[0].output)["motion"]
+        assert m["algorithm"] == "weng+sampson"
+        lin = m["linear"]
+        assert lin["rotation_std_deg"] > 0 and lin["translation_direction_std_deg"] > 0
+        # the refinement moves the estimate by less than the linear solution's 3 std
+        assert lin["rotation_diff_to_refined_deg"] < 3 * lin["rotation_std_deg"]
+        assert lin["translation_diff_to_refined_deg"] < 3 * lin["translation_direction_std_deg"]
+
+    def test_no_refine_is_the_paper_algorithm(self, pair45, tmp_path):
+        r = run(["run", SAMPLES / "0004.jpg", SAMPLES / "0005.jpg", "--calib", CALIB, "--out",
+                 tmp_path, "--no-crosscheck", "--no-refine", "--json"])
+        m = json.loads(r.output)["motion"]
+        assert m["algorithm"] == "weng" and m["linear"] is None
+        lin = json.loads(pair45[0].output)["motion"]["linear"]
+        assert np.allclose(m["R"], lin["R"], atol=1e-12)
+
     def test_text_report(self, tmp_path):
         r = run(["run", SAMPLES / "0005.jpg", SAMPLES / "0006.jpg", "--calib", CALIB, "--out",
                  tmp_path, "--no-crosscheck", "--grid", "13x13"])

@@ -18,7 +18,7 @@ from typing import Callable
 import numpy as np
 
 from ..errors import InputError, TwoviewError
-from ..motion import estimate_motion, estimate_motion_lt, estimate_motion_tsai_huang
+from ..motion import ALGORITHMS
 from ..synthetic import make_scene
 from .errors import rel_err_axis_angle, rel_err_depths, rel_err_E, rel_err_R, rel_err_T
 
@@ -30,8 +30,6 @@ SCENE_DEFAULTS = dict(object_size=10.0, object_distance=11.0, image_size=2.0, re
 METRICS = ("E", "T", "R", "depth", "axis", "angle")
 #: Estimated errors (3.49)-(3.50) returned when ``covariance=True``.
 ESTIMATED = ("E_est", "T_est", "R_est")
-
-ALGORITHMS = {"weng": estimate_motion, "lt": estimate_motion_lt, "tsai-huang": estimate_motion_tsai_huang}
 
 
 # ---------------------------------------------------------------------------------------------

@@ -89,24 +89,9 @@ def fig15_finish(params, results):
 
 
 def _plot(result, fig_no, ref=False):
-    panels = sorted(set(result.column("panel")))
-    titles = []
-    for p in panels:
-        ax = result.column("axis_x", lambda r: r["panel"] == p)[0], \
-             result.column("axis_y", lambda r: r["panel"] == p)[0], result.column("axis_z", lambda r: r["panel"] == p)[0]
-        titles.append(f"({p}) rotation axis ({ax[0]:g}, {ax[1]:g}, {ax[2]:g})")
-    fig, axes = plotting.panels(len(panels), titles, "horizontal index", "relative error",
-                                f"Fig. {fig_no} - {result.figure}", logy=True)
-    for a, p in zip(axes, panels):
-        sel = lambda r: r["panel"] == p       # noqa: E731
-        x = result.column("index", sel)
-        for c, lab in zip(SWEEP_ERRORS, ("R", "T", "relative depths")):
-            st = plotting.STYLES[c.split("_")[0]]
-            line, = a.plot(x, result.column(c, sel), st, marker="o", ms=2.5, label=lab)
-            if ref:
-                a.plot(x, result.column(c + "_ref", sel), st, color=line.get_color(), alpha=0.35, lw=1,
-                       label=f"{lab}, Fig. 11 set-up")
-    return plotting.finish(fig, axes)
+    return plotting.sweep_panels(
+        result, "index", "horizontal index", f"Fig. {fig_no} - {result.figure}",
+        lambda first, p: f"({p}) rotation axis {plotting.vector_text(first, 'axis')}", ref=ref)
 
 
 FIG11 = Experiment(

@@ -50,21 +50,9 @@ def finish(params, results):
 
 
 def plot(result):
-    panels = sorted(set(result.column("panel")))
-    titles = []
-    for p in panels:
-        sel = lambda r: r["panel"] == p       # noqa: E731
-        ax = [result.column(c, sel)[0] for c in ("axis_x", "axis_y", "axis_z")]
-        T = [result.column(c, sel)[0] for c in ("T_x", "T_y", "T_z")]
-        titles.append(f"({p}) axis ({ax[0]:g}, {ax[1]:g}, {ax[2]:g}), T ({T[0]:g}, {T[1]:g}, {T[2]:g})")
-    fig, axes = plotting.panels(len(panels), titles, "rotation angle (degrees)", "relative error",
-                                f"Fig. 12 - {result.figure}", logy=True)
-    for a, p in zip(axes, panels):
-        sel = lambda r: r["panel"] == p       # noqa: E731
-        x = result.column("angle_deg", sel)
-        for c, lab in zip(SWEEP_ERRORS, ("R", "T", "relative depths")):
-            a.plot(x, result.column(c, sel), plotting.STYLES[c.split("_")[0]], marker="o", ms=2.5, label=lab)
-    return plotting.finish(fig, axes)
+    return plotting.sweep_panels(
+        result, "angle_deg", "rotation angle (degrees)", f"Fig. 12 - {result.figure}",
+        lambda first, p: f"({p}) axis {plotting.vector_text(first, 'axis')}, T {plotting.vector_text(first, 'T')}")
 
 
 EXPERIMENT = Experiment(

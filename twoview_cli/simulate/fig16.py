@@ -43,20 +43,9 @@ def finish(params, results):
 
 
 def plot(result):
-    panels = sorted(set(result.column("panel")))
-    titles = []
-    for p in panels:
-        sel = lambda r: r["panel"] == p       # noqa: E731
-        T = [result.column(c, sel)[0] for c in ("T_x", "T_y", "T_z")]
-        titles.append(f"({p}) T = ({T[0]:g}, {T[1]:g}, {T[2]:g})")
-    fig, axes = plotting.panels(len(panels), titles, "m (resolution 2^m x 2^m)", "relative error",
-                                f"Fig. 16 - {result.figure}", logy=True)
-    for a, p in zip(axes, panels):
-        sel = lambda r: r["panel"] == p       # noqa: E731
-        x = result.column("m", sel)
-        for c, lab in zip(SWEEP_ERRORS, ("R", "T", "relative depths")):
-            a.plot(x, result.column(c, sel), plotting.STYLES[c.split("_")[0]], marker="o", ms=3, label=lab)
-    return plotting.finish(fig, axes)
+    return plotting.sweep_panels(
+        result, "m", "m (resolution 2^m x 2^m)", f"Fig. 16 - {result.figure}",
+        lambda first, p: f"({p}) T = {plotting.vector_text(first, 'T')}", ms=3)
 
 
 EXPERIMENT = Experiment(

@@ -31,3 +31,34 @@ def finish(fig, axes):
             ax.legend(fontsize=7)
     fig.tight_layout()
     return fig
+
+
+def sweep_panels(result, x, xlabel, suptitle, title, ms=2.5, ref=False):
+    """One panel per value of the ``panel`` column, each plotting the mean R, T-hat and depth
+    errors (core.SWEEP_ERRORS) against column ``x``.
+
+    title(first, p) -> the panel's title, where ``first(column)`` is that column's first value
+    in panel p.  ref: also draw the ``<column>_ref`` curves faintly (Fig. 15 over Fig. 11).
+    """
+    from .core import SWEEP_ERRORS
+    panel_ids = sorted(set(result.column("panel")))
+
+    def where(p):
+        return lambda r: r["panel"] == p
+
+    titles = [title(lambda c, p=p: result.column(c, where(p))[0], p) for p in panel_ids]
+    fig, axes = panels(len(panel_ids), titles, xlabel, "relative error", suptitle, logy=True)
+    for a, p in zip(axes, panel_ids):
+        xs = result.column(x, where(p))
+        for c, lab in zip(SWEEP_ERRORS, ("R", "T", "relative depths")):
+            st = STYLES[c.split("_")[0]]
+            line, = a.plot(xs, result.column(c, where(p)), st, marker="o", ms=ms, label=lab)
+            if ref:
+                a.plot(xs, result.column(c + "_ref", where(p)), st, color=line.get_color(),
+                       alpha=0.35, lw=1, label=f"{lab}, Fig. 11 set-up")
+    return finish(fig, axes)
+
+
+def vector_text(first, prefix):
+    """'(x, y, z)' of the columns prefix_x, prefix_y, prefix_z."""
+    return "(" + ", ".join(f"{first(f'{prefix}_{c}'):g}" for c in "xyz") + ")"

@@ -87,8 +87,7 @@ def _ratios(T):
 def cell_trials(seed_seq, trials, scene, perturbation_pct):
     """``trials`` perturbed trials of one cell -> (trials, len(ALGS), 4) of (E, R, T-ratio,
     eps cond H) errors; NaN where an estimate failed."""
-    from ..motion import estimate_motion, estimate_motion_tsai_huang
-    fns = {"tsai-huang": estimate_motion_tsai_huang, "weng": estimate_motion}
+    from ..motion import ALGORITHMS as fns
     rng = np.random.default_rng(seed_seq)
     eps = perturbation_pct / 100.0
     out = np.full((trials, len(ALGS), 4), np.nan)

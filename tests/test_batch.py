@@ -270,6 +270,11 @@ class TestBatchCommand:
         assert "pairs" in loud.stderr and quiet.stderr == ""
         assert "2 pairs: 2 ok" in loud.stdout and "2 pairs: 2 ok" in quiet.stdout
 
+    def test_unwritable_out_is_a_usage_error(self, seq, tmp_path):
+        (tmp_path / "file").write_text("x")
+        r = batch(seq, tmp_path / "file" / "out")
+        assert r.exit_code == 2 and "choose a writable --out" in r.output
+
     @pytest.mark.parametrize("extra", [["--calib2", CALIB], ["--resume", "--overwrite"],
                                        ["--pairs", "step=0"], ["--jobs", "0"]])
     def test_usage_errors_exit_2(self, seq, tmp_path, extra):

@@ -268,6 +268,12 @@ def run_batch(jobs, options, mode="new", n_jobs=1, scheduler=None, progress=None
         if existing:
             raise InputError(f"{existing[0]} already exists ({len(existing)} pair folder(s)); "
                              "use --resume to skip completed pairs or --overwrite to redo them")
+    for folder in {j.out_dir.parent for j in jobs}:        # an unwritable OUT is a usage error
+        try:
+            folder.mkdir(parents=True, exist_ok=True)
+            tempfile.TemporaryFile(dir=folder).close()
+        except OSError as e:
+            raise OutputError(f"cannot write into {folder}: {e.strerror or e}; choose a writable --out") from e
     remove_stale_staging(jobs)
     rows = [completed_row(j, options) if mode == "resume" else None for j in jobs]
     todo = [i for i, r in enumerate(rows) if r is None]

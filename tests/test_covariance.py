@@ -73,7 +73,8 @@ class TestDenseReference:
         a = cv.motion_covariance(s.x1_obs, s.x2_obs, r, sigma=s.sigma)
         c = np.broadcast_to(s.sigma ** 2 * np.eye(2), (len(s.x1_obs), 2, 2))
         b = cv.motion_covariance(s.x1_obs, s.x2_obs, r, cov1=c, cov2=c)
-        assert relerr(b.cov_R, a.cov_R) < 1e-12
+        # the shared-covariance path factors the weights out: equal up to rounding
+        assert relerr(b.cov_R, a.cov_R) < 1e-10
 
     def test_anisotropic_noise_changes_estimate(self, noisy):
         s, r = noisy

@@ -146,11 +146,15 @@ def cov_h(X1, X2, h, w, H, cov1, cov2):
     S = np.zeros((9, 9))
     for off, c in ((0, cov1), (2, cov2)):
         Ka, Kb = ata_h_jacobian(A, X1, X2, h, off), ata_h_jacobian(A, X1, X2, h, off + 1)
-        wts = c[..., 0, 0], c[..., 1, 1], c[..., 0, 1]
-        wts = [wt if np.ndim(wt) == 0 else wt[:, None] for wt in wts]
-        S += (Ka * wts[0]).T @ Ka + (Kb * wts[1]).T @ Kb
-        if np.any(wts[2]):
-            cross = (Ka * wts[2]).T @ Kb
+        if c.ndim == 2:         # one covariance for all points: weights factor out
+            S += c[0, 0] * (Ka.T @ Ka) + c[1, 1] * (Kb.T @ Kb)
+            if c[0, 1]:
+                cross = c[0, 1] * (Ka.T @ Kb)
+                S += cross + cross.T
+            continue
+        S += (Ka * c[:, 0, 0, None]).T @ Ka + (Kb * c[:, 1, 1, None]).T @ Kb
+        if np.any(c[:, 0, 1]):
+            cross = (Ka * c[:, 0, 1, None]).T @ Kb
             S += cross + cross.T
     G_h = eigvec_perturbation(w, H)
     return G_h @ S @ G_h.T

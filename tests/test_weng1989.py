@@ -216,3 +216,13 @@ class TestFig6Claim:
                 print(f"        {int(k):5d}  {rn:.4f}  {rl:.4f}  {tn:.4f}  {tl:.4f}")
         assert np.sum(rows[:, 1] < rows[:, 3]) > 10     # R
         assert np.sum(rows[:, 2] < rows[:, 4]) > 10     # T-hat
+
+
+class TestAtaMatrix:
+    def test_equals_design_matrix_product(self):
+        from twoview_cli.motion.linalg import homogeneous
+        from twoview_cli.motion.weng1989 import ata_matrix, design_matrix
+        rng = np.random.default_rng(5)
+        X1, X2 = homogeneous(rng.normal(size=(50, 2))), homogeneous(rng.normal(size=(50, 2)))
+        A = design_matrix(X1, X2)
+        assert np.allclose(ata_matrix(X1, X2), A.T @ A, rtol=1e-13, atol=1e-12)

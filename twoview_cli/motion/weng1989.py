@@ -31,13 +31,36 @@ def design_matrix(X1, X2):
     return A
 
 
+#: MONOMIAL[a, b]: index of X_a X_b in (1, u, v, uu, uv, vv) for X = (u, v, 1).
+MONOMIAL = np.array([[3, 4, 1], [4, 5, 2], [1, 2, 0]])
+
+
+def _monomials(X):
+    """(6, N) rows 1, u, v, u^2, uv, v^2 of image vectors X (N, 3) = (u, v, 1)."""
+    u, v = X[:, 0], X[:, 1]
+    P = np.empty((6, len(X)))
+    P[0], P[1], P[2] = 1.0, u, v
+    np.multiply(u, u, out=P[3])
+    np.multiply(u, v, out=P[4])
+    np.multiply(v, v, out=P[5])
+    return P
+
+
+def ata_matrix(X1, X2):
+    """A^T A of (2.8)-(2.10) without forming A (N, 9): ``(A^T A)[3a+b, 3c+d] =
+    sum_i X_ia X_ic X'_ib X'_id``, read from the 6 x 6 moments of the monomials
+    (1, u, v, u^2, uv, v^2) of the two images.  X1, X2: (N, 3) with third coordinate 1 -> (9, 9).
+    """
+    M = _monomials(X1) @ _monomials(X2).T
+    return M[MONOMIAL[:, None, :, None], MONOMIAL[None, :, None, :]].reshape(9, 9)
+
+
 def solve_e(X1, X2):
     """Step 1, (2.8)-(2.11): h = unit eigenvector of A^T A for its smallest eigenvalue.
 
     Returns (E (3, 3) = sqrt(2) [h1 h4 h7; h2 h5 h8; h3 h6 h9], h (9,), w (9,), H (9, 9)).
     """
-    A = design_matrix(X1, X2)
-    w, H = sym_eig(A.T @ A)
+    w, H = sym_eig(ata_matrix(X1, X2))
     h = H[:, 0]
     return np.sqrt(2.0) * h.reshape(3, 3, order="F"), h, w, H
 
@@ -78,49 +101,59 @@ def solve_r(E, T_s, method="w"):
     raise InputError(f"rotation method must be one of {ROTATION_METHODS}, got {method!r}")
 
 
-def translation_vanishes(X1, X2, R, alpha):
-    """Step 4 test: ``||X'_i x R X_i|| / (||X'_i|| ||X_i||) <= alpha`` for all i."""
-    RX1 = X1 @ R.T
-    a, b = X2.T, RX1.T
-    cross = np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-    cross2 = np.einsum("ij,ij->j", cross, cross)
-    return bool(np.all(cross2 <= alpha ** 2 * rowdot(X1, X1) * rowdot(X2, X2)))
+def translation_vanishes(X1, X2, R, alpha, RX1=None):
+    """Step 4 test: ``||X'_i x R X_i|| / (||X'_i|| ||X_i||) <= alpha`` for all i.
+
+    RX1: optional precomputed ``X1 @ R.T``.  A prefix of 64 points is tested first: with
+    T != 0 almost every point fails, so the full test is rarely needed (same result).
+    """
+    RX1 = X1 @ R.T if RX1 is None else RX1
+    for k in (64, None):
+        a, b, c1 = X2[:k], RX1[:k], X1[:k]
+        cross = np.cross(a, b)
+        if not np.all(rowdot(cross, cross) <= alpha ** 2 * rowdot(c1, c1) * rowdot(a, a)):
+            return False
+    return True
 
 
-def translation_sign(T_s, X1, X2, R):
-    """Step 4, (2.23) summed over all points: +1 if T-hat = T_s, else -1."""
-    RX1 = X1 @ R.T
+def translation_sign(T_s, X1, X2, R, RX1=None):
+    """Step 4, (2.23) summed over all points: +1 if T-hat = T_s, else -1.
+
+    RX1: optional precomputed ``X1 @ R.T``.
+    """
+    RX1 = X1 @ R.T if RX1 is None else RX1
     # (T x X').(X' x RX) = (T.X')(X'.RX) - (T.RX)(X'.X')  (Binet-Cauchy)
     s = np.sum((X2 @ T_s) * rowdot(X2, RX1) - (RX1 @ T_s) * rowdot(X2, X2))
     return 1.0 if s > 0 else -1.0
 
 
-def relative_depths(X1, X2, R, T):
+def relative_depths(X1, X2, R, T, RX1=None):
     """Step 5, (2.24)-(2.25): least squares ``[X'_i, -R X_i] (z'_i, z_i)^T = T``, vectorised.
 
-    X1, X2: (N, 3); R: (3, 3); T: (3,) unit.  Returns (N, 2) columns (z'_i, z_i) / ||T||;
-    rows are NaN where the two rays are parallel (no depth).
+    X1, X2: (N, 3); R: (3, 3); T: (3,) unit; RX1: optional precomputed ``X1 @ R.T``.
+    Returns (N, 2) columns (z'_i, z_i) / ||T||; rows are NaN where the two rays are parallel
+    (no depth).
     """
-    a = -(X1 @ R.T)
+    a = X1 @ R.T if RX1 is None else RX1          # the normal equations below use -a
     b = X2
-    # 2x2 normal equations [[b.b, b.a], [a.b, a.a]] (z', z) = (b.T, a.T), solved in closed form.
+    # 2x2 normal equations [[b.b, -b.a], [-a.b, a.a]] (z', z) = (b.T, -a.T), in closed form.
     bb, ba, aa = rowdot(b, b), rowdot(b, a), rowdot(a, a)
     bt, at = b @ T, a @ T
     det = bb * aa - ba * ba
-    ok = det > 1e-14 * bb * aa
-    det = np.where(ok, det, np.nan)
-    zp = (aa * bt - ba * at) / det
-    z = (bb * at - ba * bt) / det
-    return np.column_stack([zp, z])
+    det[~(det > 1e-14 * bb * aa)] = np.nan
+    out = np.empty((len(b), 2))
+    np.divide(aa * bt - ba * at, det, out=out[:, 0])
+    np.divide(ba * bt - bb * at, det, out=out[:, 1])
+    return out
 
 
-def corrected_points(X1, X2, R, T, depths):
+def corrected_points(X1, X2, R, T, depths, RX1=None):
     """Rigidity-corrected points (end of Section II), in units of ||T||.
 
     ``x'_i = (R (z_i X_i) + T + z'_i X'_i) / 2`` at t2 and ``x_i = R^T (x'_i - T)`` at t1.
-    Returns (points1 (N, 3), points2 (N, 3)).
+    RX1: optional precomputed ``X1 @ R.T``.  Returns (points1 (N, 3), points2 (N, 3)).
     """
-    p2 = (depths[:, 1:2] * X1) @ R.T
+    p2 = depths[:, 1:2] * (X1 @ R.T if RX1 is None else RX1)
     p2 += depths[:, 0:1] * X2
     p2 += T
     p2 *= 0.5
@@ -132,8 +165,8 @@ def reprojection_residuals(x1_n, x2_n, points1, points2):
     """Image distances (d_i, d'_i) (N, 2) between projected corrected points and the data (Sec. V-D)."""
     out = np.empty((len(x1_n), 2))
     for k, (p, x) in enumerate(((points1, x1_n), (points2, x2_n))):
-        d = p[:, :2] / p[:, 2:3] - x
-        out[:, k] = np.sqrt(rowdot(d, d))
+        z = p[:, 2]
+        out[:, k] = np.hypot(p[:, 0] / z - x[:, 0], p[:, 1] / z - x[:, 1])
     return out
 
 
@@ -151,14 +184,15 @@ def structure_from_motion(algorithm, rotation_method, x1_n, x2_n, X1, X2, E, h, 
     flags = []
     if w[1] <= RANK_TOL * max(w[-1], 1e-300):
         flags.append("rank_deficient")
-    vanishes = translation_vanishes(X1, X2, R, alpha)
+    RX1 = X1 @ R.T
+    vanishes = translation_vanishes(X1, X2, R, alpha, RX1)
     if vanishes:
         flags.append("translation_vanishes")
         return MotionResult(algorithm, rotation_method, E, h, w, H, T_s, q, R, None, True,
                             None, None, None, None, float("nan"), tuple(flags))
-    T = T_s * translation_sign(T_s, X1, X2, R) if T_hat is None else T_hat
-    depths = relative_depths(X1, X2, R, T)
-    p1, p2 = corrected_points(X1, X2, R, T, depths)
+    T = T_s * translation_sign(T_s, X1, X2, R, RX1) if T_hat is None else T_hat
+    depths = relative_depths(X1, X2, R, T, RX1)
+    p1, p2 = corrected_points(X1, X2, R, T, depths, RX1)
     if np.any(~(depths > 0)) or np.any(~(p1[:, 2] > 0)) or np.any(~(p2[:, 2] > 0)):
         flags.append("negative_depths")
     with np.errstate(invalid="ignore", divide="ignore"):

@@ -31,19 +31,18 @@ def tangent_basis(T):
     return np.linalg.svd(T[None, :])[2][1:].T
 
 
-def sampson_residuals(X1, X2, E):
-    """Sampson distances r (N,) of image vectors X1, X2 (N, 3) for E (3, 3), focal units."""
-    Ex1, Etx2 = X1 @ E.T, X2 @ E
-    num = np.sum(X2 * Ex1, axis=1)
-    den = Ex1[:, 0] ** 2 + Ex1[:, 1] ** 2 + Etx2[:, 0] ** 2 + Etx2[:, 1] ** 2
-    return num / np.sqrt(den)
-
-
 def _num_den(X1, X2, E):
+    """E X_i, E^T X'_i (N, 3), and the Sampson numerator and squared denominator (N,)."""
     Ex1, Etx2 = X1 @ E.T, X2 @ E
     num = np.sum(X2 * Ex1, axis=1)
     den = Ex1[:, 0] ** 2 + Ex1[:, 1] ** 2 + Etx2[:, 0] ** 2 + Etx2[:, 1] ** 2
     return Ex1, Etx2, num, den
+
+
+def sampson_residuals(X1, X2, E):
+    """Sampson distances r (N,) of image vectors X1, X2 (N, 3) for E (3, 3), focal units."""
+    _, _, num, den = _num_den(X1, X2, E)
+    return num / np.sqrt(den)
 
 
 def essential_jacobian(R, T):

@@ -215,7 +215,7 @@ def scene_kwargs(params, **motion):
 # Trials
 
 
-def _metrics(result, scene, x_exact=False):
+def _metrics(result, scene):
     """The METRICS of one estimate (NaN where undefined)."""
     ax, an = rel_err_axis_angle(result.R, scene.R)
     return (rel_err_E(result.E, scene.E), rel_err_T(result.T, scene.T), rel_err_R(result.R, scene.R),

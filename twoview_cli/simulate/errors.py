@@ -12,7 +12,7 @@ vector, divided by the Euclidean norm of the correct matrix, or vector" (Sec. V)
 
 import numpy as np
 
-from ..motion.linalg import unskew
+from ..motion.linalg import rotation_log
 
 
 def rel_err_E(E_est, E_true):
@@ -41,15 +41,13 @@ def rel_err_depths(depths_est, depths_true):
 
 
 def axis_angle(R):
-    """Rotation axis (3,) and angle (radians) of a rotation matrix R (3, 3), angle in [0, pi).
+    """Rotation axis (3,) and angle (radians) of a rotation matrix R (3, 3), angle in [0, pi].
 
-    Axis (0, 0, 1) by convention for a null rotation.  Numerically fine away from 180 degrees.
+    Axis (0, 0, 1) by convention for a null rotation (linalg.rotation_log, robust at every angle).
     """
-    c = np.clip((np.trace(R) - 1.0) / 2.0, -1.0, 1.0)
-    theta = float(np.arccos(c))
-    a = unskew(R)
-    n = np.linalg.norm(a)
-    return (a / n if n > 0 else np.array([0.0, 0.0, 1.0])), theta
+    r = rotation_log(R)
+    theta = float(np.linalg.norm(r))
+    return (r / theta if theta > 0 else np.array([0.0, 0.0, 1.0])), theta
 
 
 def rel_err_axis_angle(R_est, R_true):

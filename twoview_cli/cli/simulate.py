@@ -75,9 +75,9 @@ def simulate(experiment, trials, seed, out, jobs, settings, list_params, quiet, 
 
     overrides = {NAMED[k]: v for k, v in named.items() if v is not None}
     overrides.update(_setting(settings))
-    names = sim.experiment_names(experiment)
-    params = sim.resolve_all(names, overrides, trials)
     if list_params:
+        names = sim.experiment_names(experiment)
+        params = sim.resolve_all(names, overrides, trials)
         for n in names:
             click.echo(f"{n}:")
             for k, v in params[n].items():

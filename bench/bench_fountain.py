@@ -16,8 +16,8 @@ import numpy as np
 
 from twoview_cli.camera import Calibration
 from twoview_cli.crosscheck import colmap_relative_pose
-from twoview_cli.evaluation import (load_ground_truth, relative_motion, rotation_error_deg,
-                                    translation_error_deg)
+from twoview_cli.ground_truth import load_ground_truth, relative_motion
+from twoview_cli.metrics import rotation_error_deg, translation_error_deg
 from twoview_cli.pipeline import RunOptions, run_pair, write_outputs
 from twoview_cli.report import build_report
 

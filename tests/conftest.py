@@ -1,7 +1,7 @@
 import numpy as np
 import pytest
 
-from twoview_cli.simulate.errors import actual_errors, rel_err_E  # noqa: F401 (shared by the tests)
+from twoview_cli.metrics import actual_errors, rel_err_E  # noqa: F401 (shared by the tests)
 from twoview_cli.synthetic import make_scene
 
 

@@ -9,8 +9,8 @@ from click.testing import CliRunner
 
 from twoview_cli.camera import read_calibration
 from twoview_cli.cli.main import cli
-from twoview_cli.evaluation import (load_ground_truth, relative_motion, rotation_error_deg,
-                                    translation_error_deg)
+from twoview_cli.ground_truth import load_ground_truth, relative_motion
+from twoview_cli.metrics import rotation_error_deg, translation_error_deg
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLES = ROOT / "samples" / "fountain-P11"

@@ -14,7 +14,7 @@ from twoview_cli import simulate
 from twoview_cli.cli.main import cli
 from twoview_cli.errors import InputError
 from twoview_cli.simulate import core, fig6, fig7_8, fig11_15, fig16
-from twoview_cli.simulate.errors import axis_angle, rel_err_axis_angle, rel_err_depths, rel_err_E
+from twoview_cli.metrics import axis_angle, rel_err_axis_angle, rel_err_depths, rel_err_E
 from twoview_cli.synthetic import rotation_matrix
 
 

@@ -346,8 +346,9 @@ def _execute_dask(jobs, options, n_jobs, scheduler, cv_threads):
 
 def add_ground_truth(rows, gt):
     """Fill rotation_error_deg and translation_error_deg of each row whose two images are in
-    the ground truth ``gt`` (evaluation.load_ground_truth), in place."""
-    from .evaluation import relative_motion, rotation_error_deg, translation_error_deg
+    the ground truth ``gt`` (ground_truth.load_ground_truth), in place."""
+    from .ground_truth import relative_motion
+    from .metrics import rotation_error_deg, translation_error_deg
     from .motion.linalg import rotation_exp
     for row in rows:
         if row["status"] == "failed" or row["image1"] not in gt or row["image2"] not in gt:

@@ -196,7 +196,7 @@ def crosscheck(motion, cov, x1_n, x2_n, cal1, cal2, threshold_px):
     """Compare with pycolmap; ``disagrees`` when a difference exceeds 3 estimated std (or
     1 degree without an error estimate).  -> dict or None when COLMAP finds no pose."""
     from .crosscheck import colmap_relative_pose
-    from .evaluation import rotation_error_deg, translation_error_deg
+    from .metrics import rotation_error_deg, translation_error_deg
     got = colmap_relative_pose(x1_n, x2_n, cal1.K, (cal1.width, cal1.height), cal2.K,
                                (cal2.width, cal2.height), threshold_px)
     if got is None:

@@ -31,7 +31,7 @@ def _linear(result):
     lin, c = result.linear, result.linear_cov
     if lin is None:
         return None
-    from .evaluation import rotation_error_deg, translation_error_deg
+    from .metrics import rotation_error_deg, translation_error_deg
     return {"R": _list(lin.R), "translation_direction": _list(lin.T),
             "rotation_angle_deg": lin.rotation_angle_deg,
             "rotation_diff_to_refined_deg": rotation_error_deg(lin.R, result.motion.R),

@@ -48,7 +48,7 @@ def batch(ctx, dirs, calib, out, pairs, jobs, threads, resume, overwrite, ground
     2 for usage errors, 130 when interrupted (rerun with --resume).
     """
     from ..batch import add_ground_truth, plan_batch, run_batch, summarize, write_summary
-    from ..evaluation import load_ground_truth
+    from ..ground_truth import load_ground_truth
     from ..pipeline import options_dict
 
     if resume and overwrite:

@@ -104,3 +104,11 @@ def rotation_log(R):
     if s < 1e-15:
         return 2.0 * q[1:]
     return 2.0 * np.arctan2(s, q[0]) * q[1:] / s
+
+
+def rotation_axis(rotvec):
+    """Unit axis (3,) of a rotation vector (3,); (0, 0, 1) by convention for a null rotation.
+
+    The one place this convention is written (results, covariances and metrics use it)."""
+    n = np.linalg.norm(rotvec)
+    return np.asarray(rotvec) / n if n > 0 else np.array([0.0, 0.0, 1.0])

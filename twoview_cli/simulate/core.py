@@ -20,7 +20,7 @@ import numpy as np
 from ..errors import InputError, TwoviewError
 from ..motion import ALGORITHMS
 from ..synthetic import make_scene
-from .errors import rel_err_axis_angle, rel_err_depths, rel_err_E, rel_err_R, rel_err_T
+from ..metrics import rel_err_axis_angle, rel_err_depths, rel_err_E, rel_err_R, rel_err_T
 
 #: The scene parameters of Sec. V ("unless stated otherwise").
 SCENE_DEFAULTS = dict(object_size=10.0, object_distance=11.0, image_size=2.0, resolution=256,

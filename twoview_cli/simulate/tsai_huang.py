@@ -30,7 +30,7 @@ from ..motion.tsai_huang1984 import translation_from_ratios
 from ..synthetic import make_scene
 from . import plotting
 from .core import Experiment, Unit
-from .errors import rel_err_R
+from ..metrics import rel_err_R
 
 COLUMNS = ("table", "motion", "n_points", "perturbation_pct", "algorithm", "E_error", "R_error",
            "T_ratio_error", "eps_cond_H", "paper_E_error", "paper_R_error", "paper_T_ratio_error",

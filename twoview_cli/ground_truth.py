@@ -1,4 +1,4 @@
-"""Ground truth (a ``cameras.json`` as in fountain-P11) and motion errors in degrees."""
+"""Ground truth: a ``cameras.json`` as in fountain-P11, and the relative motion of a pair."""
 
 import json
 from pathlib import Path
@@ -27,15 +27,3 @@ def relative_motion(gt, name1, name2):
         raise InputError(f"no ground truth for image {e}") from e
     R = R2 @ R1.T
     return R, t2 - R @ t1
-
-
-def rotation_error_deg(R_est, R_gt):
-    """Angle of R_est R_gt^T in degrees."""
-    from .motion.linalg import rotation_log
-    return float(np.degrees(np.linalg.norm(rotation_log(R_est @ R_gt.T))))
-
-
-def translation_error_deg(T_est, T_gt):
-    """Angle between two translation directions in degrees."""
-    c = T_est @ T_gt / (np.linalg.norm(T_est) * np.linalg.norm(T_gt))
-    return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))

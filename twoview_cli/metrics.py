@@ -1,4 +1,5 @@
-"""The relative errors of Weng et al. (1989), Section V, in one place (tests and simulate share them).
+"""Every error metric in one place: the relative errors of Weng et al. (1989), Section V (tests
+and simulate share them), and the angular errors in degrees that reports and batch use.
 
 "Relative error of a matrix, or a vector, is defined by the norm of the error matrix, or
 vector, divided by the Euclidean norm of the correct matrix, or vector" (Sec. V):
@@ -12,7 +13,7 @@ vector, divided by the Euclidean norm of the correct matrix, or vector" (Sec. V)
 
 import numpy as np
 
-from ..motion.linalg import rotation_log
+from .motion.linalg import rotation_axis, rotation_log
 
 
 def rel_err_E(E_est, E_true):
@@ -46,8 +47,7 @@ def axis_angle(R):
     Axis (0, 0, 1) by convention for a null rotation (linalg.rotation_log, robust at every angle).
     """
     r = rotation_log(R)
-    theta = float(np.linalg.norm(r))
-    return (r / theta if theta > 0 else np.array([0.0, 0.0, 1.0])), theta
+    return rotation_axis(r), float(np.linalg.norm(r))
 
 
 def rel_err_axis_angle(R_est, R_true):
@@ -64,3 +64,14 @@ def rel_err_axis_angle(R_est, R_true):
 def actual_errors(result, scene):
     """(E, T-hat, R) relative errors of Sec. V of a MotionResult against a Scene's truth."""
     return (rel_err_E(result.E, scene.E), rel_err_T(result.T, scene.T), rel_err_R(result.R, scene.R))
+
+
+def rotation_error_deg(R_est, R_gt):
+    """Angle of ``R_est R_gt^T`` in degrees; R_est, R_gt (3, 3)."""
+    return float(np.degrees(np.linalg.norm(rotation_log(R_est @ R_gt.T))))
+
+
+def translation_error_deg(T_est, T_gt):
+    """Angle between two translation directions (3,) in degrees."""
+    c = T_est @ T_gt / (np.linalg.norm(T_est) * np.linalg.norm(T_gt))
+    return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))

@@ -18,7 +18,9 @@ from twoview_cli.camera import Calibration
 from twoview_cli.crosscheck import colmap_relative_pose
 from twoview_cli.ground_truth import load_ground_truth, relative_motion
 from twoview_cli.metrics import rotation_error_deg, translation_error_deg
-from twoview_cli.pipeline import RunOptions, run_pair, write_outputs
+from twoview_cli.outputs import write_outputs
+from twoview_cli.pipeline import run_pair
+from twoview_cli.run_options import RunOptions
 from twoview_cli.report import build_report
 
 

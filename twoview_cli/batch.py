@@ -169,7 +169,8 @@ def process_pair(job, options, cv_threads=None):
 
     cv_threads: OpenCV threads for this process (None: leave OpenCV's default).
     """
-    from .pipeline import options_dict, run_pair, write_outputs
+    from .outputs import write_outputs
+    from .pipeline import run_pair
     from .report import build_report
     if cv_threads:
         import cv2
@@ -183,7 +184,7 @@ def process_pair(job, options, cv_threads=None):
         def write(stage):
             write_outputs(result, stage, report, record_dir=job.out_dir)
             row["time_s"] = time.perf_counter() - t0
-            marker = {"schema": SCHEMA, "row": row, "options": options_dict(options)}
+            marker = {"schema": SCHEMA, "row": row, "options": options.to_dict()}
             _write_json(stage / MARKER, marker)
 
         commit_pair(job.out_dir, write)
@@ -223,10 +224,9 @@ def commit_pair(out_dir, write):
 
 def completed_row(job, options):
     """The stored row of a complete pair made with the same options, or None (redo it)."""
-    from .pipeline import options_dict
     try:
         marker = json.loads((job.out_dir / MARKER).read_text())
-        if marker.get("schema") != SCHEMA or marker.get("options") != options_dict(options):
+        if marker.get("schema") != SCHEMA or marker.get("options") != options.to_dict():
             return None
         row = {k: marker["row"].get(k) for k in COLUMNS}
     except (OSError, ValueError, KeyError, TypeError, AttributeError):

@@ -2,38 +2,13 @@
 shared by ``twoview run`` and ``twoview batch``.  Silent: no printing, progress by callback."""
 
 import time
-from dataclasses import asdict, dataclass, field
-from pathlib import Path
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from .camera import load_image
-from .errors import EstimationError, InputError, OutputError
-
-
-@dataclass(frozen=True)
-class RunOptions:
-    """Every option of a run (recorded in the report).
-
-    grid: samples (columns, rows).  The default 40 x 30 puts samples ~38 px apart at 1536 x
-    1024 (almost five DIS patches of 8 px), beyond the flow's error-correlation length, so the
-    independence assumed by Section III roughly holds: on fountain-P11 the actual error fell
-    within two estimated std in 10/10 pairs for R and T (bench/bench_fountain.py).
-    """
-
-    flow: str = "dis"
-    preset: str = "medium"
-    grid: tuple = (40, 30)
-    max_side: "int | None" = None
-    fb_threshold_px: float = 1.0
-    ransac_threshold_px: float = 1.0
-    algorithm: str = "weng"
-    rotation_method: str = "w"
-    sigma: "float | str" = "auto"
-    alpha_px: float = 1.0
-    refine: bool = True
-    crosscheck: bool = True
-    seed: int = 0
+from .errors import EstimationError, InputError
+from .run_options import RunOptions
 
 
 @dataclass
@@ -89,11 +64,10 @@ def run_pair(image1, image2, calib1, calib2=None, options=RunOptions(), progress
     correspondences survive or the images are identical.  A degenerate configuration is not
     an error: ``degenerate`` is set and the caller decides.
     """
-    from . import flow as flowmod
+    from .correspondences import essential_inliers, find_correspondences
     from .motion import ALGORITHMS
     from .motion.covariance import motion_covariance
     from .motion.refine import refine_motion, refined_covariance
-    from .robust import essential_inliers
 
     say = progress or (lambda stage: None)
     t = {}
@@ -112,8 +86,9 @@ def run_pair(image1, image2, calib1, calib2=None, options=RunOptions(), progress
 
     t0 = time.perf_counter()
     say("flow")
-    corr = flowmod.flow_correspondences(g1, g2, options.grid, options.flow, options.preset,
-                                        options.max_side, options.fb_threshold_px)
+    corr = find_correspondences(g1, g2, grid=options.grid, method=options.flow,
+                                preset=options.preset, max_side=options.max_side,
+                                fb_threshold_px=options.fb_threshold_px)
     t["flow"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()
@@ -212,54 +187,3 @@ def crosscheck(motion, cov, x1_n, x2_n, cal1, cal2, threshold_px):
     return {"tool": "pycolmap", "rotation_diff_deg": dr, "translation_diff_deg": dt,
             "inliers": n_in, "rotation_limit_deg": lim_r, "translation_limit_deg": lim_t,
             "disagrees": bool(dr > lim_r or (dt is not None and dt > lim_t))}
-
-
-def default_out_dir(image1, image2):
-    """``<stem1>__<stem2>`` in the current directory."""
-    return Path(f"{Path(image1).stem}__{Path(image2).stem}")
-
-
-def write_outputs(result, out_dir, report, record_dir=None):
-    """Write report.json, points.ply and flow.png into out_dir, each atomically; if any write
-    fails, the files already written by this call are removed.  -> {name: path}.
-
-    record_dir: the folder the report names as the files' location (default out_dir; batch
-    writes into a staging folder that is renamed to record_dir when complete)."""
-    from .export import write_flow_overlay, write_ply
-    from .fileio import write_bytes_atomic
-    from .report import to_json
-
-    out_dir = Path(out_dir)
-    try:
-        out_dir.mkdir(parents=True, exist_ok=True)
-    except OSError as e:
-        raise OutputError(f"cannot create output directory {out_dir}: {e.strerror}; "
-                          "choose a writable --out") from e
-    m = result.motion
-    paths = {"report": out_dir / "report.json", "flow_overlay": out_dir / "flow.png"}
-    if m.points1 is not None:
-        paths["points"] = out_dir / "points.ply"
-    report["outputs"] = {k: str(Path(record_dir or out_dir) / p.name) for k, p in paths.items()}
-    written = []
-    try:
-        if "points" in paths:
-            ok = np.isfinite(m.points1).all(1) & (m.depths > 0).all(1)
-            centres = np.array([[0.0, 0.0, 0.0], -m.R.T @ m.T])
-            write_ply(paths["points"], m.points1[ok], result.colours[ok], centres)
-            written.append(paths["points"])
-        write_flow_overlay(paths["flow_overlay"], result.image1_rgb, result.x1_px,
-                           result.x2_px, result.used)
-        written.append(paths["flow_overlay"])
-        write_bytes_atomic(paths["report"], to_json(report))
-        written.append(paths["report"])
-    except OSError as e:
-        for p in written:
-            Path(p).unlink(missing_ok=True)
-        raise OutputError(f"cannot write outputs to {out_dir}: {e}") from e
-    return paths
-
-
-def options_dict(options):
-    d = asdict(options)
-    d["grid"] = list(options.grid)
-    return d

@@ -43,7 +43,6 @@ def _linear(result):
 
 def build_report(result):
     """The report dict of one pair (see README for the schema)."""
-    from .pipeline import options_dict
     m, c = result.motion, result.cov
     f = 0.5 * (np.mean(result.calib1.focal_px) + np.mean(result.calib2.focal_px))
     err = {"sigma_px": result.sigma_px, "sigma_source": result.sigma_source,
@@ -62,7 +61,7 @@ def build_report(result):
         "schema": SCHEMA,
         "images": [result.image1, result.image2],
         "calibration": [result.calib1.to_dict(), result.calib2.to_dict()],
-        "options": options_dict(result.options),
+        "options": result.options.to_dict(),
         "versions": versions(),
         "correspondences": result.counts,
         "motion": {

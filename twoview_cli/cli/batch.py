@@ -49,7 +49,6 @@ def batch(ctx, dirs, calib, out, pairs, jobs, threads, resume, overwrite, ground
     """
     from ..batch import add_ground_truth, plan_batch, run_batch, summarize, write_summary
     from ..ground_truth import load_ground_truth
-    from ..pipeline import options_dict
 
     if resume and overwrite:
         raise click.UsageError("--resume and --overwrite exclude each other")
@@ -90,7 +89,7 @@ def batch(ctx, dirs, calib, out, pairs, jobs, threads, resume, overwrite, ground
     if gt is not None:
         add_ground_truth(rows, gt)
     stats = summarize(rows)
-    meta = {"folders": [str(d) for d in dirs], "pairs": pairs, "options": options_dict(options),
+    meta = {"folders": [str(d) for d in dirs], "pairs": pairs, "options": options.to_dict(),
             "ground_truth": ground_truth}
     paths = write_summary(out, rows, stats, meta)
     click.echo(format_summary(stats, paths))

@@ -88,7 +88,7 @@ def run_options(f):
 
 def build_run_options(kw):
     """click kwargs -> RunOptions (consumes the run options from kw)."""
-    from ..pipeline import RunOptions
+    from ..run_options import RunOptions
     return RunOptions(flow=kw.pop("flow"), preset=kw.pop("preset"), grid=kw.pop("grid"),
                       max_side=kw.pop("max_side"), fb_threshold_px=kw.pop("fb_threshold"),
                       ransac_threshold_px=kw.pop("ransac_threshold"), algorithm=kw.pop("algorithm"),

@@ -27,7 +27,8 @@ def run(ctx, image1, image2, calib, out, as_json, **kw):
     the configuration is degenerate (the report is still written).
     """
     from ..camera import read_calibration
-    from ..pipeline import default_out_dir, run_pair, write_outputs
+    from ..outputs import default_out_dir, write_outputs
+    from ..pipeline import run_pair
     from ..report import build_report, format_text, to_json
 
     calib2 = kw.pop("calib2")

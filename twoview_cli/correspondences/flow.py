@@ -5,7 +5,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .errors import InputError
+from ..errors import InputError
 
 DIS_PRESETS = {"ultrafast": 0, "fast": 1, "medium": 2}
 
@@ -59,7 +59,7 @@ class Correspondences:
     fb_error_px: np.ndarray
 
 
-def flow_correspondences(grey1, grey2, grid=(32, 32), method="dis", preset="medium",
+def find_correspondences(grey1, grey2, grid=(32, 32), method="dis", preset="medium",
                          max_side=None, fb_threshold_px=1.0):
     """Dense flow both ways, sampled on a grid; reject forward-backward inconsistent samples
     (> fb_threshold_px) and targets outside image 2.  Flow may run at reduced resolution

@@ -1,0 +1,34 @@
+"""RunOptions: every option of one pair's run, recorded in its report."""
+
+from dataclasses import asdict, dataclass
+
+
+@dataclass(frozen=True)
+class RunOptions:
+    """Every option of a run (recorded in the report).
+
+    grid: samples (columns, rows).  The default 40 x 30 puts samples ~38 px apart at 1536 x
+    1024 (almost five DIS patches of 8 px), beyond the flow's error-correlation length, so the
+    independence assumed by Section III roughly holds: on fountain-P11 the actual error fell
+    within two estimated std in 10/10 pairs for R and T (bench/bench_fountain.py).
+    """
+
+    flow: str = "dis"
+    preset: str = "medium"
+    grid: tuple = (40, 30)
+    max_side: "int | None" = None
+    fb_threshold_px: float = 1.0
+    ransac_threshold_px: float = 1.0
+    algorithm: str = "weng"
+    rotation_method: str = "w"
+    sigma: "float | str" = "auto"
+    alpha_px: float = 1.0
+    refine: bool = True
+    crosscheck: bool = True
+    seed: int = 0
+
+    def to_dict(self) -> dict:
+        """The options as recorded in reports and batch completion markers (JSON types)."""
+        d = asdict(self)
+        d["grid"] = list(self.grid)
+        return d

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from twoview_cli.errors import InputError
-from twoview_cli.motion import estimate_motion, estimate_motion_lt
+from twoview_cli.motion import estimate_motion, linear_solution, lt_solution, motion_from_linear
 from twoview_cli.motion import covariance as cv
 from twoview_cli.motion.linalg import eigvec_perturbation, homogeneous, sym_eig, vec
 from twoview_cli.motion.quaternion import (b_matrix, fit_rotation, jacobian_R_q, jacobian_q_B,
@@ -56,14 +56,14 @@ def dense_cov_h(x1, x2, h, w, H, sigma):
 @pytest.fixture(params=[12, 100])
 def noisy(request):
     s = make_scene(request.param, rng=np.random.default_rng(request.param))
-    return s, estimate_motion(s.x1_obs, s.x2_obs)
+    return s, linear_solution(s.x1_obs, s.x2_obs)
 
 
 class TestDenseReference:
     @pytest.mark.parametrize("n", [9, 30, 200])
     def test_equals_literal_formula(self, n):
         s = make_scene(n, rng=np.random.default_rng(n))
-        r = estimate_motion(s.x1_obs, s.x2_obs)
+        r = linear_solution(s.x1_obs, s.x2_obs)
         c = cv.motion_covariance(s.x1_obs, s.x2_obs, r, sigma=s.sigma)
         ref = 2 * dense_cov_h(s.x1_obs, s.x2_obs, r.h, r.eigenvalues, r.eigenvectors, s.sigma)
         assert relerr(c.cov_E, ref) < 1e-10
@@ -91,7 +91,7 @@ class TestDenseReference:
     def test_only_for_weng(self, noisy):
         s, _ = noisy
         with pytest.raises(InputError, match="Weng"):
-            cv.motion_covariance(s.x1_obs, s.x2_obs, estimate_motion_lt(s.x1_obs, s.x2_obs), sigma=1e-3)
+            cv.motion_covariance(s.x1_obs, s.x2_obs, lt_solution(s.x1_obs, s.x2_obs), sigma=1e-3)
 
 
 def fd(f, x, eps=1e-6):
@@ -172,7 +172,8 @@ class TestJacobians:
         """x -> E, T-hat, R: analytic chain against finite differences of the whole algorithm."""
         s, _ = noisy
         x1, x2 = s.x1_obs, s.x2_obs
-        r = estimate_motion(x1, x2, rotation_method=method)
+        r = linear_solution(x1, x2, rotation_method=method)
+        T = motion_from_linear(x1, x2, r).T
         n = len(x1)
         DE = np.sqrt(2) * eigvec_perturbation(r.eigenvalues, r.eigenvectors) @ \
             cv.ata_h_jacobians(homogeneous(x1), homogeneous(x2), r.h).transpose(2, 1, 0).reshape(9, 4 * n)
@@ -184,7 +185,7 @@ class TestJacobians:
             return np.concatenate([sgn * vec(rr.E), rr.T, vec(rr.R)])
         num = fd(run, np.column_stack([x1, x2]).ravel(), 1e-5)
         assert relerr(DE, num[:9]) < 1e-6
-        assert relerr(D_T @ DE * np.sign(r.T @ r.T_s), num[9:12]) < 1e-6
+        assert relerr(D_T @ DE * np.sign(T @ r.T_s), num[9:12]) < 1e-6
         assert relerr(D_R @ DE, num[12:]) < 1e-6
 
 
@@ -196,7 +197,7 @@ class TestMonteCarlo:
         s = make_scene(n, rounding=False, rng=rng)
         sigma = 0.1 * 2 / 256
         r0 = estimate_motion(s.x1_n, s.x2_n, rotation_method=method)
-        c = cv.motion_covariance(s.x1_n, s.x2_n, r0, sigma=sigma)
+        c = cv.motion_covariance(s.x1_n, s.x2_n, linear_solution(s.x1_n, s.x2_n, method), sigma=sigma)
         dE, dT, dR, dang, dir_ = [], [], [], [], []
         for _ in range(2000):
             r = estimate_motion(s.x1_n + rng.normal(scale=sigma, size=(n, 2)),
@@ -221,8 +222,7 @@ class TestMonteCarlo:
         rng = np.random.default_rng(11)
         s = make_scene(60, angle_deg=20.0, rounding=False, rng=rng)
         sigma = 0.1 * 2 / 256
-        r0 = estimate_motion(s.x1_n, s.x2_n)
-        c = cv.motion_covariance(s.x1_n, s.x2_n, r0, sigma=sigma)
+        c = cv.motion_covariance(s.x1_n, s.x2_n, linear_solution(s.x1_n, s.x2_n), sigma=sigma)
         rv = np.array([estimate_motion(s.x1_n + rng.normal(scale=sigma, size=(60, 2)),
                                        s.x2_n + rng.normal(scale=sigma, size=(60, 2))).rotvec
                        for _ in range(2000)])
@@ -239,8 +239,9 @@ class TestFig8Statistics:
             act, est = [], []
             for _ in range(400):
                 s = make_scene(n, rng=rng)
-                r = estimate_motion(s.x1_obs, s.x2_obs)
-                c = cv.motion_covariance(s.x1_obs, s.x2_obs, r, sigma=s.sigma)
+                sol = linear_solution(s.x1_obs, s.x2_obs)
+                r = motion_from_linear(s.x1_obs, s.x2_obs, sol)
+                c = cv.motion_covariance(s.x1_obs, s.x2_obs, sol, sigma=s.sigma)
                 act.append(actual_errors(r, s))
                 est.append((c.E_rel, c.T_rel, c.R_rel))
             act, est = np.array(act), np.array(est)
@@ -256,8 +257,7 @@ class TestFig8Statistics:
 
 class TestDegeneracyIndicator:
     def estimate(self, s):
-        r = estimate_motion(s.x1_obs, s.x2_obs)
-        return cv.motion_covariance(s.x1_obs, s.x2_obs, r, sigma=s.sigma)
+        return cv.motion_covariance(s.x1_obs, s.x2_obs, linear_solution(s.x1_obs, s.x2_obs), sigma=s.sigma)
 
     def test_well_conditioned_not_flagged(self):
         c = self.estimate(make_scene(100, rng=np.random.default_rng(1)))
@@ -266,8 +266,9 @@ class TestDegeneracyIndicator:
     def test_coplanar(self):
         rng = np.random.default_rng(2)
         P = np.column_stack([rng.uniform(-4, 4, 200), rng.uniform(-4, 4, 200), 11 + 0.002 * rng.uniform(-4, 4, 200)])
-        c = self.estimate(make_scene(30, points=P))
-        assert c.degenerate and c.eigenvalue_ratio > 0.1
+        s = make_scene(30, points=P)
+        assert self.estimate(s).degenerate
+        assert linear_solution(s.x1_obs, s.x2_obs).eigenvalue_ratio > 0.1
 
     def test_tiny_translation(self):
         c = self.estimate(make_scene(30, T=(0.005, -0.005, -0.03), rng=np.random.default_rng(3)))

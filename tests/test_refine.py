@@ -53,10 +53,13 @@ class TestRefineMotion:
             err += [np.linalg.norm(lin.T - t), np.linalg.norm(ref.T - t)]
         assert err[1] < 0.8 * err[0], err
 
-    def test_only_from_weng(self):
-        s = make_scene(12, rounding=False, rng=np.random.default_rng(1))
-        with pytest.raises(InputError):
-            refine_motion(s.x1_n, s.x2_n, estimate_motion_lt(s.x1_n, s.x2_n))
+    def test_any_start_reaches_the_same_optimum(self):
+        """The refinement takes any pose (no algorithm test): from the L-T start on noisy data it
+        reaches the optimum found from the Weng et al. start."""
+        s = make_scene(40, rng=np.random.default_rng(1))
+        a = refine_motion(s.x1_obs, s.x2_obs, estimate_motion(s.x1_obs, s.x2_obs))
+        b = refine_motion(s.x1_obs, s.x2_obs, estimate_motion_lt(s.x1_obs, s.x2_obs))
+        assert np.abs(a.R - b.R).max() < 1e-7 and np.abs(a.T - b.T).max() < 1e-7
 
 
 class TestJacobians:

@@ -4,10 +4,12 @@ import numpy as np
 import pytest
 
 from twoview_cli.errors import InputError, ShapeError
-from twoview_cli.motion import (estimate_motion, estimate_motion_lt, estimate_motion_tsai_huang)
+from twoview_cli.motion import (estimate_motion, estimate_motion_lt, estimate_motion_tsai_huang,
+                                linear_solution, lt_solution, motion_from_linear)
 from twoview_cli.synthetic import make_scene, random_motion
 
 from conftest import actual_errors, rel_err_E
+from twoview_cli.metrics import rel_err_R, rel_err_T
 
 NAMED_MOTIONS = {
     "fig6-index10": ((-0.2, 1, 0.2), 8.0, (3 * np.cos(np.pi / 4), 1.0, -3 * np.sin(np.pi / 4))),
@@ -20,17 +22,45 @@ NAMED_MOTIONS = {
 }
 
 
-def check_exact(r, s, tol=1e-9):
+EPS = np.finfo(float).eps
+
+
+def conditioning(sol, s):
+    """(kappa, kappa_depth) of a noise-free problem: kappa = lambda_9 / lambda_2 of A^T A, the
+    amplification of rounding errors into h (eigenvector perturbation, (3.17): the gap to the
+    nearest other eigenvalue is lambda_2 since lambda_1 = 0); kappa_depth = 1 / sin of the
+    smallest angle between the rays X' and R X, the amplification of (2.25)'s least squares."""
+    w = sol.eigenvalues
+    X1, X2 = np.c_[s.x1_obs, np.ones(len(s.x1_obs))], np.c_[s.x2_obs, np.ones(len(s.x2_obs))]
+    a = X1 @ s.R.T
+    sin = np.linalg.norm(np.cross(a, X2), axis=1) / (np.linalg.norm(a, axis=1) * np.linalg.norm(X2, axis=1))
+    return w[-1] / w[1], 1.0 / sin.min()
+
+
+def check_exact(s, method="w", r=None, c=8.0, from_squares=False):
+    """Noise-free recovery (of Weng et al. with ``method``, or the given result r of another
+    estimator on the same data) within c * eps times the problem's conditioning, not within what
+    one BLAS kernel happened to give: measured below 0.4 * eps * kappa (* kappa_depth) on the
+    OpenBLAS Prescott, Haswell and SkylakeX kernels for every scene here; c = 8 leaves a factor 20.
+    from_squares: T-hat comes from square roots of its squared components (Tsai-Huang (22)-(24)),
+    so an error d in T^2 becomes sqrt(d) where a component is 0: the tolerances are square-rooted."""
+    sol = linear_solution(s.x1_obs, s.x2_obs, method)
+    r = motion_from_linear(s.x1_obs, s.x2_obs, sol) if r is None else r
+    kappa, kappa_depth = conditioning(sol, s)
+    tol = c * EPS * kappa
+    tol = np.sqrt(tol) if from_squares else tol
+    tol_depth = tol * kappa_depth
     t = s.T / np.linalg.norm(s.T)
     assert np.abs(r.R - s.R).max() < tol
     assert np.abs(r.T - t).max() < tol
     assert rel_err_E(r.E, s.E) < tol
-    assert np.abs(r.depths - s.depths).max() < tol * np.abs(s.depths).max()
+    assert np.abs(r.depths - s.depths).max() < tol_depth * np.abs(s.depths).max()
     scale = np.linalg.norm(s.T)
-    assert np.abs(r.points1 - s.points1 / scale).max() < tol * np.abs(s.points1 / scale).max()
-    assert np.abs(r.points2 - s.points2 / scale).max() < tol * np.abs(s.points2 / scale).max()
-    assert r.image_error < tol
+    assert np.abs(r.points1 - s.points1 / scale).max() < tol_depth * np.abs(s.points1 / scale).max()
+    assert np.abs(r.points2 - s.points2 / scale).max() < tol_depth * np.abs(s.points2 / scale).max()
+    assert r.image_error < tol_depth
     assert not r.translation_vanishes and "negative_depths" not in r.flags
+    return r
 
 
 class TestEstimateMotionNoiseFree:
@@ -40,7 +70,7 @@ class TestEstimateMotionNoiseFree:
     def test_named_motion(self, name, n, method):
         axis, angle, T = NAMED_MOTIONS[name]
         s = make_scene(n, axis, angle, T, rounding=False, rng=np.random.default_rng(n))
-        check_exact(estimate_motion(s.x1_obs, s.x2_obs, rotation_method=method), s)
+        check_exact(s, method)
 
     @pytest.mark.parametrize("method", ["w", "e"])
     @pytest.mark.parametrize("seed", range(25))
@@ -48,7 +78,7 @@ class TestEstimateMotionNoiseFree:
         rng = np.random.default_rng(seed)
         axis, angle, T = random_motion(rng, max_angle_deg=30.0)
         s = make_scene(int(rng.integers(8, 60)), axis, angle, T, rounding=False, rng=rng)
-        check_exact(estimate_motion(s.x1_obs, s.x2_obs, rotation_method=method), s)
+        check_exact(s, method)
 
     def test_rotation_methods_agree(self, scene12):
         a = estimate_motion(scene12.x1_obs, scene12.x2_obs, rotation_method="w")
@@ -68,7 +98,7 @@ class TestTsaiHuang:
     def test_named_motion(self, name):
         axis, angle, T = NAMED_MOTIONS[name]
         s = make_scene(20, axis, angle, T, rounding=False, rng=np.random.default_rng(3))
-        check_exact(estimate_motion_tsai_huang(s.x1_obs, s.x2_obs), s)
+        check_exact(s, r=estimate_motion_tsai_huang(s.x1_obs, s.x2_obs), from_squares=True)
 
     @pytest.mark.parametrize("name", sorted(E9_ZERO))
     def test_e9_normalisation_cannot_represent_e9_zero(self, name):
@@ -77,19 +107,35 @@ class TestTsaiHuang:
         axis, angle, T = NAMED_MOTIONS[name]
         s = make_scene(20, axis, angle, T, rounding=False, rng=np.random.default_rng(3))
         assert abs(s.E[2, 2]) < 1e-12
-        assert actual_errors(estimate_motion_tsai_huang(s.x1_obs, s.x2_obs), s)[2] > 1e-3
+        r = estimate_motion_tsai_huang(s.x1_obs, s.x2_obs)
+        assert actual_errors(r, s)[2] > 1e-3
+        assert "small_e9" in r.flags             # ... and it says so
+
+    @pytest.mark.parametrize("name", ["fig10", "rot30", "fig6-index10"])    # |e9| 0.06, 0.034, 0.023
+    def test_small_e9_not_flagged_in_general(self, name):
+        axis, angle, T = NAMED_MOTIONS[name]
+        s = make_scene(20, axis, angle, T, rounding=False, rng=np.random.default_rng(3))
+        assert "small_e9" not in estimate_motion_tsai_huang(s.x1_obs, s.x2_obs).flags
 
     @pytest.mark.parametrize("seed", range(10))
     def test_random_motion(self, seed):
         rng = np.random.default_rng(100 + seed)
         axis, angle, T = random_motion(rng)
         s = make_scene(30, axis, angle, T, rounding=False, rng=rng)
-        check_exact(estimate_motion_tsai_huang(s.x1_obs, s.x2_obs), s)
+        check_exact(s, r=estimate_motion_tsai_huang(s.x1_obs, s.x2_obs), from_squares=True)
 
 
 class TestLT:
     def test_noise_free_general_motion(self, scene12):
-        check_exact(estimate_motion_lt(scene12.x1_obs, scene12.x2_obs), scene12, tol=1e-8)
+        check_exact(scene12, r=estimate_motion_lt(scene12.x1_obs, scene12.x2_obs))
+
+    def test_w_is_not_a_rotation_under_noise_and_r_is(self):
+        s = make_scene(12, (1, 0.9, 0.8), 5.0, (0.5, -0.5, -3.0), rng=np.random.default_rng(5))
+        sol = lt_solution(s.x1_obs, s.x2_obs)
+        r = estimate_motion_lt(s.x1_obs, s.x2_obs)
+        assert sol.orthogonality_error > 1e-4                     # W is the method's matrix...
+        assert np.abs(r.R @ r.R.T - np.eye(3)).max() < 1e-12      # ...R its nearest rotation
+        assert np.linalg.det(r.R) > 0 and "rotation_from_nearest" in r.flags
 
     def test_ratio_formula_special_case(self):
         # Fig. 6 index 0: T has no Z component; Tsai-Huang's ratio formula breaks down there.
@@ -114,12 +160,13 @@ class TestSignDecisions:
         for _ in range(trials):
             axis, angle, T = random_motion(rng)
             s = make_scene(int(rng.integers(8, 30)), axis, angle, T, rng=rng)
-            r = estimate_motion(s.x1_obs, s.x2_obs)
+            sol = linear_solution(s.x1_obs, s.x2_obs)
+            r = motion_from_linear(s.x1_obs, s.x2_obs, sol)
             e = rel_err_E(r.E, s.E)
             if e > 0.3:
                 continue
             t = s.T / np.linalg.norm(s.T)
-            ts_right = np.sign(r.T_s @ t) == np.sign(np.sum(r.E * s.E))   # (2.13): E = [T_s]x R
+            ts_right = np.sign(sol.T_s @ t) == np.sign(np.sum(r.E * s.E))   # (2.13): E = [T_s]x R
             t_right = r.T is not None and r.T @ t > 0                      # (2.23)
             bad = not (ts_right and t_right)
             within30 += 1
@@ -160,9 +207,9 @@ class TestInvalidAndDegenerate:
         rng = np.random.default_rng(4)
         P = np.column_stack([rng.uniform(-4, 4, 40), rng.uniform(-4, 4, 40), np.full(40, 11.0)])
         s = make_scene(30, points=P, rounding=False)
-        r = estimate_motion(s.x1_obs, s.x2_obs)
-        assert "rank_deficient" in r.flags
-        assert r.eigenvalues[1] < 1e-12 * r.eigenvalues[-1]
+        sol = linear_solution(s.x1_obs, s.x2_obs)
+        assert "rank_deficient" in motion_from_linear(s.x1_obs, s.x2_obs, sol).flags
+        assert sol.eigenvalues[1] < 1e-12 * sol.eigenvalues[-1]
 
     def test_general_scene_not_flagged(self, scene12):
         assert "rank_deficient" not in estimate_motion(scene12.x1_obs, scene12.x2_obs).flags
@@ -204,10 +251,10 @@ class TestFig6Claim:
             errs = np.zeros((2, 2))
             for _ in range(100):
                 s = make_scene(12, (-0.2, 1, 0.2), 8.0, T, rng=rng)
-                for j, fn in enumerate((estimate_motion, estimate_motion_lt)):
-                    r = fn(s.x1_obs, s.x2_obs)
-                    _, eT, eR = actual_errors(r, s)
-                    errs[j] += (eR, eT)
+                _, eT, eR = actual_errors(estimate_motion(s.x1_obs, s.x2_obs), s)
+                errs[0] += (eR, eT)
+                lt = lt_solution(s.x1_obs, s.x2_obs)          # the paper's L-T: W used as R
+                errs[1] += (rel_err_R(lt.W, s.R), rel_err_T(lt.T, s.T))
             rows.append((k, *(errs.ravel() / 100)))
         rows = np.array(rows)
         with capsys.disabled():

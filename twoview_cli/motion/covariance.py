@@ -14,8 +14,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError, ShapeError
-from .linalg import eigvec_perturbation, homogeneous, skew, sym_eig, unskew, vec
+from .linalg import (eigvec_perturbation, homogeneous, rotation_axis, rotation_log, skew, sym_eig,
+                     unskew, vec)
 from .quaternion import fit_rotation, jacobian_q_B, jacobian_R_q, jacobians_B_CD
+from .result import LinearSolution
 from .weng1989 import design_matrix, w_matrix
 
 #: Estimated relative error of E or T-hat above which the configuration is reported as
@@ -34,8 +36,7 @@ class MotionCovariance:
 
     cov_E (9, 9), cov_T (3, 3), cov_q (4, 4), cov_R (9, 9): Gamma_E (3.31), Gamma_T-hat (3.36),
     Gamma_q (3.47), Gamma_R (3.48).  cov_omega (3, 3): of the right rotation perturbation
-    ``R_est = R exp([omega]_x)``; cov_rotvec (3, 3): of the rotation vector.
-    D_T (3, 9), D_R (9, 9): the Jacobians of T-hat and R with respect to vec(E).
+    ``R_est = R exp([omega]_x)``; cov_rotvec (3, 3): of the rotation vector rotvec (3,) of R.
     """
 
     cov_E: np.ndarray
@@ -44,10 +45,7 @@ class MotionCovariance:
     cov_R: np.ndarray
     cov_omega: np.ndarray
     cov_rotvec: np.ndarray
-    D_T: np.ndarray
-    D_R: np.ndarray
     rotvec: np.ndarray
-    eigenvalues: np.ndarray
 
     @property
     def E_rel(self):
@@ -72,19 +70,13 @@ class MotionCovariance:
     @property
     def rotation_angle_std_deg(self):
         """Standard deviation of the rotation angle, degrees."""
-        n = np.linalg.norm(self.rotvec)
-        axis = self.rotvec / n if n > 0 else np.array([0.0, 0.0, 1.0])
+        axis = rotation_axis(self.rotvec)
         return float(np.degrees(np.sqrt(axis @ self.cov_omega @ axis)))
 
     @property
     def rotation_std_deg(self):
         """Root of the expected squared rotation error angle, degrees: sqrt(trace Gamma_omega)."""
         return float(np.degrees(np.sqrt(np.trace(self.cov_omega))))
-
-    @property
-    def eigenvalue_ratio(self):
-        """lambda_1 / lambda_2 of A^T A: near 1 for a (nearly) degenerate configuration."""
-        return float(self.eigenvalues[0] / self.eigenvalues[1]) if self.eigenvalues[1] > 0 else 1.0
 
     @property
     def degenerate(self):
@@ -227,28 +219,32 @@ def inverse_right_jacobian(r):
     return np.eye(3) + 0.5 * K + c * K @ K
 
 
-def motion_covariance(x1_n, x2_n, result, sigma=None, cov1=None, cov2=None):
+def motion_covariance(x1_n: np.ndarray, x2_n: np.ndarray, solution: LinearSolution,
+                      sigma: float | None = None, cov1: np.ndarray | None = None,
+                      cov2: np.ndarray | None = None) -> MotionCovariance:
     """First-order covariance of E, T-hat, q, R (Weng et al. (3.20)-(3.50)), O(n) time and memory.
 
-    x1_n, x2_n: (N, 2) calibrated coordinates the result was computed from.
-    result: a MotionResult of ``estimate_motion`` (algorithm "weng").
+    x1_n, x2_n: (N, 2) calibrated coordinates the solution was computed from.
+    solution: the Section II steps 1-3 of ``weng1989.linear_solution``.
     sigma: isotropic image noise std in focal units (the paper's case, (3.21)); or
     cov1, cov2: per-point 2x2 noise covariances of image 1 and 2, broadcastable to (N, 2, 2).
     Returns a MotionCovariance.  Perturbations are evaluated at the noisy estimates, as the
     paper does (Sec. III, end of step 1).
     """
-    if result.algorithm != "weng":
-        raise InputError(f"error estimation is defined for the Weng et al. algorithm, not {result.algorithm!r}")
+    if not isinstance(solution, LinearSolution):
+        raise InputError("error estimation is defined for the Weng et al. algorithm: it needs its "
+                         f"Section II LinearSolution, not a {type(solution).__name__}")
     X1, X2 = homogeneous(np.asarray(x1_n, float)), homogeneous(np.asarray(x2_n, float))
     c1, c2 = _noise_blocks(len(X1), sigma, cov1, cov2)
-    cov_E = 2.0 * cov_h(X1, X2, result.h, result.eigenvalues, result.eigenvectors, c1, c2)
-    D_T, D_q, D_R = jacobian_R_E(result.E, result.T_s, result.rotation_method)
+    s = solution
+    cov_E = 2.0 * cov_h(X1, X2, s.h, s.eigenvalues, s.eigenvectors, c1, c2)
+    D_T, D_q, D_R = jacobian_R_E(s.E, s.T_s, s.rotation_method)
     cov_T = D_T @ cov_E @ D_T.T     # Gamma_T-hat = Gamma_T_s (3.36): the sign (2.23) cancels
     cov_q = D_q @ cov_E @ D_q.T
     cov_R = D_R @ cov_E @ D_R.T
-    L = omega_from_dR(result.R)
+    L = omega_from_dR(s.R)
     cov_omega = L @ cov_R @ L.T
-    r = result.rotvec
+    r = rotation_log(s.R)
     Jinv = inverse_right_jacobian(r)
-    return MotionCovariance(cov_E, cov_T, cov_q, cov_R, cov_omega, Jinv @ cov_omega @ Jinv.T,
-                            D_T, D_R, r, result.eigenvalues)
+    return MotionCovariance(cov_E=cov_E, cov_T=cov_T, cov_q=cov_q, cov_R=cov_R,
+                            cov_omega=cov_omega, cov_rotvec=Jinv @ cov_omega @ Jinv.T, rotvec=r)

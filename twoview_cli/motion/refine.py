@@ -23,6 +23,7 @@ from ..errors import InputError
 from .covariance import MotionCovariance, _noise_blocks, inverse_right_jacobian
 from .linalg import check_correspondences, homogeneous, rotation_exp, skew, vec
 from .quaternion import fit_rotation
+from .result import MotionResult
 from .weng1989 import structure_from_motion
 
 
@@ -118,32 +119,30 @@ def refine_rt(X1, X2, R, T, max_iter=50, tol=1e-12):
     return R, T, it, cost
 
 
-def refine_motion(x1_n, x2_n, result, alpha=1e-9, max_iter=50):
-    """Refine a Weng et al. MotionResult by minimising the Sampson distances.  -> MotionResult
-    (algorithm "weng+sampson"; E = [T]_x R, T_s = T; eigenvalues/eigenvectors stay those of
-    the linear step, depths and corrected points recomputed by (2.24)-(2.25)).
+def refine_motion(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult, alpha: float = 1e-9,
+                  max_iter: int = 50) -> MotionResult:
+    """Refine a motion estimate by minimising the Sampson distances.  -> MotionResult
+    (algorithm "weng+sampson"; E = [T]_x R, depths and corrected points recomputed by
+    (2.24)-(2.25)).
 
     x1_n, x2_n: (N, 2) calibrated coordinates the result came from.  A result whose
     translation vanishes (step 4) is returned unchanged: the Sampson cost needs T-hat.
     """
-    if result.algorithm != "weng":
-        raise InputError(f"refinement starts from the Weng et al. solution, not {result.algorithm!r}")
     if result.T is None:
         return result
     x1, x2 = check_correspondences(x1_n, x2_n)
     X1, X2 = homogeneous(x1), homogeneous(x2)
     R, T, _, _ = refine_rt(X1, X2, result.R, result.T, max_iter)
-    _, q, _, _ = fit_rotation(np.eye(3), R)
-    E = skew(T) @ R
-    return structure_from_motion("weng+sampson", result.rotation_method, x1, x2, X1, X2, E,
-                                 vec(E) / np.sqrt(2.0), result.eigenvalues, result.eigenvectors,
-                                 T, q, R, alpha, T_hat=T)
+    return structure_from_motion("weng+sampson", x1, x2, X1, X2, skew(T) @ R, R, T, alpha,
+                                 sign_rule=False)
 
 
-def refined_covariance(x1_n, x2_n, result, sigma=None, cov1=None, cov2=None):
-    """First-order covariance of the refined (R, T-hat), as a MotionCovariance (same fields and
-    conventions as covariance.motion_covariance; D_T and D_R are the Jacobians with respect to
-    the 5 parameters p instead of vec(E)).  Noise model as motion_covariance.  O(n)."""
+def refined_covariance(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult,
+                       sigma: float | None = None, cov1: np.ndarray | None = None,
+                       cov2: np.ndarray | None = None) -> MotionCovariance:
+    """First-order covariance of the refined (R, T-hat) (N = len(x1_n) points), as a
+    MotionCovariance (same fields and conventions as covariance.motion_covariance).  Noise
+    model as motion_covariance.  O(n)."""
     if result.T is None:
         raise InputError("the translation vanishes: the refined covariance needs T-hat")
     X1, X2 = homogeneous(np.asarray(x1_n, float)), homogeneous(np.asarray(x2_n, float))
@@ -164,11 +163,12 @@ def refined_covariance(x1_n, x2_n, result, sigma=None, cov1=None, cov2=None):
     D_E = np.array([vec(d) for d in dE]).T                               # (9, 5)
     D_T = np.hstack([np.zeros((3, 3)), B])                               # (3, 5)
     D_R = np.hstack([np.array([vec(skew(e) @ R) for e in np.eye(3)]).T, np.zeros((9, 2))])
-    w, v = result.q[0], result.q[1:]
+    _, q, _, _ = fit_rotation(np.eye(3), R)
+    w, v = q[0], q[1:]
     D_q = np.hstack([0.5 * np.vstack([-v, w * np.eye(3) - skew(v)]), np.zeros((4, 2))])
     cov_omega = R.T @ cov_p[:3, :3] @ R          # left perturbation -> right (as motion_covariance)
     r = result.rotvec
     Jinv = inverse_right_jacobian(r)
-    return MotionCovariance(D_E @ cov_p @ D_E.T, D_T @ cov_p @ D_T.T, D_q @ cov_p @ D_q.T,
-                            D_R @ cov_p @ D_R.T, cov_omega, Jinv @ cov_omega @ Jinv.T,
-                            D_T, D_R, r, result.eigenvalues)
+    return MotionCovariance(cov_E=D_E @ cov_p @ D_E.T, cov_T=D_T @ cov_p @ D_T.T,
+                            cov_q=D_q @ cov_p @ D_q.T, cov_R=D_R @ cov_p @ D_R.T,
+                            cov_omega=cov_omega, cov_rotvec=Jinv @ cov_omega @ Jinv.T, rotvec=r)

@@ -7,8 +7,9 @@ so it equals Weng's E up to scale and sign; results are returned in Weng's conve
 import numpy as np
 
 from ..errors import InputError
-from .linalg import check_correspondences, homogeneous, skew, sym_eig
-from .weng1989 import design_matrix, relative_depths, structure_from_motion
+from .linalg import check_correspondences, homogeneous, skew
+from .result import MotionResult
+from .weng1989 import design_matrix, relative_depths, solve_e, structure_from_motion
 
 
 def solve_e_e9(X1, X2):
@@ -74,23 +75,28 @@ def choose_positive_depths(X1, X2, candidates):
     return best
 
 
-def finish_baseline(name, x1, x2, X1, X2, E, R, T, alpha):
+#: |e9| of the data's E (||E|| = sqrt 2, the unconstrained least squares (2.10)) below which
+#: Tsai-Huang's e9 = 1 normalisation is unreliable: (36) then fits an E that the data do not
+#: support (T along the optical axis, or sideways T with rotation about Z), and T_z comes out ~0
+#: whatever the truth.
+SMALL_E9 = 0.01
+
+
+def finish_baseline(name: str, x1: np.ndarray, x2: np.ndarray, X1: np.ndarray, X2: np.ndarray,
+                    E: np.ndarray, R: np.ndarray, T: np.ndarray, alpha: float,
+                    flags: tuple[str, ...] = ()) -> MotionResult:
     """Common tail of the baselines: sign E to ``[T]_x R`` and run steps 4-5 of Weng et al."""
     sign = 1.0 if np.sum(E * (skew(T) @ R)) >= 0 else -1.0
-    E = sign * E
-    A = design_matrix(X1, X2)
-    w, H = sym_eig(A.T @ A)
-    h = E.reshape(-1, order="F") / np.sqrt(2.0)
-    return structure_from_motion(name, "svd" if name == "tsai-huang" else "w-unprojected",
-                                 x1, x2, X1, X2, E, h, w, H, T, None, R, alpha, T_hat=T)
+    return structure_from_motion(name, x1, x2, X1, X2, sign * E, R, T, alpha, sign_rule=False,
+                                 flags=flags)
 
 
-def estimate_motion_tsai_huang(x1_n, x2_n, alpha=1e-9):
+def estimate_motion_tsai_huang(x1_n: np.ndarray, x2_n: np.ndarray, alpha: float = 1e-9) -> MotionResult:
     """Tsai & Huang (1984): E by (36) with e9 = 1, R and T by Theorem I (15)-(24), the
     solution with positive depths.  x1_n, x2_n: (N, 2) calibrated coordinates.  -> MotionResult.
 
-    Note e9 = 1 cannot represent an E with e9 = 0 (e.g. pure translation along the optical
-    axis gives e9 = 0); this is the method's own limitation.
+    e9 = 1 cannot represent an E with e9 = 0 (e.g. pure translation along the optical axis);
+    that is the method's own limitation, flagged "small_e9" when the data's |e9| < SMALL_E9.
     """
     x1, x2 = check_correspondences(x1_n, x2_n)
     X1, X2 = homogeneous(x1), homogeneous(x2)
@@ -98,4 +104,5 @@ def estimate_motion_tsai_huang(x1_n, x2_n, alpha=1e-9):
     t = translation_from_squares(E)
     Ra, Rb = rotations_theorem1(E)
     R, T = choose_positive_depths(X1, X2, [(Ra, t), (Ra, -t), (Rb, t), (Rb, -t)])
-    return finish_baseline("tsai-huang", x1, x2, X1, X2, E, R, T, alpha)
+    flags = ("small_e9",) if abs(solve_e(X1, X2)[0][2, 2]) < SMALL_E9 else ()
+    return finish_baseline("tsai-huang", x1, x2, X1, X2, E, R, T, alpha, flags)

@@ -9,7 +9,7 @@ import numpy as np
 from ..errors import InputError
 from .linalg import check_correspondences, homogeneous, rowdot, skew, sym_eig
 from .quaternion import fit_rotation
-from .result import MotionResult
+from .result import LinearSolution, MotionResult
 
 #: "w" solves (2.18) ``||R - W||`` (the default: it uses E and T_s symmetrically and is the
 #: method the paper's error analysis (3.41)-(3.44) follows first); "e" solves (2.16)
@@ -175,41 +175,43 @@ def image_error(residuals):
     return float(np.sqrt(np.sum(residuals ** 2) / (2 * len(residuals))))
 
 
-def structure_from_motion(algorithm, rotation_method, x1_n, x2_n, X1, X2, E, h, w, H, T_s, q, R,
-                          alpha, T_hat=None):
-    """Steps 4-5 and the image error, shared by every algorithm.  Returns a MotionResult.
+def structure_from_motion(algorithm: str, x1: np.ndarray, x2: np.ndarray, X1: np.ndarray,
+                          X2: np.ndarray, E: np.ndarray, R: np.ndarray, T_s: np.ndarray,
+                          alpha: float, sign_rule: bool = True,
+                          flags: tuple[str, ...] = ()) -> MotionResult:
+    """Steps 4-5 and the image error, shared by every algorithm.
 
-    If T_hat is None its sign is chosen from T_s by (2.23); baselines pass their own.
+    x1, x2 (N, 2) calibrated coordinates and X1, X2 (N, 3) their image vectors; E, R (3, 3);
+    T_s (3,) unit.  With ``sign_rule`` the sign of T-hat is chosen from T_s by (2.23), else
+    T_s is taken as T-hat (baselines choose their own sign).  ``flags`` are carried into the
+    result.  -> MotionResult.
     """
-    flags = []
-    if w[1] <= RANK_TOL * max(w[-1], 1e-300):
-        flags.append("rank_deficient")
+    flags = list(flags)
     RX1 = X1 @ R.T
-    vanishes = translation_vanishes(X1, X2, R, alpha, RX1)
-    if vanishes:
+    if translation_vanishes(X1, X2, R, alpha, RX1):
         flags.append("translation_vanishes")
-        return MotionResult(algorithm, rotation_method, E, h, w, H, T_s, q, R, None, True,
-                            None, None, None, None, float("nan"), tuple(flags))
-    T = T_s * translation_sign(T_s, X1, X2, R, RX1) if T_hat is None else T_hat
+        return MotionResult(algorithm=algorithm, R=R, T=None, E=E, translation_vanishes=True,
+                            depths=None, points1=None, points2=None, residuals=None,
+                            image_error=float("nan"), flags=tuple(flags))
+    T = T_s * translation_sign(T_s, X1, X2, R, RX1) if sign_rule else T_s
     depths = relative_depths(X1, X2, R, T, RX1)
     p1, p2 = corrected_points(X1, X2, R, T, depths, RX1)
     if np.any(~(depths > 0)) or np.any(~(p1[:, 2] > 0)) or np.any(~(p2[:, 2] > 0)):
         flags.append("negative_depths")
     with np.errstate(invalid="ignore", divide="ignore"):
-        res = reprojection_residuals(x1_n, x2_n, p1, p2)
-    err = image_error(res)
-    return MotionResult(algorithm, rotation_method, E, h, w, H, T_s, q, R, T, False,
-                        depths, p1, p2, res, err, tuple(flags))
+        res = reprojection_residuals(x1, x2, p1, p2)
+    return MotionResult(algorithm=algorithm, R=R, T=T, E=E, translation_vanishes=False,
+                        depths=depths, points1=p1, points2=p2, residuals=res,
+                        image_error=image_error(res), flags=tuple(flags))
 
 
-def estimate_motion(x1_n, x2_n, rotation_method="w", alpha=1e-9):
-    """Weng, Huang & Ahuja (1989) Section II, steps 1-5, eqs. (2.8)-(2.25).
+def linear_solution(x1_n: np.ndarray, x2_n: np.ndarray, rotation_method: str = "w") -> LinearSolution:
+    """Weng, Huang & Ahuja (1989) Section II, steps 1-3, eqs. (2.8)-(2.22): E, T_s and R with
+    the internals Section III needs.
 
     x1_n, x2_n: (N, 2) calibrated coordinates in images 1 and 2, N >= 8.
     rotation_method: "w" for (2.18) (default) or "e" for (2.16).
-    alpha: threshold of the step-4 test T ~ 0 (radians of ray misalignment; 0 without noise).
-    Returns a MotionResult; raises InputError/ShapeError for invalid input.  A degenerate but
-    valid configuration is flagged ("rank_deficient", with the eigenvalues as evidence).
+    Raises InputError/ShapeError for invalid input.
     """
     if rotation_method not in ROTATION_METHODS:
         raise InputError(f"rotation method must be one of {ROTATION_METHODS}, got {rotation_method!r}")
@@ -218,5 +220,31 @@ def estimate_motion(x1_n, x2_n, rotation_method="w", alpha=1e-9):
     E, h, w, H = solve_e(X1, X2)
     T_s = solve_ts(E, X1, X2)
     R, q = solve_r(E, T_s, rotation_method)
-    return structure_from_motion("weng", rotation_method, x1, x2, X1, X2, E, h, w, H, T_s, q, R,
-                                 alpha)
+    return LinearSolution(E=E, h=h, eigenvalues=w, eigenvectors=H, T_s=T_s, q=q, R=R,
+                          rotation_method=rotation_method)
+
+
+def motion_from_linear(x1_n: np.ndarray, x2_n: np.ndarray, solution: LinearSolution,
+                       alpha: float = 1e-9) -> MotionResult:
+    """Steps 4-5 of Section II, (2.23)-(2.25), from the steps 1-3 ``solution`` on the same
+    (N, 2) calibrated coordinates.  A rank-deficient A (lambda_2 ~ 0, Sec. III step 1) is
+    flagged "rank_deficient".  -> MotionResult (algorithm "weng")."""
+    x1, x2 = check_correspondences(x1_n, x2_n)
+    w = solution.eigenvalues
+    flags = ("rank_deficient",) if w[1] <= RANK_TOL * max(w[-1], 1e-300) else ()
+    return structure_from_motion("weng", x1, x2, homogeneous(x1), homogeneous(x2), solution.E,
+                                 solution.R, solution.T_s, alpha, flags=flags)
+
+
+def estimate_motion(x1_n: np.ndarray, x2_n: np.ndarray, rotation_method: str = "w",
+                    alpha: float = 1e-9) -> MotionResult:
+    """Weng, Huang & Ahuja (1989) Section II, steps 1-5, eqs. (2.8)-(2.25).
+
+    x1_n, x2_n: (N, 2) calibrated coordinates in images 1 and 2, N >= 8.
+    rotation_method: "w" for (2.18) (default) or "e" for (2.16).
+    alpha: threshold of the step-4 test T ~ 0 (radians of ray misalignment; 0 without noise).
+    Returns a MotionResult; raises InputError/ShapeError for invalid input.  A degenerate but
+    valid configuration is flagged ("rank_deficient"; the eigenvalues are in
+    :func:`linear_solution`).
+    """
+    return motion_from_linear(x1_n, x2_n, linear_solution(x1_n, x2_n, rotation_method), alpha)

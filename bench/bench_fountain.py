@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 
 from twoview_cli.camera import Calibration
-from twoview_cli.crosscheck import colmap_relative_pose
+from twoview_cli.colmap import colmap_relative_pose
 from twoview_cli.ground_truth import load_ground_truth, relative_motion
 from twoview_cli.metrics import rotation_error_deg, translation_error_deg
 from twoview_cli.outputs import write_outputs
@@ -49,8 +49,8 @@ def main(data=Path(__file__).resolve().parents[1].parent / "shared/data/fountain
             x1n, x2n = r.calib1.undistort(r.x1_px[idx]), r.calib2.undistort(r.x2_px[idx])
             Rc, tc, _ = colmap_relative_pose(x1n, x2n, cal.K, (1536, 1024), cal.K, (1536, 1024), 1.0)
             cr, ct = rotation_error_deg(Rc, R), translation_error_deg(tc, T)
-            lin, lc = r.linear, r.linear_cov
-            rows.append((er, r.cov.rotation_std_deg, et, r.cov.translation_direction_std_deg, cr, ct,
+            lin, lc = r.linear, r.linear_errors
+            rows.append((er, r.errors.rotation_std_deg, et, r.errors.translation_direction_std_deg, cr, ct,
                          total, r.timing_s.get("crosscheck", np.nan),
                          rotation_error_deg(lin.R, R), lc.rotation_std_deg,
                          translation_error_deg(lin.T, T), lc.translation_direction_std_deg))

@@ -1,42 +1,69 @@
-"""Independent cross-check with pycolmap's relative pose (the only pycolmap importer)."""
+"""The independent cross-check: pycolmap's relative pose on the same correspondences, and the
+rule that decides whether it disagrees with ours."""
+
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .camera import Calibration
+from .metrics import rotation_error_deg, translation_error_deg
+from .motion import MotionResult
+from .motion.covariance import MotionCovariance
 
-def _colmap_camera(K, width, height):
-    """A COLMAP PINHOLE camera for K.  COLMAP puts the pixel origin at the corner of the
-    top-left pixel, OpenCV at its centre: COLMAP's principal point is cx + 0.5, cy + 0.5."""
-    import pycolmap
-    return pycolmap.Camera(model="PINHOLE", width=int(width), height=int(height),
-                           params=[K[0, 0], K[1, 1], K[0, 2] + 0.5, K[1, 2] + 0.5])
-
-
-def _to_colmap_px(x_n, K):
-    """Calibrated coordinates (N, 2) -> undistorted COLMAP pixel coordinates (N, 2)."""
-    return np.ascontiguousarray(x_n * [K[0, 0], K[1, 1]] + [K[0, 2] + 0.5, K[1, 2] + 0.5])
+#: Without an error estimate, a difference above this many degrees disagrees.
+NO_ESTIMATE_LIMIT_DEG = 1.0
+#: With one, a difference above this many estimated std (floored at 1e-3 degrees) disagrees.
+N_STD = 3
 
 
-def colmap_relative_pose(x1_n, x2_n, K1, size1, K2, size2, max_error_px):
-    """pycolmap ``estimate_relative_pose`` (LO-RANSAC) + ``refine_relative_pose`` on the same
-    undistorted correspondences.
+@dataclass(frozen=True)
+class CrossCheck:
+    """pycolmap against twoview: differences in degrees (None where COLMAP found no pose, or for
+    T when ours vanishes), COLMAP's inlier count, the limits applied and the verdict."""
 
-    x1_n, x2_n (N, 2): calibrated coordinates; K1, K2 (3, 3) and (width, height) of the
-    undistorted images; max_error_px: RANSAC threshold in pixels.
-    Returns (R (3, 3), t (3,) unit, n_inliers) with ``x2 = R x1 + t`` (cam2_from_cam1), or
-    None when COLMAP finds no pose.
-    """
-    import pycolmap
-    cam1, cam2 = _colmap_camera(K1, *size1), _colmap_camera(K2, *size2)
-    a, b = _to_colmap_px(x1_n, K1), _to_colmap_px(x2_n, K2)
-    opts = pycolmap.RANSACOptions()
-    opts.max_error = float(max_error_px)
-    opts.random_seed = 0
-    est = pycolmap.estimate_relative_pose(cam1, a, cam2, b, opts)
-    if est is None:
-        return None
-    mask = np.asarray(est["inlier_mask"], bool).reshape(-1, 1)
-    ref = pycolmap.refine_relative_pose(est["cam2_from_cam1"], cam1, a, cam2, b, mask)
-    pose = (ref or est)["cam2_from_cam1"]
-    R = np.asarray(pose.rotation.matrix())
-    t = np.asarray(pose.translation, float)
-    return R, t / np.linalg.norm(t), int(mask.sum())
+    tool: str
+    rotation_diff_deg: float | None
+    translation_diff_deg: float | None
+    inliers: int
+    rotation_limit_deg: float | None
+    translation_limit_deg: float | None
+    limit_basis: str
+    disagrees: bool
+
+    def warning(self) -> str:
+        """The one line that says what disagreed, in the terms of what was compared."""
+        if self.rotation_diff_deg is None:
+            return "pycolmap found no relative pose on these correspondences"
+        t = "n/a" if self.translation_diff_deg is None else f"{self.translation_diff_deg:.3f} deg"
+        return (f"pycolmap disagrees with twoview by more than {self.limit_basis}: "
+                f"rotation {self.rotation_diff_deg:.3f} deg, translation {t}")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def compare_with_colmap(motion: MotionResult, errors: MotionCovariance | None, x1_n: np.ndarray,
+                        x2_n: np.ndarray, cal1: Calibration, cal2: Calibration,
+                        threshold_px: float) -> CrossCheck:
+    """pycolmap's relative pose on x1_n, x2_n (N, 2) against ``motion``: it disagrees when a
+    difference exceeds N_STD estimated std, or NO_ESTIMATE_LIMIT_DEG without an error estimate."""
+    from .colmap import colmap_relative_pose
+    if errors is not None:
+        basis = f"{N_STD} estimated std"
+        lim_r = N_STD * max(errors.rotation_std_deg, 1e-3)
+        lim_t = N_STD * max(errors.translation_direction_std_deg, 1e-3)
+    else:
+        basis = f"{NO_ESTIMATE_LIMIT_DEG:g} degree, the limit without an error estimate"
+        lim_r = lim_t = NO_ESTIMATE_LIMIT_DEG
+    got = colmap_relative_pose(x1_n, x2_n, cal1.K, (cal1.width, cal1.height), cal2.K,
+                               (cal2.width, cal2.height), threshold_px)
+    if got is None:
+        return CrossCheck(tool="pycolmap", rotation_diff_deg=None, translation_diff_deg=None,
+                          inliers=0, rotation_limit_deg=lim_r, translation_limit_deg=lim_t,
+                          limit_basis=basis, disagrees=True)
+    R, t, n_in = got
+    dr = rotation_error_deg(motion.R, R)
+    dt = translation_error_deg(motion.T, t) if motion.T is not None else None
+    return CrossCheck(tool="pycolmap", rotation_diff_deg=dr, translation_diff_deg=dt, inliers=n_in,
+                      rotation_limit_deg=lim_r, translation_limit_deg=lim_t, limit_basis=basis,
+                      disagrees=bool(dr > lim_r or (dt is not None and dt > lim_t)))

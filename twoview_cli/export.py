@@ -1,12 +1,15 @@
 """Output files: the coloured PLY point cloud (the only Open3D importer) and the flow overlay.
 Every file is written to a temporary name and renamed (fileio.atomic_path)."""
 
+from pathlib import Path
+
 import numpy as np
 
 from .fileio import atomic_path
 
 
-def write_ply(path, points, colours, camera_centres=None):
+def write_ply(path: str | Path, points: np.ndarray, colours: np.ndarray,
+              camera_centres: np.ndarray | None = None) -> int:
     """Binary little-endian PLY with ``red green blue`` uchar colours, written with Open3D.
 
     points (N, 3) float; colours (N, 3) uint8 RGB; camera_centres: optional (M, 3) appended as
@@ -28,19 +31,17 @@ def write_ply(path, points, colours, camera_centres=None):
     return len(pts)
 
 
-def write_flow_overlay(path, image_rgb, x1_px, x2_px, inliers, max_side=1024):
+def write_flow_overlay(path: str | Path, picture_rgb: np.ndarray, scale: float, x1_px: np.ndarray,
+                       x2_px: np.ndarray, inliers: np.ndarray) -> None:
     """Sampled displacement vectors over image 1 (like Fig. 17c): inliers green, rejected red.
 
-    image_rgb (H, W, 3) uint8; x1_px, x2_px (N, 2); inliers (N,) bool.
+    picture_rgb (h, w, 3) uint8: image 1 resized by ``scale``; x1_px, x2_px (N, 2) in image 1's
+    pixels; inliers (N,) bool.
     """
     import cv2
-    img = image_rgb[:, :, ::-1].copy()
-    s = min(1.0, max_side / max(img.shape[:2]))
-    if s < 1.0:
-        img = cv2.resize(img, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
-    img = (0.6 * img).astype(np.uint8)
+    img = (0.6 * picture_rgb[:, :, ::-1]).astype(np.uint8)
     ok = np.isfinite(x2_px).all(1)
-    for a, b, good in zip(x1_px[ok] * s, x2_px[ok] * s, inliers[ok]):
+    for a, b, good in zip(x1_px[ok] * scale, x2_px[ok] * scale, inliers[ok]):
         colour = (60, 220, 60) if good else (40, 40, 230)
         cv2.arrowedLine(img, tuple(int(round(v)) for v in a), tuple(int(round(v)) for v in b),
                         colour, 1, cv2.LINE_AA, tipLength=0.25)

@@ -1,79 +1,109 @@
 """run_pair: the one path from two image files to motion, structure and estimated errors,
-shared by ``twoview run`` and ``twoview batch``.  Silent: no printing, progress by callback."""
+shared by ``twoview run`` and ``twoview batch``.  Silent: no printing, progress by callback.
+
+Stages, one function each: load the images, find correspondences, reject outliers (MAGSAC on
+the calibrated samples), estimate the motion (and refine it), build the noise model, estimate
+the errors, cross-check with COLMAP.  Units: ``_px`` pixels of the input images, ``_n``
+calibrated (K^-1, undistorted).
+"""
 
 import time
-from dataclasses import dataclass, field
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
 
-from .camera import load_image
+from .camera import Calibration, load_image
+from .correspondences import Correspondences, essential_inliers, find_correspondences
+from .crosscheck import CrossCheck, compare_with_colmap
 from .errors import EstimationError, InputError
+from .motion import ESTIMATORS, LinearSolution, MotionResult
+from .motion.covariance import MotionCovariance, motion_covariance
+from .motion.refine import refine_motion, refined_covariance
 from .run_options import RunOptions
 
+#: Longest side of the picture of image 1 kept for flow.png.
+OVERLAY_SIDE = 1024
 
-@dataclass
+
+@dataclass(frozen=True)
+class NoiseModel:
+    """The image noise the error estimates assume: std ``sigma_px`` (pixels) and where it came
+    from; ``cov1_n``, ``cov2_n`` (2, 2): the same in calibrated units of each image."""
+
+    sigma_px: float
+    source: str
+    cov1_n: np.ndarray
+    cov2_n: np.ndarray
+
+
+@dataclass(frozen=True)
 class PairResult:
-    """Everything one pair produced.  Coordinates: x*_px pixels of the input images, x*_n
-    calibrated.  ``motion``: MotionResult on the used (inlier) points; ``cov``:
-    MotionCovariance or None (baselines); ``sigma_px``/``sigma_source``: the noise level used.
-    ``linear``/``linear_cov``: the Section II solution and its Section III covariance when
-    ``motion`` is its Sampson refinement (else None)."""
+    """Everything one pair produced.
+
+    x1_px, x2_px (N, 2): every sample, pixels of each image; used (N,): the inliers the motion
+    was computed from.  counts: {"sampled", "rejected": {reason: count}, "used"}.
+    motion: the reported estimate (the Sampson refinement by default); errors: its covariance,
+    None without an error estimate.  linear / linear_errors: the Section II solution and its
+    Section III covariance when ``motion`` is its refinement (else None); linear_solution: the
+    Section II internals when the algorithm is Weng et al.'s; internals: the estimator's own
+    (LTSolution for L-T).  rotation_method: how R was obtained, as reported.
+    colours (M, 3) uint8 RGB of image 1 at the M used samples; overlay (h, w, 3) uint8 RGB:
+    image 1 at most OVERLAY_SIDE px, ``overlay_scale`` its size over the image's.
+    """
 
     image1: str
     image2: str
-    calib1: object
-    calib2: object
+    calib1: Calibration
+    calib2: Calibration
     options: RunOptions
     x1_px: np.ndarray
     x2_px: np.ndarray
     used: np.ndarray
-    counts: dict
-    motion: object
-    cov: object
-    sigma_px: float
-    sigma_source: str
+    counts: dict[str, Any]
+    motion: MotionResult
+    errors: MotionCovariance | None
+    noise: NoiseModel
     degenerate: bool
-    crosscheck: "dict | None"
+    rotation_method: str
+    linear: MotionResult | None
+    linear_errors: MotionCovariance | None
+    linear_solution: LinearSolution | None
+    internals: Any
+    crosscheck: CrossCheck | None
     colours: np.ndarray
-    image1_rgb: np.ndarray
-    linear: object = None
-    linear_cov: object = None
-    timing_s: dict = field(default_factory=dict)
-    warnings: list = field(default_factory=list)
+    overlay: np.ndarray
+    overlay_scale: float
+    timing_s: dict[str, float]
+    warnings: tuple[str, ...]
 
 
-def estimate_sigma_px(motion, f1, f2):
-    """Noise std in pixels from the residuals of the fitted motion.
+class _Stages:
+    """Times each stage into ``timing_s`` and tells ``progress`` when it starts."""
 
-    Each point gives 4 coordinates and costs 3 (its 3-D position); the motion costs 5: the
-    residual sum ``sum(d_i^2 + d'_i^2)`` has n - 5 degrees of freedom.  Residuals are converted
-    from focal units with the mean focal length of each image.
+    def __init__(self, progress: Callable[[str], None] | None):
+        self.say = progress or (lambda stage: None)
+        self.timing_s: dict[str, float] = {}
+
+    @contextmanager
+    def __call__(self, name: str) -> Iterator[None]:
+        self.say(name)
+        t0 = time.perf_counter()
+        yield
+        self.timing_s[name] = time.perf_counter() - t0
+
+
+def load_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
+              calib2: Calibration | None):
+    """Read both images and fit each calibration to its image size.
+
+    -> (grey1 (H1, W1) uint8, grey2 (H2, W2) uint8, rgb1 (H1, W1, 3) uint8, cal1, cal2).
+    Raises InputError for sizes that do not fit, EstimationError for identical images.
     """
-    d = motion.residuals
-    n = len(d)
-    ss = np.sum((d[:, 0] * f1) ** 2 + (d[:, 1] * f2) ** 2)
-    return float(np.sqrt(ss / max(n - 5, 1)))
-
-
-def run_pair(image1, image2, calib1, calib2=None, options=RunOptions(), progress=None):
-    """Motion and structure between two images.  -> PairResult.
-
-    image1, image2: paths; calib1: Calibration of image 1 (and of image 2 unless calib2).
-    progress: optional callable(stage: str) told when each stage starts.
-    Raises ImageError / InputError for bad input, EstimationError when fewer than 8
-    correspondences survive or the images are identical.  A degenerate configuration is not
-    an error: ``degenerate`` is set and the caller decides.
-    """
-    from .correspondences import essential_inliers, find_correspondences
-    from .motion import ALGORITHMS
-    from .motion.covariance import motion_covariance
-    from .motion.refine import refine_motion, refined_covariance
-
-    say = progress or (lambda stage: None)
-    t = {}
-    t0 = time.perf_counter()
-    say("load")
-    g1, c1 = load_image(image1)
+    g1, rgb1 = load_image(image1)
     g2, _ = load_image(image2)
     if calib2 is None and g1.shape != g2.shape:
         raise InputError(f"{image1} is {g1.shape[1]}x{g1.shape[0]} but {image2} is "
@@ -82,108 +112,157 @@ def run_pair(image1, image2, calib1, calib2=None, options=RunOptions(), progress
     cal2 = (calib2 or calib1).scaled_to(g2.shape[1], g2.shape[0])
     if g1.shape == g2.shape and np.array_equal(g1, g2):
         raise EstimationError("the two images are identical: there is no motion to estimate")
-    t["load"] = time.perf_counter() - t0
+    return g1, g2, rgb1, cal1, cal2
 
-    t0 = time.perf_counter()
-    say("flow")
-    corr = find_correspondences(g1, g2, grid=options.grid, method=options.flow,
-                                preset=options.preset, max_side=options.max_side,
-                                fb_threshold_px=options.fb_threshold_px)
-    t["flow"] = time.perf_counter() - t0
 
-    t0 = time.perf_counter()
-    say("rejection")
+def check_grid(grid: tuple[int, int], width: int, height: int) -> None:
+    """A sample grid must leave at least 4 px per cell: InputError otherwise."""
+    if grid[0] * 4 > width or grid[1] * 4 > height:
+        raise InputError(f"--grid {grid[0]}x{grid[1]} does not fit a {width}x{height} image "
+                         f"(at most {width // 4}x{height // 4}: 4 px per cell)")
+
+
+def reject_outliers(corr: Correspondences, cal1: Calibration, cal2: Calibration,
+                    options: RunOptions):
+    """Undistort the flow-consistent samples and keep MAGSAC's essential-matrix inliers.
+
+    -> (used (N,) bool over all samples, x1_n (M, 2), x2_n (M, 2) of the used ones, counts).
+    Raises EstimationError when fewer than 8 survive.
+    """
     idx = np.flatnonzero(corr.keep)
     x1_n = cal1.undistort(corr.x1_px[idx])
     x2_n = cal2.undistort(corr.x2_px[idx])
-    f_mean = 0.25 * (sum(cal1.focal_px) + sum(cal2.focal_px))
-    inl = essential_inliers(x1_n, x2_n, options.ransac_threshold_px / f_mean, options.seed)
+    inl = essential_inliers(x1_n, x2_n, options.ransac_threshold_px / mean_focal(cal1, cal2),
+                            options.seed)
     used = np.zeros(len(corr.x1_px), bool)
     used[idx[inl]] = True
     counts = {"sampled": int(len(corr.x1_px)),
               "rejected": {**corr.rejected, "robust_outlier": int(len(idx) - inl.sum())},
               "used": int(used.sum())}
-    t["rejection"] = time.perf_counter() - t0
     if counts["used"] < 8:
         raise EstimationError(f"only {counts['used']} usable correspondences (need 8): "
                               f"{counts['rejected']}; the images may not overlap")
+    return used, x1_n[inl], x2_n[inl], counts
 
-    t0 = time.perf_counter()
-    say("motion")
-    x1u, x2u = x1_n[inl], x2_n[inl]
-    fn = ALGORITHMS[options.algorithm]
-    kw = {"rotation_method": options.rotation_method} if options.algorithm == "weng" else {}
-    motion = fn(x1u, x2u, alpha=options.alpha_px / f_mean, **kw)
-    t["motion"] = time.perf_counter() - t0
-    linear = None
-    if options.refine and options.algorithm == "weng" and motion.T is not None:
-        t0 = time.perf_counter()
-        say("refine")
-        linear, motion = motion, refine_motion(x1u, x2u, motion, alpha=options.alpha_px / f_mean)
-        t["refine"] = time.perf_counter() - t0
 
-    t0 = time.perf_counter()
-    say("covariance")
-    warnings = []
-    if options.sigma == "auto":
+def mean_focal(cal1: Calibration, cal2: Calibration) -> float:
+    """Mean focal length of both cameras in pixels (converts pixel thresholds to focal units)."""
+    return 0.25 * (sum(cal1.focal_px) + sum(cal2.focal_px))
+
+
+def estimate_sigma_px(motion: MotionResult, f1: float, f2: float) -> float:
+    """Noise std in pixels from the residuals of the fitted motion.
+
+    Each point gives 4 coordinates and costs 3 (its 3-D position); the motion costs 5: the
+    residual sum ``sum(d_i^2 + d'_i^2)`` has n - 5 degrees of freedom.  Residuals are converted
+    from focal units with the mean focal length of each image (f1, f2).
+    """
+    d = motion.residuals
+    ss = np.sum((d[:, 0] * f1) ** 2 + (d[:, 1] * f2) ** 2)
+    return float(np.sqrt(ss / max(len(d) - 5, 1)))
+
+
+def noise_model(motion: MotionResult, cal1: Calibration, cal2: Calibration,
+                sigma: float | str) -> NoiseModel:
+    """The given sigma (pixels), or "auto": estimated from the motion's residuals."""
+    if sigma == "auto":
         if motion.residuals is None:
             raise EstimationError("the translation vanishes, so sigma cannot be estimated from "
                                   "residuals; give --sigma PIXELS")
         sigma_px = estimate_sigma_px(motion, np.mean(cal1.focal_px), np.mean(cal2.focal_px))
         source = "auto: reprojection residuals of the corrected points, n - 5 degrees of freedom"
     else:
-        sigma_px, source = float(options.sigma), "given"
-    cov = linear_cov = None
-    if options.algorithm == "weng":
-        (fx1, fy1), (fx2, fy2) = cal1.focal_px, cal2.focal_px
-        noise = {"cov1": np.diag([(sigma_px / fx1) ** 2, (sigma_px / fy1) ** 2]),
-                 "cov2": np.diag([(sigma_px / fx2) ** 2, (sigma_px / fy2) ** 2])}
-        if linear is None:
-            cov = motion_covariance(x1u, x2u, motion, **noise)
-        else:
-            cov = refined_covariance(x1u, x2u, motion, **noise)
-            linear_cov = motion_covariance(x1u, x2u, linear, **noise)
-    degenerate = bool(any(c is not None and c.degenerate for c in (cov, linear_cov))
-                      or "rank_deficient" in motion.flags)
+        sigma_px, source = float(sigma), "given"
+    (fx1, fy1), (fx2, fy2) = cal1.focal_px, cal2.focal_px
+    return NoiseModel(sigma_px=sigma_px, source=source,
+                      cov1_n=np.diag([(sigma_px / fx1) ** 2, (sigma_px / fy1) ** 2]),
+                      cov2_n=np.diag([(sigma_px / fx2) ** 2, (sigma_px / fy2) ** 2]))
+
+
+def warnings_for(motion: MotionResult, degenerate: bool, internals: Any) -> list[str]:
+    """One line for each thing the user must know about this estimate (each said once)."""
+    out = []
     if degenerate:
-        warnings.append("degenerate or nearly degenerate configuration: the estimates are unreliable")
+        out.append("degenerate or nearly degenerate configuration: the estimates are unreliable")
     if "negative_depths" in motion.flags:
-        warnings.append("some reconstructed points lie behind a camera")
-    t["covariance"] = time.perf_counter() - t0
+        out.append("some reconstructed points lie behind a camera")
+    if "small_e9" in motion.flags:
+        out.append("Tsai-Huang's e9 = 1 normalisation is unreliable here (|e9| of the data's E is "
+                   "small): T_z and R may be far off; use --algorithm weng")
+    if "rotation_from_nearest" in motion.flags:
+        out.append(f"L-T's W is not a rotation (max |W W^T - I| = {internals.orthogonality_error:.3g}); "
+                   "R, its axis and angle are those of the nearest rotation")
+    return out
+
+
+def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
+             calib2: Calibration | None = None, options: RunOptions = RunOptions(),
+             progress: Callable[[str], None] | None = None) -> PairResult:
+    """Motion and structure between two images.  -> PairResult.
+
+    image1, image2: paths; calib1: Calibration of image 1 (and of image 2 unless calib2).
+    progress: optional callable(stage: str) told when each stage starts.
+    Raises ImageError / InputError for bad input, EstimationError when fewer than 8
+    correspondences survive or the images are identical.  A degenerate configuration is not
+    an error: ``degenerate`` is set and the caller decides.
+    """
+    stage = _Stages(progress)
+    with stage("load"):
+        g1, g2, rgb1, cal1, cal2 = load_pair(image1, image2, calib1, calib2)
+        check_grid(options.grid, g1.shape[1], g1.shape[0])
+    with stage("flow"):
+        corr = find_correspondences(g1, g2, grid=options.grid, method=options.flow,
+                                    preset=options.preset, max_side=options.max_side,
+                                    fb_threshold_px=options.fb_threshold_px)
+    with stage("rejection"):
+        used, x1u, x2u, counts = reject_outliers(corr, cal1, cal2, options)
+
+    estimator = ESTIMATORS[options.algorithm]
+    alpha = options.alpha_px / mean_focal(cal1, cal2)
+    with stage("motion"):
+        motion, internals = estimator.solve(x1u, x2u, alpha, options.rotation_method)
+    linear = None
+    if options.refine and estimator.refinable and motion.T is not None:
+        with stage("refine"):
+            linear, motion = motion, refine_motion(x1u, x2u, motion, alpha=alpha)
+
+    with stage("covariance"):
+        noise = noise_model(motion, cal1, cal2, options.sigma)
+        errors = linear_errors = None
+        solution = internals if isinstance(internals, LinearSolution) else None
+        if solution is not None:           # Section III exists for Weng et al.'s solution only
+            linear_errors = motion_covariance(x1u, x2u, solution, cov1=noise.cov1_n, cov2=noise.cov2_n)
+            errors = linear_errors if linear is None else \
+                refined_covariance(x1u, x2u, motion, cov1=noise.cov1_n, cov2=noise.cov2_n)
+        degenerate = bool(any(c is not None and c.degenerate for c in (errors, linear_errors))
+                          or "rank_deficient" in motion.flags)
+        warnings = warnings_for(motion, degenerate, internals)
 
     cross = None
     if options.crosscheck:
-        t0 = time.perf_counter()
-        say("crosscheck")
-        cross = crosscheck(motion, cov, x1u, x2u, cal1, cal2, options.ransac_threshold_px)
-        if cross and cross["disagrees"]:
-            warnings.append("pycolmap disagrees with twoview by more than the estimated errors allow")
-        t["crosscheck"] = time.perf_counter() - t0
+        with stage("crosscheck"):
+            cross = compare_with_colmap(motion, errors, x1u, x2u, cal1, cal2,
+                                        options.ransac_threshold_px)
+            if cross.disagrees:
+                warnings.append(cross.warning())
 
     xy = np.clip(np.round(corr.x1_px[used]).astype(int), 0, [g1.shape[1] - 1, g1.shape[0] - 1])
-    colours = c1[xy[:, 1], xy[:, 0]]
-    return PairResult(str(image1), str(image2), cal1, cal2, options, corr.x1_px, corr.x2_px, used,
-                      counts, motion, cov, sigma_px, source, degenerate, cross, colours, c1,
-                      linear, linear_cov, t, warnings)
+    overlay, scale = thumbnail(rgb1, OVERLAY_SIDE)
+    return PairResult(
+        image1=str(image1), image2=str(image2), calib1=cal1, calib2=cal2, options=options,
+        x1_px=corr.x1_px, x2_px=corr.x2_px, used=used, counts=counts, motion=motion,
+        errors=errors, noise=noise, degenerate=degenerate,
+        rotation_method=estimator.rotation or options.rotation_method,
+        linear=linear, linear_errors=linear_errors if linear is not None else None,
+        linear_solution=solution, internals=internals, crosscheck=cross,
+        colours=rgb1[xy[:, 1], xy[:, 0]], overlay=overlay, overlay_scale=scale,
+        timing_s=stage.timing_s, warnings=tuple(warnings))
 
 
-def crosscheck(motion, cov, x1_n, x2_n, cal1, cal2, threshold_px):
-    """Compare with pycolmap; ``disagrees`` when a difference exceeds 3 estimated std (or
-    1 degree without an error estimate).  -> dict or None when COLMAP finds no pose."""
-    from .crosscheck import colmap_relative_pose
-    from .metrics import rotation_error_deg, translation_error_deg
-    got = colmap_relative_pose(x1_n, x2_n, cal1.K, (cal1.width, cal1.height), cal2.K,
-                               (cal2.width, cal2.height), threshold_px)
-    if got is None:
-        return {"tool": "pycolmap", "rotation_diff_deg": None, "translation_diff_deg": None,
-                "inliers": 0, "disagrees": True}
-    R, t, n_in = got
-    dr = rotation_error_deg(motion.R, R)
-    dt = translation_error_deg(motion.T, t) if motion.T is not None else None
-    if cov is not None:
-        lim_r, lim_t = 3 * max(cov.rotation_std_deg, 1e-3), 3 * max(cov.translation_direction_std_deg, 1e-3)
-    else:
-        lim_r = lim_t = 1.0
-    return {"tool": "pycolmap", "rotation_diff_deg": dr, "translation_diff_deg": dt,
-            "inliers": n_in, "rotation_limit_deg": lim_r, "translation_limit_deg": lim_t,
-            "disagrees": bool(dr > lim_r or (dt is not None and dt > lim_t))}
+def thumbnail(rgb: np.ndarray, max_side: int) -> tuple[np.ndarray, float]:
+    """rgb (H, W, 3) reduced to at most max_side px (INTER_AREA).  -> (image, scale <= 1)."""
+    import cv2
+    s = min(1.0, max_side / max(rgb.shape[:2]))
+    if s >= 1.0:
+        return rgb, 1.0
+    return cv2.resize(rgb, None, fx=s, fy=s, interpolation=cv2.INTER_AREA), s

@@ -6,10 +6,14 @@ from importlib import metadata
 
 import numpy as np
 
+from .metrics import rotation_error_deg, translation_error_deg
+from .motion import LTSolution
+from .pipeline import PairResult
+
 SCHEMA = "twoview.report/1"
 
 
-def versions():
+def versions() -> dict[str, str | None]:
     """Versions of twoview and its libraries, read from package metadata (no heavy imports)."""
     out = {}
     for name, dist in (("twoview", "twoview"), ("numpy", "numpy"), ("scipy", "scipy"),
@@ -26,12 +30,11 @@ def _list(a):
     return None if a is None else np.asarray(a, float).tolist()
 
 
-def _linear(result):
+def _linear(result: PairResult) -> dict | None:
     """The Section II solution and its Section III errors when the motion is its refinement."""
-    lin, c = result.linear, result.linear_cov
+    lin, c = result.linear, result.linear_errors
     if lin is None:
         return None
-    from .metrics import rotation_error_deg, translation_error_deg
     return {"R": _list(lin.R), "translation_direction": _list(lin.T),
             "rotation_angle_deg": lin.rotation_angle_deg,
             "rotation_diff_to_refined_deg": rotation_error_deg(lin.R, result.motion.R),
@@ -41,11 +44,11 @@ def _linear(result):
             "degenerate": None if c is None else c.degenerate}
 
 
-def build_report(result):
+def build_report(result: PairResult) -> dict:
     """The report dict of one pair (see README for the schema)."""
-    m, c = result.motion, result.cov
+    m, c = result.motion, result.errors
     f = 0.5 * (np.mean(result.calib1.focal_px) + np.mean(result.calib2.focal_px))
-    err = {"sigma_px": result.sigma_px, "sigma_source": result.sigma_source,
+    err = {"sigma_px": result.noise.sigma_px, "sigma_source": result.noise.source,
            "E_rel": None, "T_rel": None, "R_rel": None, "rotation_angle_std_deg": None,
            "rotation_std_deg": None, "translation_direction_std_deg": None,
            "rotation_vector_covariance": None, "eigenvalue_ratio": None,
@@ -56,7 +59,7 @@ def build_report(result):
                    rotation_std_deg=c.rotation_std_deg,
                    translation_direction_std_deg=c.translation_direction_std_deg,
                    rotation_vector_covariance=_list(c.cov_rotvec),
-                   eigenvalue_ratio=c.eigenvalue_ratio)
+                   eigenvalue_ratio=result.linear_solution.eigenvalue_ratio)
     return {
         "schema": SCHEMA,
         "images": [result.image1, result.image2],
@@ -66,25 +69,26 @@ def build_report(result):
         "correspondences": result.counts,
         "motion": {
             "convention": "x2 = R @ x1 + T (camera 1 to camera 2)",
-            "algorithm": m.algorithm, "rotation_method": m.rotation_method,
+            "algorithm": m.algorithm, "rotation_method": result.rotation_method,
             "R": _list(m.R), "translation_direction": _list(m.T),
             "rotation_axis": _list(m.rotation_axis), "rotation_angle_deg": m.rotation_angle_deg,
             "rotation_vector_rad": _list(m.rotvec), "translation_vanishes": m.translation_vanishes,
             "flags": list(m.flags),
+            "W": _list(result.internals.W) if isinstance(result.internals, LTSolution) else None,
             "linear": _linear(result),
         },
         "estimated_errors": err,
         "image_error": {"focal_units": None if np.isnan(m.image_error) else m.image_error,
                         "pixels": None if np.isnan(m.image_error) else m.image_error * f,
                         "pixel_width_focal_units": 1.0 / f},
-        "crosscheck": result.crosscheck,
-        "warnings": result.warnings,
-        "timing_s": result.timing_s,
+        "crosscheck": None if result.crosscheck is None else result.crosscheck.to_dict(),
+        "warnings": list(result.warnings),
+        "timing_s": dict(result.timing_s),
         "outputs": {},
     }
 
 
-def to_json(report):
+def to_json(report: dict) -> str:
     return json.dumps(report, indent=2, allow_nan=False) + "\n"
 
 
@@ -92,7 +96,7 @@ def _vec(v):
     return "  ".join(f"{x: .6f}" for x in v)
 
 
-def format_text(report):
+def format_text(report: dict) -> str:
     """Human-readable table (stdout)."""
     m, e, ie, c = report["motion"], report["estimated_errors"], report["image_error"], report["correspondences"]
     lines = [f"twoview {report['versions']['twoview']}   {report['images'][0]} -> {report['images'][1]}",
@@ -101,6 +105,9 @@ def format_text(report):
     lines.append(f"correspondences    {c['sampled']} sampled, {c['used']} used (rejected: {rej})")
     t = m["translation_direction"]
     lines.append("translation        " + (_vec(t) if t is not None else "T ~ 0 (vanishes)"))
+    if m["W"] is not None:
+        lines.append("L-T matrix W       not a rotation; the axis and angle below are those of "
+                     "the nearest rotation")
     lines.append("rotation axis      " + _vec(m["rotation_axis"]))
     lines.append(f"rotation angle     {m['rotation_angle_deg']:.6f} deg")
     if ie["focal_units"] is not None:
@@ -121,7 +128,9 @@ def format_text(report):
         lines.append(f"linear (Sec. II)   differs from the refined by {lin['rotation_diff_to_refined_deg']:.4f} deg "
                      f"(R), {lin['translation_diff_to_refined_deg']:.4f} deg (T); its Sec. III std "
                      f"{lin['rotation_std_deg']:.4f} / {lin['translation_direction_std_deg']:.4f} deg")
-    lines.append("verdict            " + ("DEGENERATE or nearly degenerate" if e["degenerate"] else "well conditioned"))
+    if e["R_rel"] is not None:        # a verdict needs an error estimate
+        lines.append("verdict            " + ("DEGENERATE or nearly degenerate" if e["degenerate"]
+                                              else "well conditioned"))
     x = report["crosscheck"]
     if x is not None and x["rotation_diff_deg"] is not None:
         td = x["translation_diff_deg"]

@@ -51,7 +51,9 @@ def build_report(result: PairResult) -> dict:
     err = {"sigma_px": result.noise.sigma_px, "sigma_source": result.noise.source,
            "E_rel": None, "T_rel": None, "R_rel": None, "rotation_angle_std_deg": None,
            "rotation_std_deg": None, "translation_direction_std_deg": None,
-           "rotation_vector_covariance": None, "eigenvalue_ratio": None,
+           "rotation_vector_covariance": None, "rotation_covariance_rad2": None,
+           "translation_direction_covariance": None, "rotation_translation_covariance": None,
+           "eigenvalue_ratio": None,
            "degenerate": result.degenerate}
     if c is not None:
         err.update(E_rel=c.E_rel, T_rel=c.T_rel, R_rel=c.R_rel,
@@ -59,6 +61,9 @@ def build_report(result: PairResult) -> dict:
                    rotation_std_deg=c.rotation_std_deg,
                    translation_direction_std_deg=c.translation_direction_std_deg,
                    rotation_vector_covariance=_list(c.cov_rotvec),
+                   rotation_covariance_rad2=_list(c.cov_omega),
+                   translation_direction_covariance=_list(c.cov_T),
+                   rotation_translation_covariance=_list(c.cov_omega_T),
                    eigenvalue_ratio=result.linear_solution.eigenvalue_ratio)
     return {
         "schema": SCHEMA,

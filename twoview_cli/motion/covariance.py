@@ -36,7 +36,8 @@ class MotionCovariance:
 
     cov_E (9, 9), cov_T (3, 3), cov_q (4, 4), cov_R (9, 9): Gamma_E (3.31), Gamma_T-hat (3.36),
     Gamma_q (3.47), Gamma_R (3.48).  cov_omega (3, 3): of the right rotation perturbation
-    ``R_est = R exp([omega]_x)``; cov_rotvec (3, 3): of the rotation vector rotvec (3,) of R.
+    ``R_est = R exp([omega]_x)``; cov_omega_T (3, 3): the cross-covariance E[omega dT-hat^T];
+    cov_rotvec (3, 3): of the rotation vector rotvec (3,) of R.
     """
 
     cov_E: np.ndarray
@@ -44,6 +45,7 @@ class MotionCovariance:
     cov_q: np.ndarray
     cov_R: np.ndarray
     cov_omega: np.ndarray
+    cov_omega_T: np.ndarray
     cov_rotvec: np.ndarray
     rotvec: np.ndarray
 
@@ -247,4 +249,5 @@ def motion_covariance(x1_n: np.ndarray, x2_n: np.ndarray, solution: LinearSoluti
     r = rotation_log(s.R)
     Jinv = inverse_right_jacobian(r)
     return MotionCovariance(cov_E=cov_E, cov_T=cov_T, cov_q=cov_q, cov_R=cov_R,
-                            cov_omega=cov_omega, cov_rotvec=Jinv @ cov_omega @ Jinv.T, rotvec=r)
+                            cov_omega=cov_omega, cov_omega_T=L @ D_R @ cov_E @ D_T.T,
+                            cov_rotvec=Jinv @ cov_omega @ Jinv.T, rotvec=r)

@@ -171,4 +171,5 @@ def refined_covariance(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult,
     Jinv = inverse_right_jacobian(r)
     return MotionCovariance(cov_E=D_E @ cov_p @ D_E.T, cov_T=D_T @ cov_p @ D_T.T,
                             cov_q=D_q @ cov_p @ D_q.T, cov_R=D_R @ cov_p @ D_R.T,
-                            cov_omega=cov_omega, cov_rotvec=Jinv @ cov_omega @ Jinv.T, rotvec=r)
+                            cov_omega=cov_omega, cov_omega_T=R.T @ cov_p[:3, :] @ D_T.T,
+                            cov_rotvec=Jinv @ cov_omega @ Jinv.T, rotvec=r)

@@ -1,0 +1,145 @@
+"""Triplet closure: the propagation against finite differences and Monte Carlo, and the whole
+chain (refined estimates and their covariances) against chi-square."""
+
+import math
+
+import numpy as np
+import pytest
+
+from twoview_cli.closure import (PairEstimate, calibration_curve, chi2_3_quantile, chi2_3_sf,
+                                 close_triplet, coplanarity_gradients, rotation_closure)
+from twoview_cli.motion import estimate_motion
+from twoview_cli.motion.linalg import rotation_exp
+from twoview_cli.motion.refine import refine_motion, refined_covariance
+from twoview_cli.synthetic import rotation_matrix
+
+
+def three_views(rng):
+    """World-to-camera (R_k, t_k) of three cameras around a cloud of points at z ~ 10."""
+    poses = [(np.eye(3), np.zeros(3))]
+    for k in (1, 2):
+        R = rotation_matrix(rng.normal(size=3), rng.uniform(3, 8) * k)
+        poses.append((R, rng.normal(scale=1.0, size=3) + [k * 1.5, 0.3 * k, 0]))
+    return poses
+
+
+def relative(poses, i, j):
+    (Ri, ti), (Rj, tj) = poses[i], poses[j]
+    R = Rj @ Ri.T
+    T = tj - R @ ti
+    return R, T / np.linalg.norm(T)
+
+
+def random_cov(rng, scale):
+    A = rng.normal(size=(5, 5)) * scale
+    return A @ A.T
+
+
+def pair_with_cov(R, T, rng, scale):
+    """A PairEstimate with a random 5-dof covariance (omega 3, tangent of T 2)."""
+    C = random_cov(rng, scale)
+    B = np.linalg.svd(T[None, :])[2][1:].T
+    D = np.zeros((6, 5))
+    D[:3, :3], D[3:, 3:] = np.eye(3), B
+    full = D @ C @ D.T
+    return PairEstimate(R=R, T=T, cov_omega=full[:3, :3], cov_T=full[3:, 3:],
+                        cov_omega_T=full[:3, 3:]), C, B
+
+
+def perturbed(p, C, B, rng):
+    z = rng.multivariate_normal(np.zeros(5), C)
+    T = p.T + B @ z[3:]
+    return PairEstimate(R=p.R @ rotation_exp(z[:3]), T=T / np.linalg.norm(T), cov_omega=p.cov_omega,
+                        cov_T=p.cov_T, cov_omega_T=p.cov_omega_T)
+
+
+class TestChi2:
+    @pytest.mark.parametrize("x, sf", [(0.0, 1.0), (0.584, 0.90), (2.366, 0.50), (7.815, 0.05),
+                                       (11.345, 0.01)])
+    def test_table_values(self, x, sf):
+        assert abs(chi2_3_sf(x) - sf) < 1e-3
+
+    def test_quantile_inverts(self):
+        for p in (0.05, 0.5, 0.95):
+            assert abs(1 - chi2_3_sf(chi2_3_quantile(p)) - p) < 1e-9
+
+    def test_calibration_curve_diagonal_for_chi2_samples(self):
+        d = np.random.default_rng(0).chisquare(3, size=4000)
+        c = calibration_curve(d)
+        assert np.median(np.array(c["observed"]) / np.maximum(c["expected"], 1e-9)) == pytest.approx(1, abs=0.05)
+
+
+class TestPropagation:
+    def test_exact_triplet_closes(self):
+        poses = three_views(np.random.default_rng(1))
+        ps = [PairEstimate(*relative(poses, i, j), np.eye(3), np.eye(3), np.zeros((3, 3)))
+              for i, j in ((0, 1), (1, 2), (0, 2))]
+        r = close_triplet(*ps)
+        assert r.angle_deg < 1e-12 and abs(r.coplanarity) < 1e-12
+
+    def test_coplanarity_gradients_match_finite_differences(self):
+        rng = np.random.default_rng(2)
+        poses = three_views(rng)
+        ps = [PairEstimate(*relative(poses, i, j), np.eye(3), np.eye(3), np.zeros((3, 3)))
+              for i, j in ((0, 1), (1, 2), (0, 2))]
+        _, g = coplanarity_gradients(*ps)
+        h = 1e-6
+        for k, name in enumerate(("01", "12", "02")):
+            for d in range(6):
+                def s_at(eps):
+                    q = list(ps)
+                    e = np.zeros(6)
+                    e[d] = eps
+                    T = q[k].T + e[3:]          # a tangent step is a step along e projected
+                    q[k] = PairEstimate(q[k].R @ rotation_exp(e[:3]), T, *(np.eye(3),) * 2, np.zeros((3, 3)))
+                    return coplanarity_gradients(*q)[0]
+                num = (s_at(h) - s_at(-h)) / (2 * h)
+                ana = np.concatenate(g[name])[d]
+                assert abs(num - ana) < 1e-7, (name, d, num, ana)
+
+    def test_covariances_match_monte_carlo(self):
+        rng = np.random.default_rng(3)
+        poses = three_views(rng)
+        pcs = [pair_with_cov(*relative(poses, i, j), rng, 2e-3) for i, j in ((0, 1), (1, 2), (0, 2))]
+        ps = [p for p, _, _ in pcs]
+        c0, cov = rotation_closure(*ps)
+        pred_s = close_triplet(*ps).coplanarity_std
+        vecs, ss = [], []
+        for _ in range(4000):
+            q = [perturbed(p, C, B, rng) for p, C, B in pcs]
+            vecs.append(rotation_closure(*q)[0])
+            ss.append(coplanarity_gradients(*q)[0])
+        emp = np.cov(np.array(vecs).T)
+        assert np.linalg.norm(emp - cov) / np.linalg.norm(cov) < 0.15
+        assert abs(np.std(ss) / pred_s - 1) < 0.15
+
+
+class TestEstimatedChain:
+    def test_refined_estimates_close_like_chi2(self):
+        """Three views of one scene, each pair matched with its own noise (independent pairs, as
+        the closure test assumes: observations shared between pairs correlate their errors and
+        make the closure smaller than predicted) and refined with its own covariance: the
+        Mahalanobis distances of the rotation closure follow chi2(3) (mean 3, 95% within the
+        95% quantile) and the coplanarity z-scores are standard normal."""
+        rng = np.random.default_rng(4)
+        sigma = 1e-3
+        m2, z = [], []
+        for _ in range(150):
+            poses = three_views(rng)
+            X = np.column_stack([rng.uniform(-4, 4, 80), rng.uniform(-3, 3, 80), rng.uniform(8, 14, 80)])
+            proj = [(X @ R.T + t) for R, t in poses]
+            proj = [P[:, :2] / P[:, 2:] for P in proj]
+            ps = []
+            for i, j in ((0, 1), (1, 2), (0, 2)):
+                a, b = (proj[k] + rng.normal(scale=sigma, size=(80, 2)) for k in (i, j))
+                ref = refine_motion(a, b, estimate_motion(a, b))
+                c = refined_covariance(a, b, ref, sigma=sigma)
+                ps.append(PairEstimate(ref.R, ref.T, c.cov_omega, c.cov_T, c.cov_omega_T))
+            r = close_triplet(*ps)
+            m2.append(r.mahalanobis2)
+            z.append(r.coplanarity / r.coplanarity_std)
+        m2, z = np.array(m2), np.array(z)
+        assert abs(np.mean(m2) / 3 - 1) < 0.2
+        assert np.mean(m2 < chi2_3_quantile(0.95)) > 0.9
+        assert abs(np.std(z) - 1) < 0.2
+        assert math.isfinite(np.mean(z))

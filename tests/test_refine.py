@@ -137,3 +137,82 @@ class TestRotationLogExp:
             R = Rotation.from_rotvec(rv).as_matrix()
             assert np.abs(rotation_exp(rv) - R).max() < 1e-12
             assert np.abs(rotation_log(R) - rv).max() < 1e-9
+
+
+class TestCalibrationUncertainty:
+    """dp/dk by the implicit function theorem against finite differences, and the calibration
+    share of the covariance against Monte Carlo with perturbed K."""
+
+    F, C = 800.0, (320.0, 240.0)
+
+    def pixels(self, seed):
+        s = make_scene(150, rounding=False, rng=np.random.default_rng(seed))
+        K = np.array([[self.F, 0, self.C[0]], [0, self.F, self.C[1]], [0, 0, 1.0]])
+        px = [x * self.F + self.C for x in (s.x1_n, s.x2_n)]
+        return s, K, px
+
+    @staticmethod
+    def normalise(px, k):
+        fx, fy, cx, cy = k
+        return (px - [cx, cy]) / [fx, fy]
+
+    @staticmethod
+    def jac(x_n, k):
+        """d x_n / d(fx, fy, cx, cy): (N, 2, 4)."""
+        fx, fy = k[0], k[1]
+        d = np.zeros((len(x_n), 2, 4))
+        d[:, 0, 0], d[:, 1, 1] = -x_n[:, 0] / fx, -x_n[:, 1] / fy
+        d[:, 0, 2], d[:, 1, 3] = -1 / fx, -1 / fy
+        return d
+
+    def fit(self, px, k):
+        x1, x2 = self.normalise(px[0], k), self.normalise(px[1], k)
+        return x1, x2, refine_motion(x1, x2, estimate_motion(x1, x2))
+
+    def test_sensitivity_matches_finite_differences(self):
+        from twoview_cli.motion.refine import calibration_sensitivity, tangent_basis
+        from twoview_cli.motion.linalg import rotation_log
+        s, K, px = self.pixels(1)
+        k0 = np.array([self.F, self.F, *self.C])
+        x1, x2, m = self.fit(px, k0)
+        D = calibration_sensitivity(x1, x2, m, self.jac(x1, k0), self.jac(x2, k0))
+        B = tangent_basis(m.T)
+        for j in range(4):
+            h = np.zeros(4)
+            h[j] = 1e-3 * (self.F if j < 2 else 1.0)
+            ends = []
+            for sign in (1, -1):
+                a, b = self.normalise(px[0], k0 + sign * h), self.normalise(px[1], k0 + sign * h)
+                r = refine_motion(a, b, m)
+                ends.append(np.concatenate([rotation_log(r.R @ m.R.T), B.T @ (r.T - m.T)]))
+            num = (ends[0] - ends[1]) / (2 * h[j])
+            assert np.linalg.norm(num - D[:, j]) < 1e-4 * np.linalg.norm(D[:, j]) + 1e-12, j
+
+    def test_covariance_matches_monte_carlo_with_perturbed_K(self):
+        from twoview_cli.motion.refine import calibration_covariance
+        from twoview_cli.motion.linalg import rotation_log
+        s, K, px = self.pixels(2)
+        k0 = np.array([self.F, self.F, *self.C])
+        cov_k = np.diag([4.0, 4.0, 2.0, 2.0]) ** 2
+        x1, x2, m = self.fit(px, k0)
+        c = calibration_covariance(x1, x2, m, self.jac(x1, k0), self.jac(x2, k0), cov_k)
+        rng = np.random.default_rng(3)
+        om, T = [], []
+        for _ in range(1500):
+            r = self.fit(px, rng.multivariate_normal(k0, cov_k))[2]
+            om.append(rotation_log(m.R.T @ r.R))          # right perturbation
+            T.append(r.T)
+        emp_om, emp_T = np.cov(np.array(om).T), np.cov(np.array(T).T)
+        assert abs(np.sqrt(np.trace(emp_om) / np.trace(c.cov_omega)) - 1) < 0.15
+        assert abs(np.sqrt(np.trace(emp_T) / np.trace(c.cov_T)) - 1) < 0.15
+
+    def test_shares_add(self):
+        from twoview_cli.motion.refine import calibration_covariance
+        s, K, px = self.pixels(4)
+        k0 = np.array([self.F, self.F, *self.C])
+        x1, x2, m = self.fit(px, k0)
+        a = refined_covariance(x1, x2, m, sigma=1e-3)
+        b = calibration_covariance(x1, x2, m, self.jac(x1, k0), self.jac(x2, k0), np.eye(4))
+        t = a.plus(b)
+        assert np.allclose(t.cov_omega, a.cov_omega + b.cov_omega)
+        assert t.rotation_std_deg ** 2 == pytest.approx(a.rotation_std_deg ** 2 + b.rotation_std_deg ** 2)

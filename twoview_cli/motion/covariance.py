@@ -9,7 +9,7 @@ point's coordinates ``(u_i, v_i, u'_i, v'_i)``.  The garbled printed matrices (3
 (3.46) are replaced by Jacobians derived from (2.17), (2.21) and (2.22) (see quaternion.py).
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
@@ -48,6 +48,12 @@ class MotionCovariance:
     cov_omega_T: np.ndarray
     cov_rotvec: np.ndarray
     rotvec: np.ndarray
+
+    def plus(self, other: "MotionCovariance") -> "MotionCovariance":
+        """The covariance of the sum of two independent first-order error sources (image noise
+        and calibration): every matrix adds; rotvec is this one's."""
+        return replace(self, **{f.name: getattr(self, f.name) + getattr(other, f.name)
+                                for f in fields(self) if f.name != "rotvec"})
 
     @property
     def E_rel(self):

@@ -137,12 +137,23 @@ def refine_motion(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult, alph
                                  sign_rule=False)
 
 
+def _normal_inverse(J: np.ndarray) -> np.ndarray | None:
+    """(J^T J)^-1 (5, 5) of the residual Jacobian J (N, 5); None when singular in practice."""
+    JtJ = J.T @ J
+    return None if np.linalg.cond(JtJ) > 1e14 else np.linalg.inv(JtJ)
+
+
+#: cov_p of an undetermined motion: finite, so reports stay valid JSON, and far above
+#: covariance.DEGENERACY_THRESHOLD.
+UNBOUNDED = 1e6 * np.eye(5)
+
+
 def refined_covariance(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult,
                        sigma: float | None = None, cov1: np.ndarray | None = None,
                        cov2: np.ndarray | None = None) -> MotionCovariance:
-    """First-order covariance of the refined (R, T-hat) (N = len(x1_n) points), as a
-    MotionCovariance (same fields and conventions as covariance.motion_covariance).  Noise
-    model as motion_covariance.  O(n)."""
+    """First-order covariance of the refined (R, T-hat) due to image noise (N = len(x1_n)
+    points), as a MotionCovariance (same fields and conventions as
+    covariance.motion_covariance).  Noise model as motion_covariance.  O(n)."""
     if result.T is None:
         raise InputError("the translation vanishes: the refined covariance needs T-hat")
     X1, X2 = homogeneous(np.asarray(x1_n, float)), homogeneous(np.asarray(x2_n, float))
@@ -152,13 +163,44 @@ def refined_covariance(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult,
     g = coordinate_gradients(X1, X2, skew(T) @ R)
     s = (np.einsum("ni,...ij,nj->n", g[:, :2], c1, g[:, :2])
          + np.einsum("ni,...ij,nj->n", g[:, 2:], c2, g[:, 2:]))
-    JtJ = J.T @ J
-    if np.linalg.cond(JtJ) > 1e14:
-        cov_p = 1e6 * np.eye(5)     # unbounded in practice: finite, so reports stay valid JSON,
-                                    # and far above DEGENERACY_THRESHOLD
-    else:
-        Hinv = np.linalg.inv(JtJ)
-        cov_p = Hinv @ ((J * s[:, None]).T @ J) @ Hinv
+    Hinv = _normal_inverse(J)
+    cov_p = UNBOUNDED if Hinv is None else Hinv @ ((J * s[:, None]).T @ J) @ Hinv
+    return covariance_from_parameters(result, cov_p)
+
+
+def calibration_sensitivity(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult,
+                            dx1_dk: np.ndarray, dx2_dk: np.ndarray) -> np.ndarray:
+    """dp/dk (5, m): how the refined parameters p = (omega, delta) move with m calibration
+    parameters k, by the implicit function theorem at the optimum ``J^T r = 0``:
+    ``dp/dk = -(J^T J)^-1 J^T (dr/dx)(dx/dk)`` (Gauss-Newton, as the noise covariance).
+
+    dx1_dk, dx2_dk (N, 2, m): derivatives of the calibrated coordinates of each image with
+    respect to k (zero where a parameter belongs to the other camera).  O(n m).
+    """
+    X1, X2 = homogeneous(np.asarray(x1_n, float)), homogeneous(np.asarray(x2_n, float))
+    J, _ = residual_jacobian(X1, X2, result.R, result.T)
+    g = coordinate_gradients(X1, X2, skew(result.T) @ result.R)
+    G = np.einsum("ni,nim->nm", g[:, :2], dx1_dk) + np.einsum("ni,nim->nm", g[:, 2:], dx2_dk)
+    Hinv = _normal_inverse(J)
+    return np.zeros((5, G.shape[1])) if Hinv is None else -Hinv @ (J.T @ G)
+
+
+def calibration_covariance(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult,
+                           dx1_dk: np.ndarray, dx2_dk: np.ndarray,
+                           cov_k: np.ndarray) -> MotionCovariance:
+    """The calibration's share of the refined motion's covariance, ``(dp/dk) cov_k (dp/dk)^T``
+    (see calibration_sensitivity; cov_k (m, m)), as a MotionCovariance.  Independent of the
+    image noise to first order, so the two shares add (MotionCovariance.plus)."""
+    if result.T is None:
+        raise InputError("the translation vanishes: the refined covariance needs T-hat")
+    D = calibration_sensitivity(x1_n, x2_n, result, dx1_dk, dx2_dk)
+    return covariance_from_parameters(result, D @ np.asarray(cov_k, float) @ D.T)
+
+
+def covariance_from_parameters(result: MotionResult, cov_p: np.ndarray) -> MotionCovariance:
+    """Carry a covariance of p = (omega (left perturbation of R), delta (tangent of T-hat))
+    (5, 5) into a MotionCovariance of E, T-hat, q, R and the right rotation perturbation."""
+    R, T = result.R, result.T
     dE, B = essential_jacobian(R, T)
     D_E = np.array([vec(d) for d in dE]).T                               # (9, 5)
     D_T = np.hstack([np.zeros((3, 3)), B])                               # (3, 5)

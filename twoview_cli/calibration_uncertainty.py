@@ -1,0 +1,74 @@
+"""The calibration's uncertainty carried into the motion (issue: error bars that hold on real
+data).  The intrinsics k of a camera (fx, fy, cx, cy, then the distortion coefficients in
+OpenCV's order: the order of ``cv2.calibrateCameraExtended``'s stdDeviationsIntrinsics) have
+standard deviations (``twoview calib`` writes them; ``--calib-std`` supplies them); the
+calibrated coordinates move with k by ``dx_n/dk``, and the refined motion by
+``motion.refine.calibration_covariance``.  Both images share k when they share a calibration.
+"""
+
+import numpy as np
+
+from .camera import Calibration
+
+#: Names of the intrinsics, in OpenCV's order.
+INTRINSIC_NAMES = ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6",
+                   "s1", "s2", "s3", "s4", "tau_x", "tau_y")
+
+
+def intrinsics(cal: Calibration) -> np.ndarray:
+    """k (4 + len(dist),): fx, fy, cx, cy, then the distortion coefficients."""
+    K = cal.K
+    return np.concatenate([[K[0, 0], K[1, 1], K[0, 2], K[1, 2]], np.ravel(cal.dist)])
+
+
+def with_intrinsics(cal: Calibration, k: np.ndarray) -> Calibration:
+    """The same camera with intrinsics k (see :func:`intrinsics`)."""
+    from dataclasses import replace
+    K = np.array([[k[0], cal.K[0, 1], k[2]], [0.0, k[1], k[3]], [0.0, 0.0, 1.0]])
+    return replace(cal, K=K, dist=np.asarray(k[4:], float))
+
+
+def undistort_jacobian(cal: Calibration, x_px: np.ndarray, m: int) -> np.ndarray:
+    """d x_n / d k (N, 2, m) of ``cal.undistort`` at pixels x_px (N, 2) for the first m
+    intrinsics: analytic for fx, fy, cx, cy without distortion, else central differences
+    (2 m undistortions of N points)."""
+    x_n = cal.undistort(x_px)
+    k0 = intrinsics(cal)
+    d = np.zeros((len(x_px), 2, m))
+    if m <= 4 and not np.any(cal.dist):
+        fx, fy = k0[0], k0[1]
+        cols = [(0, -x_n[:, 0] / fx), (1, -x_n[:, 1] / fy),
+                (0, np.full(len(x_n), -1 / fx)), (1, np.full(len(x_n), -1 / fy))]
+        for j in range(m):
+            d[:, cols[j][0], j] = cols[j][1]
+        return d
+    for j in range(m):
+        h = 1e-4 * max(abs(k0[j]), 1.0) if j < 4 else 1e-6
+        kp, km = k0.copy(), k0.copy()
+        kp[j] += h
+        km[j] -= h
+        d[:, :, j] = (with_intrinsics(cal, kp).undistort(x_px)
+                      - with_intrinsics(cal, km).undistort(x_px)) / (2 * h)
+    return d
+
+
+def calibration_inputs(cal1: Calibration, cal2: Calibration, std1: np.ndarray,
+                       std2: np.ndarray | None, x1_px: np.ndarray, x2_px: np.ndarray):
+    """(dx1_dk (N, 2, m), dx2_dk (N, 2, m), cov_k (m, m)) for calibration_covariance.
+
+    std1: standard deviations of camera 1's intrinsics (any leading part of them; the rest are
+    taken as exact); std2: camera 2's, or None when both images share camera 1's calibration
+    (then one k moves both).
+    """
+    m1 = min(len(std1), len(intrinsics(cal1)))
+    d1 = undistort_jacobian(cal1, x1_px, m1)
+    if std2 is None:
+        d2 = undistort_jacobian(cal2, x2_px, m1)
+        return d1, d2, np.diag(np.asarray(std1[:m1], float) ** 2)
+    m2 = min(len(std2), len(intrinsics(cal2)))
+    d2 = undistort_jacobian(cal2, x2_px, m2)
+    n = len(x1_px)
+    D1, D2 = np.zeros((n, 2, m1 + m2)), np.zeros((len(x2_px), 2, m1 + m2))
+    D1[:, :, :m1], D2[:, :, m1:] = d1, d2
+    var = np.concatenate([np.asarray(std1[:m1], float), np.asarray(std2[:m2], float)]) ** 2
+    return D1, D2, np.diag(var)

@@ -23,21 +23,11 @@ from .errors import EstimationError, InputError
 from .motion import ESTIMATORS, LinearSolution, MotionResult
 from .motion.covariance import MotionCovariance, motion_covariance
 from .motion.refine import refine_motion, refined_covariance
+from .noise import NoiseModel, noise_model
 from .run_options import RunOptions
 
 #: Longest side of the picture of image 1 kept for flow.png.
 OVERLAY_SIDE = 1024
-
-
-@dataclass(frozen=True)
-class NoiseModel:
-    """The image noise the error estimates assume: std ``sigma_px`` (pixels) and where it came
-    from; ``cov1_n``, ``cov2_n`` (2, 2): the same in calibrated units of each image."""
-
-    sigma_px: float
-    source: str
-    cov1_n: np.ndarray
-    cov2_n: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -150,35 +140,6 @@ def mean_focal(cal1: Calibration, cal2: Calibration) -> float:
     return 0.25 * (sum(cal1.focal_px) + sum(cal2.focal_px))
 
 
-def estimate_sigma_px(motion: MotionResult, f1: float, f2: float) -> float:
-    """Noise std in pixels from the residuals of the fitted motion.
-
-    Each point gives 4 coordinates and costs 3 (its 3-D position); the motion costs 5: the
-    residual sum ``sum(d_i^2 + d'_i^2)`` has n - 5 degrees of freedom.  Residuals are converted
-    from focal units with the mean focal length of each image (f1, f2).
-    """
-    d = motion.residuals
-    ss = np.sum((d[:, 0] * f1) ** 2 + (d[:, 1] * f2) ** 2)
-    return float(np.sqrt(ss / max(len(d) - 5, 1)))
-
-
-def noise_model(motion: MotionResult, cal1: Calibration, cal2: Calibration,
-                sigma: float | str) -> NoiseModel:
-    """The given sigma (pixels), or "auto": estimated from the motion's residuals."""
-    if sigma == "auto":
-        if motion.residuals is None:
-            raise EstimationError("the translation vanishes, so sigma cannot be estimated from "
-                                  "residuals; give --sigma PIXELS")
-        sigma_px = estimate_sigma_px(motion, np.mean(cal1.focal_px), np.mean(cal2.focal_px))
-        source = "auto: reprojection residuals of the corrected points, n - 5 degrees of freedom"
-    else:
-        sigma_px, source = float(sigma), "given"
-    (fx1, fy1), (fx2, fy2) = cal1.focal_px, cal2.focal_px
-    return NoiseModel(sigma_px=sigma_px, source=source,
-                      cov1_n=np.diag([(sigma_px / fx1) ** 2, (sigma_px / fy1) ** 2]),
-                      cov2_n=np.diag([(sigma_px / fx2) ** 2, (sigma_px / fy2) ** 2]))
-
-
 def warnings_for(motion: MotionResult, degenerate: bool, internals: Any) -> list[str]:
     """One line for each thing the user must know about this estimate (each said once)."""
     out = []
@@ -227,7 +188,8 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
             linear, motion = motion, refine_motion(x1u, x2u, motion, alpha=alpha)
 
     with stage("covariance"):
-        noise = noise_model(motion, cal1, cal2, options.sigma)
+        noise = noise_model(motion, x1u, x2u, used, options.grid, cal1, cal2, options.sigma,
+                            options.correlated_noise)
         errors = linear_errors = None
         solution = internals if isinstance(internals, LinearSolution) else None
         if solution is not None:           # Section III exists for Weng et al.'s solution only

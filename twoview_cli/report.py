@@ -49,6 +49,7 @@ def build_report(result: PairResult) -> dict:
     m, c = result.motion, result.errors
     f = 0.5 * (np.mean(result.calib1.focal_px) + np.mean(result.calib2.focal_px))
     err = {"sigma_px": result.noise.sigma_px, "sigma_source": result.noise.source,
+           "correlation_inflation": result.noise.inflation,
            "E_rel": None, "T_rel": None, "R_rel": None, "rotation_angle_std_deg": None,
            "rotation_std_deg": None, "translation_direction_std_deg": None,
            "rotation_vector_covariance": None, "rotation_covariance_rad2": None,
@@ -119,7 +120,8 @@ def format_text(report: dict) -> str:
         lines.append(f"image error        {ie['focal_units']:.6f} focal units = {ie['pixels']:.3f} px"
                      f"   (pixel width {ie['pixel_width_focal_units']:.6f})")
     lines.append("")
-    lines.append(f"sigma              {e['sigma_px']:.3f} px ({e['sigma_source']})")
+    lines.append(f"sigma              {e['sigma_px']:.3f} px ({e['sigma_source']}); variance x "
+                 f"{e['correlation_inflation']:.2f} for the residuals' spatial correlation")
     if e["R_rel"] is not None:
         lines.append(f"estimated error R  {e['R_rel']:.2e} relative, {e['rotation_std_deg']:.4f} deg"
                      f" (angle std {e['rotation_angle_std_deg']:.4f} deg)")

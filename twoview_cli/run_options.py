@@ -26,6 +26,7 @@ class RunOptions:
     refine: bool = True
     crosscheck: bool = True
     seed: int = 0
+    correlated_noise: bool = True
 
     def to_dict(self) -> dict:
         """The options as recorded in reports and batch completion markers (JSON types)."""

@@ -1,0 +1,97 @@
+"""The image-noise model behind the error estimates: one sigma per pair from the residuals,
+widened by the measured spatial correlation of the residuals over the sample grid.
+
+Why the widening: the first-order covariances (Sec. III and the Sampson refinement) assume
+independent errors per sample.  Dense flow errors are correlated over a few patches; at the
+default spacing the signed Sampson residuals of neighbouring samples on fountain-P11 correlate
+by 0.1-0.2 (bench/bench_flow_errors.py measures 0.06 on synthetic warps).  For a statistic that
+sums smooth functions of the samples, correlation rho_L at lag L multiplies the variance by
+``1 + 2 sum_L (rho_x,L + rho_y,L)`` (the effective number of independent samples is n over that
+factor); the residuals of the pair itself give rho, so no ground truth is needed.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .camera import Calibration
+from .errors import EstimationError
+from .motion import MotionResult
+from .motion.linalg import homogeneous, skew
+from .motion.refine import sampson_residuals
+
+#: Lags (grid cells) over which the residual correlation is summed.
+LAGS = (1, 2, 3)
+
+
+@dataclass(frozen=True)
+class NoiseModel:
+    """The image noise the error estimates assume.
+
+    sigma_px: std of one image coordinate (pixels); source: where it came from; inflation: the
+    variance factor for the residuals' spatial correlation (1 = independent); cov1_n, cov2_n
+    (2, 2): ``inflation * sigma^2`` in calibrated units of each image.
+    """
+
+    sigma_px: float
+    source: str
+    inflation: float
+    cov1_n: np.ndarray
+    cov2_n: np.ndarray
+
+
+def estimate_sigma_px(motion: MotionResult, f1: float, f2: float) -> float:
+    """Noise std in pixels from the residuals of the fitted motion.
+
+    Each point gives 4 coordinates and costs 3 (its 3-D position); the motion costs 5: the
+    residual sum ``sum(d_i^2 + d'_i^2)`` has n - 5 degrees of freedom.  Residuals are converted
+    from focal units with the mean focal length of each image (f1, f2).
+    """
+    d = motion.residuals
+    ss = np.sum((d[:, 0] * f1) ** 2 + (d[:, 1] * f2) ** 2)
+    return float(np.sqrt(ss / max(len(d) - 5, 1)))
+
+
+def correlation_inflation(residuals: np.ndarray, used: np.ndarray, grid: tuple[int, int]) -> float:
+    """Variance factor ``1 + 2 sum_L (rho_x,L + rho_y,L)`` (at least 1) of signed residuals
+    (M,) of the used samples; used (gx * gy,) bool marks them among the grid's samples (cell
+    order: row by row)."""
+    gx, gy = grid
+    if used.size != gx * gy:
+        return 1.0
+    g = np.full(gx * gy, np.nan)
+    g[np.flatnonzero(used)] = residuals
+    g = g.reshape(gy, gx)
+    total = 0.0
+    for L in LAGS:
+        for a, b in ((g[:, :-L], g[:, L:]), (g[:-L], g[L:])):
+            ok = np.isfinite(a) & np.isfinite(b)
+            if ok.sum() > 10:
+                u, v = a[ok] - np.mean(a[ok]), b[ok] - np.mean(b[ok])
+                total += float(u @ v / np.sqrt((u @ u) * (v @ v))) if u @ u > 0 and v @ v > 0 else 0.0
+    return max(1.0, 1.0 + 2.0 * total)
+
+
+def noise_model(motion: MotionResult, x1_n: np.ndarray, x2_n: np.ndarray, used: np.ndarray,
+                grid: tuple[int, int], cal1: Calibration, cal2: Calibration,
+                sigma: float | str, correlated: bool = True) -> NoiseModel:
+    """The given sigma (pixels), or "auto": estimated from the motion's residuals; with
+    ``correlated``, widened by the residuals' spatial correlation over the grid (x1_n, x2_n
+    (M, 2): the used samples, in grid order)."""
+    if sigma == "auto":
+        if motion.residuals is None:
+            raise EstimationError("the translation vanishes, so sigma cannot be estimated from "
+                                  "residuals; give --sigma PIXELS")
+        sigma_px = estimate_sigma_px(motion, np.mean(cal1.focal_px), np.mean(cal2.focal_px))
+        source = "auto: reprojection residuals of the corrected points, n - 5 degrees of freedom"
+    else:
+        sigma_px, source = float(sigma), "given"
+    inflation = 1.0
+    if correlated and motion.T is not None:
+        r = sampson_residuals(homogeneous(x1_n), homogeneous(x2_n), skew(motion.T) @ motion.R)
+        inflation = correlation_inflation(r, used, grid)
+    (fx1, fy1), (fx2, fy2) = cal1.focal_px, cal2.focal_px
+    v = inflation * sigma_px ** 2
+    return NoiseModel(sigma_px=sigma_px, source=source, inflation=inflation,
+                      cov1_n=np.diag([v / fx1 ** 2, v / fy1 ** 2]),
+                      cov2_n=np.diag([v / fx2 ** 2, v / fy2 ** 2]))

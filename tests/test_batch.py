@@ -138,10 +138,10 @@ class TestCommitPair:
 
 class TestSummarize:
     def test_within_std_counts(self):
-        rows = [dict.fromkeys(B.COLUMNS) for _ in range(4)]
-        for r, (e, s) in zip(rows, [(0.5, 1.0), (1.5, 1.0), (2.5, 1.0), (3.5, 1.0)]):
-            r.update(status="ok", rotation_error_deg=e, rotation_std_deg=s)
-        rows[3]["status"] = "degenerate"
+        rows = [B.PairSummary(folder="f", image1=f"{k}.jpg", image2=f"{k + 1}.jpg",
+                              status="degenerate" if k == 3 else "ok", out_dir="o",
+                              rotation_error_deg=e, rotation_std_deg=s)
+                for k, (e, s) in enumerate([(0.5, 1.0), (1.5, 1.0), (2.5, 1.0), (3.5, 1.0)])]
         st = B.summarize(rows)
         assert (st["ok"], st["degenerate"], st["failed"]) == (3, 1, 0)
         g = st["ground_truth"]["rotation"]

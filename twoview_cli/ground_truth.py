@@ -1,4 +1,5 @@
-"""Ground truth: a ``cameras.json`` as in fountain-P11, and the relative motion of a pair."""
+"""Ground truth: a ``cameras.json`` as in fountain-P11, the relative motion of a pair, and the
+actual errors of an estimated motion against it."""
 
 import json
 from pathlib import Path
@@ -7,10 +8,13 @@ import numpy as np
 
 from .errors import InputError
 
+#: {image name: (K (3, 3), R (3, 3), t (3,))}, world-to-camera ``x_cam = R x_world + t``.
+GroundTruth = dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
 
-def load_ground_truth(path):
+
+def load_ground_truth(path: str | Path) -> GroundTruth:
     """cameras.json -> {image name: (K (3, 3), R (3, 3), t (3,))}, world-to-camera
-    ``x_cam = R x_world + t``."""
+    ``x_cam = R x_world + t``.  Raises InputError for an unreadable or malformed file."""
     try:
         data = json.loads(Path(path).read_text())
         return {c["image"]: (np.array(c["K"], float), np.array(c["R"], float), np.array(c["t"], float))
@@ -19,11 +23,23 @@ def load_ground_truth(path):
         raise InputError(f"{path}: not a readable cameras.json ({e})") from e
 
 
-def relative_motion(gt, name1, name2):
-    """Ground-truth ``x2 = R x1 + T`` between two images: R = R2 R1^T, T = t2 - R t1."""
+def relative_motion(gt: GroundTruth, name1: str, name2: str) -> tuple[np.ndarray, np.ndarray]:
+    """Ground-truth ``x2 = R x1 + T`` between two images: R = R2 R1^T (3, 3), T = t2 - R t1 (3,)."""
     try:
         (_, R1, t1), (_, R2, t2) = gt[name1], gt[name2]
     except KeyError as e:
         raise InputError(f"no ground truth for image {e}") from e
     R = R2 @ R1.T
     return R, t2 - R @ t1
+
+
+def pair_errors(gt: GroundTruth, name1: str, name2: str, R: np.ndarray,
+                T: np.ndarray | None) -> tuple[float, float | None]:
+    """Actual errors (degrees) of an estimated ``x2 = R x1 + T`` (R (3, 3), T (3,) direction or
+    None when T ~ 0) against the ground truth of images name1 -> name2: (rotation error,
+    translation-direction error or None), by metrics.rotation_error_deg and
+    metrics.translation_error_deg."""
+    from .metrics import rotation_error_deg, translation_error_deg
+    R_gt, T_gt = relative_motion(gt, name1, name2)
+    return (rotation_error_deg(R, R_gt),
+            None if T is None else translation_error_deg(np.asarray(T, float), T_gt))

@@ -26,8 +26,10 @@ EXIT_INTERRUPTED = 130
               help="Pairs processed in parallel (worker processes).")
 @click.option("--threads", type=click.IntRange(min=1), default=None,
               help="OpenCV threads per worker [default: cores / jobs].")
-@click.option("--resume", is_flag=True, help="Skip pairs already complete (made with the same options).")
-@click.option("--overwrite", is_flag=True, help="Redo every pair.")
+@click.option("--resume", is_flag=True,
+              help="Skip pairs already complete (made with the same options and calibration).")
+@click.option("--overwrite", is_flag=True,
+              help="Redo every pair; an old result is replaced only when its redo succeeds.")
 @click.option("--ground-truth", type=click.Path(dir_okay=False), default=None,
               help="cameras.json (world-to-camera K, R, t per image name) to evaluate against.")
 @click.option("--scheduler", default=None, metavar="ADDRESS|local",
@@ -35,8 +37,9 @@ EXIT_INTERRUPTED = 130
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @run_options
 @click.pass_context
-def batch(ctx, dirs, calib, out, pairs, jobs, threads, resume, overwrite, ground_truth, scheduler,
-          quiet, **kw):
+def batch(ctx: click.Context, dirs: tuple[str, ...], calib: str | None, out: str, pairs: str,
+          jobs: int, threads: int | None, resume: bool, overwrite: bool, ground_truth: str | None,
+          scheduler: str | None, quiet: bool, **kw) -> None:
     """Motion between the pairs of image sequences, one folder per sequence.
 
     Images of each DIR are sorted naturally (img2 before img10); a calib.yaml inside a DIR
@@ -45,9 +48,12 @@ def batch(ctx, dirs, calib, out, pairs, jobs, threads, resume, overwrite, ground
     marker.  OUT/summary.csv, summary.json and summary.png list every pair.  A failed pair
     (corrupt image, too few correspondences, degenerate configuration) is recorded with its
     reason and the others go on.  Exit code 0 when every pair succeeded, 4 when some failed,
-    2 for usage errors, 130 when interrupted (rerun with --resume).
+    2 for usage errors and output errors (OUT unwritable or full: the batch stops, completed
+    pairs are kept; OUT in use by another batch), 130 when interrupted (rerun with --resume).
     """
-    from ..batch import add_ground_truth, plan_batch, run_batch, summarize, write_summary
+    from ..batch import (add_ground_truth, batch_lock, plan_batch, run_batch, summarize,
+                         write_summary)
+    from ..batch.execute import check_workers
     from ..ground_truth import load_ground_truth
 
     if resume and overwrite:
@@ -56,6 +62,7 @@ def batch(ctx, dirs, calib, out, pairs, jobs, threads, resume, overwrite, ground
     if kw.pop("calib2"):
         raise click.UsageError("batch uses one calibration per folder (--calib or DIR/calib.yaml); "
                                "--calib2 is for `twoview run`")
+    check_workers(jobs, threads, scheduler)
     options = build_run_options(kw)
     if scheduler and not log.isEnabledFor(logging.DEBUG):    # Dask logs its start-up at INFO
         os.environ.setdefault("DASK_DISTRIBUTED__LOGGING__DISTRIBUTED", "warning")
@@ -65,39 +72,41 @@ def batch(ctx, dirs, calib, out, pairs, jobs, threads, resume, overwrite, ground
     bar = None if quiet else click.progressbar(length=len(plan), label="pairs", file=sys.stderr,
                                                show_eta=True, show_pos=True)
 
-    def progress(row, done, total):
+    def progress(summary, done, total):
         nonlocal failures
-        failures += row["status"] != "ok"
-        if row["status"] != "ok":
-            log.warning("%s/%s__%s: %s: %s", row["folder"], row["image1"], row["image2"],
-                        row["status"], row["error"])
+        failures += summary.status != "ok"
+        if summary.status != "ok":
+            log.warning("%s/%s__%s: %s: %s", summary.folder, summary.image1, summary.image2,
+                        summary.status, summary.error)
         if bar is not None:
             bar.label = f"pairs ({failures} failed)"
             bar.update(1)
 
-    try:
-        if bar is not None:
-            bar.__enter__()
-        rows = run_batch(plan, options, mode, jobs, scheduler, progress, threads)
-    except KeyboardInterrupt:
-        click.echo("\ntwoview: interrupted; completed pairs are kept: rerun with --resume",
-                   err=True)
-        ctx.exit(EXIT_INTERRUPTED)
-    finally:
-        if bar is not None:
-            bar.__exit__(None, None, None)
-    if gt is not None:
-        add_ground_truth(rows, gt)
-    stats = summarize(rows)
-    meta = {"folders": [str(d) for d in dirs], "pairs": pairs, "options": options.to_dict(),
-            "ground_truth": ground_truth}
-    paths = write_summary(out, rows, stats, meta)
+    with batch_lock(out):       # a second batch on OUT refuses (exit 2) until this one ends
+        try:
+            if bar is not None:
+                bar.__enter__()
+            summaries = run_batch(plan, options, mode, jobs, scheduler, progress, threads)
+        except KeyboardInterrupt:
+            click.echo("\ntwoview: interrupted; completed pairs are kept: rerun with --resume",
+                       err=True)
+            ctx.exit(EXIT_INTERRUPTED)
+        finally:
+            if bar is not None:
+                bar.__exit__(None, None, None)
+        if gt is not None:
+            summaries = add_ground_truth(summaries, gt)
+        stats = summarize(summaries)
+        meta = {"folders": [str(d) for d in dirs], "pairs": pairs, "options": options.to_dict(),
+                "ground_truth": ground_truth}
+        paths = write_summary(out, summaries, stats, meta)
     click.echo(format_summary(stats, paths))
     if stats["failed"] or stats["degenerate"]:
         ctx.exit(EXIT_SOME_FAILED)
 
 
-def format_summary(stats, paths):
+def format_summary(stats: dict, paths: dict) -> str:
+    """The text printed on stdout: counts, ground-truth errors, the files written."""
     lines = [f"{stats['pairs']} pairs: {stats['ok']} ok, {stats['degenerate']} degenerate, "
              f"{stats['failed']} failed ({stats['resumed']} from an earlier run)"]
     for key, g in stats.get("ground_truth", {}).items():

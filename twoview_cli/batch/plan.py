@@ -1,0 +1,128 @@
+"""Planning a batch: the image sequences, their pairs, their calibration and output folders."""
+
+import hashlib
+import json
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+
+IMAGE_SUFFIXES = {".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp", ".ppm", ".pgm", ".webp"}
+FOLDER_CALIB = "calib.yaml"
+#: A --pairs step=K with more digits than this is larger than any sequence.
+_MAX_STEP_DIGITS = 18
+
+
+@dataclass(frozen=True)
+class PairJob:
+    """One pair to process: two images of one folder, the folder's calibration (used for both
+    images), the pair's output folder ``OUT/<folder>/<stem1>__<stem2>``."""
+
+    folder: str
+    image1: Path
+    image2: Path
+    calib: object          # camera.Calibration
+    out_dir: Path
+
+
+def natural_key(name: str) -> list:
+    """Sort key with digit runs compared as numbers: ``img2`` before ``img10``."""
+    return [int(t) if t.isdigit() else t.lower() for t in re.split(r"(\d+)", name)]
+
+
+def list_images(folder: str | Path) -> list[Path]:
+    """Image files of ``folder`` (by suffix, hidden files ignored), naturally sorted."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InputError(f"{folder} is not a folder of images")
+    files = [p for p in folder.iterdir() if p.is_file() and not p.name.startswith(".")
+             and p.suffix.lower() in IMAGE_SUFFIXES]
+    return sorted(files, key=lambda p: natural_key(p.name))
+
+
+def parse_pairs(spec: str) -> tuple[str, int]:
+    """``consecutive`` | ``all`` | ``step=K`` -> ("step", 1) | ("all", 0) | ("step", K).
+
+    Raises InputError for anything else, K < 1, or a K too long to be a number of images."""
+    spec = str(spec).strip().lower()
+    if spec == "consecutive":
+        return "step", 1
+    if spec == "all":
+        return "all", 0
+    m = re.fullmatch(r"step\s*=\s*(\d+)", spec)
+    if m:
+        digits = m.group(1).lstrip("0")
+        if len(digits) > _MAX_STEP_DIGITS:
+            raise InputError(f"--pairs step=K: K has {len(digits)} digits, more images than any "
+                             "sequence holds; give K smaller than the number of images")
+        if digits:
+            return "step", int(digits)
+    raise InputError(f"--pairs must be consecutive, all or step=K with K >= 1, got {spec!r}")
+
+
+def pair_indices(n: int, spec: str) -> list[tuple[int, int]]:
+    """Index pairs (i, j), i < j, of n naturally sorted images for a --pairs spec.
+
+    consecutive: (i, i+1); step=K: (i, i+K); all: every i < j.
+    """
+    kind, k = parse_pairs(spec)
+    if kind == "all":
+        return [(i, j) for i in range(n) for j in range(i + 1, n)]
+    return [(i, i + k) for i in range(n - k)]
+
+
+def calibration_sha256(calib) -> str:
+    """SHA-256 (hex) of what a pair's motion depends on in a calibration: K (3, 3), the
+    distortion coefficients and the image size.  Recorded in each completion marker, so
+    ``--resume`` redoes the pairs whose calibration changed (exact float values: any edit of
+    the file's numbers counts)."""
+    canonical = {"K": np.asarray(calib.K, float).tolist(),
+                 "dist": np.asarray(calib.dist, float).ravel().tolist(),
+                 "width": int(calib.width), "height": int(calib.height)}
+    return hashlib.sha256(json.dumps(canonical, sort_keys=True).encode()).hexdigest()
+
+
+def plan_batch(dirs: Sequence[str | Path], calib_path: str | Path | None, out: str | Path,
+               pairs: str = "consecutive") -> list[PairJob]:
+    """Every pair of every folder, in folder order, then pair order.
+
+    dirs: folders of images; a ``calib.yaml`` inside a folder overrides ``calib_path`` (which
+    may be None when every folder has one).  Outputs go to ``out/<folder name>/<a>__<b>/``.
+    Raises InputError (usage) for a missing folder, a folder with fewer than two images or no
+    calibration, two folders with the same name, two images with the same stem, or a --pairs
+    spec that gives no pair.
+    """
+    from ..camera import read_calibration
+    if not dirs:
+        raise InputError("give at least one folder of images")
+    kind, k = parse_pairs(pairs)
+    out, jobs, seen, most = Path(out), [], {}, 0
+    default = read_calibration(calib_path) if calib_path else None
+    for d in map(Path, dirs):
+        images = list_images(d)
+        label = d.resolve().name
+        if label in seen:
+            raise InputError(f"folders {seen[label]} and {d} have the same name {label!r}; "
+                             "their outputs would collide")
+        seen[label] = d
+        if len(images) < 2:
+            raise InputError(f"{d} holds {len(images)} image(s); a sequence needs at least two")
+        stems = [p.stem for p in images]
+        if len(set(stems)) < len(stems):
+            raise InputError(f"{d} holds several images with the same name stem; rename them")
+        local = d / FOLDER_CALIB
+        cal = read_calibration(local) if local.is_file() else default
+        if cal is None:
+            raise InputError(f"{d} has no {FOLDER_CALIB} and no --calib was given")
+        most = max(most, len(images))
+        for i, j in pair_indices(len(images), pairs):
+            jobs.append(PairJob(folder=label, image1=images[i], image2=images[j], calib=cal,
+                                out_dir=out / label / f"{images[i].stem}__{images[j].stem}"))
+    if not jobs:
+        raise InputError(f"--pairs {pairs} gives no pair: step={k} needs more than {k} images "
+                         f"in a folder, the largest holds {most}")
+    return jobs

@@ -1,0 +1,85 @@
+"""summary.png: one column per pair, three panels (rotation angle; estimated and actual errors
+of R and T-hat; image error); failed pairs shaded red, degenerate ones orange."""
+
+import io
+from collections.abc import Sequence
+
+import numpy as np
+
+from .record import PairSummary
+
+#: Most pair labels written on the x axis; beyond it every k-th pair is labelled.
+MAX_LABELS = 60
+STATUS_COLOURS = {"failed": "tab:red", "degenerate": "tab:orange"}
+
+
+def _values(summaries: Sequence[PairSummary], key: str) -> np.ndarray:
+    return np.array([np.nan if getattr(s, key) is None else float(getattr(s, key))
+                     for s in summaries])
+
+
+def pair_labels(summaries: Sequence[PairSummary]) -> list[str]:
+    """'stem1-stem2' per pair, prefixed with 'folder/' when the batch has several folders."""
+    many = len({s.folder for s in summaries}) > 1
+
+    def stem(name):
+        return name.rsplit(".", 1)[0]
+    return [(f"{s.folder}/" if many else "") + f"{stem(s.image1)}-{stem(s.image2)}"
+            for s in summaries]
+
+
+def summary_png(summaries: Sequence[PairSummary], dpi: int = 100) -> bytes:
+    """The summary figure as PNG bytes (matplotlib's object API: no pyplot state)."""
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+    from matplotlib.figure import Figure
+    from matplotlib.patches import Patch
+
+    n = len(summaries)
+    x = np.arange(n)
+    width = min(24.0, max(7.0, 0.3 * n + 4.0))
+    fig = Figure(figsize=(width, 8.0), layout="constrained")
+    FigureCanvasAgg(fig)
+    ax = fig.subplots(3, 1, sharex=True)
+    marker = {"ls": "none", "ms": 6}
+    ax[0].plot(x, _values(summaries, "rotation_angle_deg"), "o", color="C0", **marker,
+               label="rotation angle")
+    ax[0].set_ylabel("rotation angle (deg)")
+    ax[1].plot(x, _values(summaries, "rotation_std_deg"), "o", color="C1", **marker,
+               label="R estimated std")
+    ax[1].plot(x, _values(summaries, "translation_std_deg"), "s", color="C2", **marker,
+               label="T̂ estimated std")
+    if any(s.rotation_error_deg is not None for s in summaries):
+        ax[1].plot(x, _values(summaries, "rotation_error_deg"), "x", color="C1", mew=2, **marker,
+                   label="R actual error")
+        ax[1].plot(x, _values(summaries, "translation_error_deg"), "+", color="C2", mew=2,
+                   **marker, label="T̂ actual error")
+    if np.any(np.isfinite(np.r_[_values(summaries, "rotation_std_deg"),
+                                _values(summaries, "translation_std_deg")])):
+        ax[1].set_yscale("log")
+    ax[1].set_ylabel("error (deg)")
+    ax[2].plot(x, _values(summaries, "image_error_px"), "o", color="C3", **marker,
+               label="image error")
+    ax[2].set_ylabel("image error (px)")
+    shaded = set()
+    for i, s in enumerate(summaries):
+        if s.status in STATUS_COLOURS:
+            shaded.add(s.status)
+            for a in ax:
+                a.axvspan(i - 0.5, i + 0.5, color=STATUS_COLOURS[s.status], alpha=0.25, lw=0)
+    for a in ax:
+        a.set_xlim(-0.5, n - 0.5)        # every pair's column full width, the last one too
+        a.grid(True, axis="y", alpha=0.3)
+    handles, labels = ax[1].get_legend_handles_labels()
+    handles += [Patch(color=STATUS_COLOURS[k], alpha=0.25) for k in sorted(shaded)]
+    labels += [f"{k} pair" for k in sorted(shaded)]
+    ax[1].legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9,
+                 frameon=False)
+    step = max(1, int(np.ceil(n / MAX_LABELS)))
+    ticks = x[::step]
+    names = pair_labels(summaries)
+    ax[2].set_xticks(ticks, [names[i] for i in ticks], rotation=45, ha="right",
+                     rotation_mode="anchor", fontsize=9)
+    ax[2].set_xlabel("pair" + (f" (every {step}th labelled)" if step > 1 else ""))
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=dpi, format="png")
+    return buf.getvalue()

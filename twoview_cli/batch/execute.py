@@ -59,14 +59,15 @@ def process_pair(job: PairJob, options, cv_threads: int | None = None) -> PairSu
         write_marker(stage, done, options, job.calib)
         return done
 
+    stop = "; the batch stopped, completed pairs are kept: rerun with --resume"
     try:
         return commit_pair(job.out_dir, write)
-    except OutputError:
-        raise
+    except OutputError as e:
+        raise OutputError(f"{e}{stop}") from e
     except TwoviewError as e:
         return failed(str(e))
     except OSError as e:
-        raise OutputError(f"cannot write {job.out_dir}: {e.strerror or e}") from e
+        raise OutputError(f"cannot write {job.out_dir}: {e.strerror or e}{stop}") from e
     except Exception as e:
         return failed(f"internal error while writing: {type(e).__name__}: {e}")
 
@@ -116,7 +117,8 @@ def run_batch(jobs: Sequence[PairJob], options, mode: str = "new", n_jobs: int =
             folder.mkdir(parents=True, exist_ok=True)
             tempfile.TemporaryFile(dir=folder).close()
         except OSError as e:
-            raise OutputError(f"cannot write into {folder}: {e.strerror or e}; choose a writable --out") from e
+            raise OutputError(f"cannot write into {folder}: {e.strerror or e}; "
+                              "choose a writable --out") from e
     remove_stale_staging(folders)
     summaries = [completed_summary(j, options) if mode == "resume" else None for j in jobs]
     todo = [i for i, s in enumerate(summaries) if s is None]

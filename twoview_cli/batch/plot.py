@@ -19,17 +19,34 @@ def _values(summaries: Sequence[PairSummary], key: str) -> np.ndarray:
 
 
 def pair_labels(summaries: Sequence[PairSummary]) -> list[str]:
-    """'stem1-stem2' per pair, prefixed with 'folder/' when the batch has several folders."""
-    many = len({s.folder for s in summaries}) > 1
-
+    """'stem1-stem2' per pair (the folder is written above the panels)."""
     def stem(name):
         return name.rsplit(".", 1)[0]
-    return [(f"{s.folder}/" if many else "") + f"{stem(s.image1)}-{stem(s.image2)}"
-            for s in summaries]
+    return [f"{stem(s.image1)}-{stem(s.image2)}" for s in summaries]
+
+
+def folder_groups(summaries: Sequence[PairSummary]) -> list[tuple[str, int, int]]:
+    """(folder, first index, last index) of each run of consecutive pairs of one folder."""
+    groups = []
+    for i, s in enumerate(summaries):
+        if groups and groups[-1][0] == s.folder:
+            groups[-1] = (s.folder, groups[-1][1], i)
+        else:
+            groups.append((s.folder, i, i))
+    return groups
 
 
 def summary_png(summaries: Sequence[PairSummary], dpi: int = 100) -> bytes:
-    """The summary figure as PNG bytes (matplotlib's object API: no pyplot state)."""
+    """summary.png's bytes (summary_figure drawn by Agg)."""
+    buf = io.BytesIO()
+    summary_figure(summaries).savefig(buf, dpi=dpi, format="png")
+    return buf.getvalue()
+
+
+def summary_figure(summaries: Sequence[PairSummary]):
+    """The summary figure (a matplotlib Figure on an Agg canvas; no pyplot state): per pair a
+    column of markers (no joining lines: pairs are not a series), the legend right of the
+    panels, pair labels under the last panel, each failed / degenerate pair's column shaded."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from matplotlib.patches import Patch
@@ -66,9 +83,15 @@ def summary_png(summaries: Sequence[PairSummary], dpi: int = 100) -> bytes:
             shaded.add(s.status)
             for a in ax:
                 a.axvspan(i - 0.5, i + 0.5, color=STATUS_COLOURS[s.status], alpha=0.25, lw=0)
+    groups = folder_groups(summaries)
     for a in ax:
         a.set_xlim(-0.5, n - 0.5)        # every pair's column full width, the last one too
         a.grid(True, axis="y", alpha=0.3)
+        for _, first, _ in groups[1:]:
+            a.axvline(first - 0.5, color="0.4", lw=1, ls="--")
+    top = ax[0].secondary_xaxis("top")
+    top.set_xticks([(a + b) / 2 for _, a, b in groups], [g[0] for g in groups], fontsize=9)
+    top.tick_params(length=0)
     handles, labels = ax[1].get_legend_handles_labels()
     handles += [Patch(color=STATUS_COLOURS[k], alpha=0.25) for k in sorted(shaded)]
     labels += [f"{k} pair" for k in sorted(shaded)]
@@ -77,9 +100,10 @@ def summary_png(summaries: Sequence[PairSummary], dpi: int = 100) -> bytes:
     step = max(1, int(np.ceil(n / MAX_LABELS)))
     ticks = x[::step]
     names = pair_labels(summaries)
-    ax[2].set_xticks(ticks, [names[i] for i in ticks], rotation=45, ha="right",
-                     rotation_mode="anchor", fontsize=9)
-    ax[2].set_xlabel("pair" + (f" (every {step}th labelled)" if step > 1 else ""))
-    buf = io.BytesIO()
-    fig.savefig(buf, dpi=dpi, format="png")
-    return buf.getvalue()
+    # horizontal when they fit (9 pt: ~0.075 in a character), else at 45 degrees
+    room = (width - 3.0) / max(1, len(ticks))
+    flat = max(len(names[i]) for i in ticks) * 0.075 < 0.9 * room
+    ax[2].set_xticks(ticks, [names[i] for i in ticks], rotation=0 if flat else 45,
+                     ha="center" if flat else "right", rotation_mode="anchor", fontsize=9)
+    ax[2].set_xlabel("pair" + (f" (one in {step} labelled)" if step > 1 else ""))
+    return fig

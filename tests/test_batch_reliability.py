@@ -237,3 +237,15 @@ class TestSummaryFigure:
         labels = fig.axes[2].get_xticklabels()
         assert [t.get_text() for t in labels] == [f"{k}-{k + 1}" for k in range(5)]
         assert min(t.get_fontsize() for t in labels) >= 8
+
+
+class TestWriteSummary:
+    def test_extra_files_join_the_set(self, tmp_path):
+        rows = [B.PairSummary.failed(folder="f", image1="a.jpg", image2="b.jpg", out_dir="o", error="x")]
+        paths = B.write_summary(tmp_path, rows, B.summarize(rows), {"pairs": "consecutive"},
+                                extra={"closure.csv": "triplet,angle_deg\n"})
+        assert set(paths) == {"csv", "json", "plot", "closure.csv"}
+        assert (tmp_path / "closure.csv").read_text() == "triplet,angle_deg\n"
+        js = json.loads(paths["json"].read_text())
+        assert js["stats"]["failed"] == 1 and js["rows"][0]["error"] == "x"
+        assert hidden(tmp_path) == []

@@ -16,11 +16,15 @@ import tempfile
 import uuid
 from collections.abc import Callable, Iterable
 from pathlib import Path
-from typing import TypeVar
+from typing import TYPE_CHECKING, TypeVar
 
 from ..errors import OutputError
+from ..run_options import RunOptions
 from .plan import PairJob, calibration_sha256
 from .record import PairSummary
+
+if TYPE_CHECKING:
+    from ..camera import Calibration
 
 MARKER = ".twoview-complete.json"
 #: Schema of the completion marker (the version that added the PairSummary and the
@@ -80,7 +84,7 @@ def _swap_in(stage: Path, out_dir: Path) -> None:
     shutil.rmtree(old, ignore_errors=True)
 
 
-def write_marker(stage: Path, summary: PairSummary, options, calib) -> None:
+def write_marker(stage: Path, summary: PairSummary, options: RunOptions, calib: "Calibration") -> None:
     """Write the completion marker into ``stage`` (atomically): the summary, the RunOptions
     and the calibration's hash.  Raises OutputError when it cannot be written."""
     from ..fileio import write_bytes_atomic
@@ -95,7 +99,7 @@ def write_marker(stage: Path, summary: PairSummary, options, calib) -> None:
         raise OutputError(f"cannot write {path}: {e.strerror or e}") from e
 
 
-def completed_summary(job: PairJob, options) -> PairSummary | None:
+def completed_summary(job: PairJob, options: RunOptions) -> PairSummary | None:
     """The stored summary of ``job`` when its folder holds a complete result made with the same
     options, calibration and images (marked ``resumed``), else None (redo it)."""
     try:

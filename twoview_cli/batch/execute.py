@@ -8,6 +8,7 @@ import uuid
 from collections.abc import Callable, Iterator, Sequence
 
 from ..errors import InputError, OutputError, TwoviewError
+from ..run_options import RunOptions
 from .commit import commit_pair, completed_summary, remove_stale_staging, write_marker
 from .plan import PairJob
 from .record import PairSummary
@@ -19,7 +20,7 @@ MAX_WORKERS = 1024
 Progress = Callable[[PairSummary, int, int], None]
 
 
-def process_pair(job: PairJob, options, cv_threads: int | None = None) -> PairSummary:
+def process_pair(job: PairJob, options: RunOptions, cv_threads: int | None = None) -> PairSummary:
     """Run one pair through ``pipeline.run_pair`` and commit its outputs.
 
     A bad pair never raises: it returns a "failed" summary (reason in ``error``) and leaves the
@@ -85,7 +86,7 @@ def check_workers(n_jobs: int, cv_threads: int | None, scheduler: str | None) ->
                          "tcp://host:8786")
 
 
-def run_batch(jobs: Sequence[PairJob], options, mode: str = "new", n_jobs: int = 1,
+def run_batch(jobs: Sequence[PairJob], options: RunOptions, mode: str = "new", n_jobs: int = 1,
               scheduler: str | None = None, progress: Progress | None = None,
               cv_threads: int | None = None) -> list[PairSummary]:
     """Process every job.  -> one PairSummary per job, in job order.
@@ -135,7 +136,7 @@ def run_batch(jobs: Sequence[PairJob], options, mode: str = "new", n_jobs: int =
     return summaries
 
 
-def _execute(jobs: list[PairJob], options, n_jobs: int, scheduler: str | None,
+def _execute(jobs: list[PairJob], options: RunOptions, n_jobs: int, scheduler: str | None,
              cv_threads: int | None) -> Iterator[tuple[int, PairSummary]]:
     """Yield (index into jobs, summary) as pairs finish."""
     if not jobs:
@@ -151,7 +152,17 @@ def _execute(jobs: list[PairJob], options, n_jobs: int, scheduler: str | None,
                              start_method="spawn")
 
 
-def _execute_dask(jobs: list[PairJob], options, n: int, scheduler: str,
+def _process_pair_or_error(job: PairJob, options: RunOptions,
+                           cv_threads: int | None) -> PairSummary | OutputError:
+    """process_pair returning its OutputError instead of raising it (a Dask task that raises
+    makes the worker log a traceback; the driver re-raises it as one line)."""
+    try:
+        return process_pair(job, options, cv_threads)
+    except OutputError as e:
+        return e
+
+
+def _execute_dask(jobs: list[PairJob], options: RunOptions, n: int, scheduler: str,
                   cv_threads: int | None) -> Iterator[tuple[int, PairSummary]]:
     try:
         from distributed import Client, LocalCluster, as_completed
@@ -169,11 +180,14 @@ def _execute_dask(jobs: list[PairJob], options, n: int, scheduler: str,
             raise InputError(f"cannot connect to the Dask scheduler {scheduler!r}: {e}") from e
     threads = cv_threads or (max(1, (os.cpu_count() or 1) // n) if cluster else None)
     try:
-        futures = [client.submit(process_pair, job, options, threads, pure=False,
+        futures = [client.submit(_process_pair_or_error, job, options, threads, pure=False,
                                  key=f"twoview-{i}-{uuid.uuid4().hex}") for i, job in enumerate(jobs)]
         index = {f.key: i for i, f in enumerate(futures)}
         for f in as_completed(futures):
-            yield index[f.key], f.result()
+            result = f.result()
+            if isinstance(result, OutputError):
+                raise result
+            yield index[f.key], result
     finally:
         client.close()
         if cluster is not None:

@@ -6,10 +6,14 @@ import re
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import InputError
+
+if TYPE_CHECKING:
+    from ..camera import Calibration
 
 IMAGE_SUFFIXES = {".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp", ".ppm", ".pgm", ".webp"}
 FOLDER_CALIB = "calib.yaml"
@@ -25,7 +29,7 @@ class PairJob:
     folder: str
     image1: Path
     image2: Path
-    calib: object          # camera.Calibration
+    calib: "Calibration"
     out_dir: Path
 
 
@@ -75,7 +79,7 @@ def pair_indices(n: int, spec: str) -> list[tuple[int, int]]:
     return [(i, i + k) for i in range(n - k)]
 
 
-def calibration_sha256(calib) -> str:
+def calibration_sha256(calib: "Calibration") -> str:
     """SHA-256 (hex) of what a pair's motion depends on in a calibration: K (3, 3), the
     distortion coefficients and the image size.  Recorded in each completion marker, so
     ``--resume`` redoes the pairs whose calibration changed (exact float values: any edit of

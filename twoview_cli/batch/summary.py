@@ -89,14 +89,19 @@ def write_files(files: Mapping[Path, bytes | str]) -> None:
 
 
 def write_summary(out: str | Path, summaries: Sequence[PairSummary], stats: dict,
-                  meta: Mapping) -> dict[str, Path]:
+                  meta: Mapping, extra: Mapping[str, bytes | str] | None = None) -> dict[str, Path]:
     """Write summary.csv, summary.json and summary.png into ``out`` as one set (write_files).
     meta: extra keys for summary.json (folders, pairs, options, ground_truth, ...).
-    -> {"csv": path, "json": path, "plot": path}."""
+    extra: more files of the same set, {file name in out: contents} (e.g. a closure table).
+    -> {"csv": path, "json": path, "plot": path, <each extra file name>: path}."""
     from .plot import summary_png
     out = Path(out)
     paths = {"csv": out / "summary.csv", "json": out / "summary.json", "plot": out / "summary.png"}
-    write_files({paths["csv"]: summary_csv(summaries),
-                 paths["json"]: summary_json(summaries, stats, meta),
-                 paths["plot"]: summary_png(summaries)})
+    files = {paths["csv"]: summary_csv(summaries),
+             paths["json"]: summary_json(summaries, stats, meta),
+             paths["plot"]: summary_png(summaries)}
+    for name, data in (extra or {}).items():
+        paths[name] = out / name
+        files[paths[name]] = data
+    write_files(files)
     return paths

@@ -107,11 +107,6 @@ def run_batch(jobs: Sequence[PairJob], options: RunOptions, mode: str = "new", n
     if mode not in MODES:
         raise InputError(f"mode must be new, resume or overwrite, got {mode!r}")
     check_workers(n_jobs, cv_threads, scheduler)
-    if mode == "new":
-        existing = [j.out_dir for j in jobs if j.out_dir.exists()]
-        if existing:
-            raise InputError(f"{existing[0]} already exists ({len(existing)} pair folder(s)); "
-                             "use --resume to skip completed pairs or --overwrite to redo them")
     folders = {j.out_dir.parent for j in jobs}
     for folder in folders:        # an unwritable OUT is a usage error
         try:
@@ -120,7 +115,12 @@ def run_batch(jobs: Sequence[PairJob], options: RunOptions, mode: str = "new", n
         except OSError as e:
             raise OutputError(f"cannot write into {folder}: {e.strerror or e}; "
                               "choose a writable --out") from e
-    remove_stale_staging(folders)
+    remove_stale_staging(folders)       # first: it may put back a complete old result
+    if mode == "new":
+        existing = [j.out_dir for j in jobs if j.out_dir.exists()]
+        if existing:
+            raise InputError(f"{existing[0]} already exists ({len(existing)} pair folder(s)); "
+                             "use --resume to skip completed pairs or --overwrite to redo them")
     summaries = [completed_summary(j, options) if mode == "resume" else None for j in jobs]
     todo = [i for i, s in enumerate(summaries) if s is None]
     total, done = len(jobs), 0

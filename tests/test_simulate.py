@@ -13,7 +13,7 @@ from click.testing import CliRunner
 from twoview_cli import simulate
 from twoview_cli.cli.main import cli
 from twoview_cli.errors import InputError
-from twoview_cli.simulate import core, fig6, fig7_8, fig11_15, fig16
+from twoview_cli.simulate import execution, fig6, fig7_8, fig11_15, fig16, params, sweeps
 from twoview_cli.metrics import axis_angle, rel_err_axis_angle, rel_err_depths, rel_err_E
 from twoview_cli.synthetic import rotation_matrix
 
@@ -47,12 +47,12 @@ class TestErrors:
 
 class TestCoerce:
     def test_types(self):
-        assert core.coerce("t_norms", [0.5], "0.5:4.5:5") == [0.5, 1.5, 2.5, 3.5, 4.5]
-        assert core.coerce("n_points", [8], "8:11") == [8, 9, 10, 11]
-        assert core.coerce("axes", [(1.0, 0.0, 0.0)], "1,0,0;0,1,0") == [(1, 0, 0), (0, 1, 0)]
-        assert core.coerce("axis", (1.0, 0.0, 0.0), "0,1,2") == (0, 1, 2)
-        assert core.coerce("rounding", True, "false") is False
-        assert core.coerce("n_points", 12, 9) == 9
+        assert params.coerce("t_norms", [0.5], "0.5:4.5:5") == [0.5, 1.5, 2.5, 3.5, 4.5]
+        assert params.coerce("n_points", [8], "8:11") == [8, 9, 10, 11]
+        assert params.coerce("axes", [(1.0, 0.0, 0.0)], "1,0,0;0,1,0") == [(1, 0, 0), (0, 1, 0)]
+        assert params.coerce("axis", (1.0, 0.0, 0.0), "0,1,2") == (0, 1, 2)
+        assert params.coerce("rounding", True, "false") is False
+        assert params.coerce("n_points", 12, 9) == 9
 
     @pytest.mark.parametrize("key,default,value", [
         ("n_points", 12, "7"), ("n_points", 12, "9.5"), ("axis", (1.0, 0.0, 0.0), "1,0"),
@@ -60,7 +60,7 @@ class TestCoerce:
         ("rounding", True, "maybe"), ("t_norms", [0.5], "a,b"), ("trials", 100, "0")])
     def test_rejects(self, key, default, value):
         with pytest.raises(InputError):
-            core.coerce(key, default, value)
+            params.coerce(key, default, value)
 
     def test_unknown_parameter(self):
         with pytest.raises(InputError, match="no parameter"):
@@ -77,10 +77,10 @@ class TestDeterminism:
         assert simulate.csv_bytes(a) != simulate.csv_bytes(c)
 
     def test_seeds_do_not_depend_on_other_experiments(self):
-        s = core.seeds_for("fig10", 3, 4)
+        s = execution.seeds_for("fig10", 3, 4)
         assert [x.generate_state(2).tolist() for x in s] == \
-               [x.generate_state(2).tolist() for x in core.seeds_for("fig10", 3, 4)]
-        assert s[0].generate_state(2).tolist() != core.seeds_for("fig11", 3, 4)[0].generate_state(2).tolist()
+               [x.generate_state(2).tolist() for x in execution.seeds_for("fig10", 3, 4)]
+        assert s[0].generate_state(2).tolist() != execution.seeds_for("fig11", 3, 4)[0].generate_state(2).tolist()
 
 
 class TestFig6:
@@ -104,7 +104,7 @@ class TestFig7:
         # correlation (measured 0.3-0.8 over seeds; 0.54-0.68 with 200).
         r = run1("fig7", 7, trials=200)
         for q in fig7_8.QUANTITIES:
-            assert fig7_8._spearman(r.column(f"{q}_actual"), r.column(f"{q}_estimated")) > 0.45
+            assert sweeps.spearman(r.column(f"{q}_actual"), r.column(f"{q}_estimated")) > 0.45
         assert len(r.rows) == 200
 
 
@@ -141,7 +141,7 @@ class TestFig10:
 class TestFig11:
     def test_orthogonal_translation_is_better(self):
         r = run1("fig11", 21, trials=50, n_directions=2)
-        ratio, _ = fig11_15._index_ratios(r.rows, 2)
+        ratio, _ = fig11_15.index_ratios(r.rows, 2)
         assert np.all(ratio[:, :2] > 1.3), ratio      # R and T-hat: index 20 below index 0
 
 

@@ -42,10 +42,11 @@ def _setting(value):
 
 
 @click.command()
-@click.argument("experiment")
+@click.argument("experiment", required=False)
 @click.option("--trials", type=click.IntRange(min=1), default=None,
               help="Trials per sweep point (default: the paper's count for each experiment).")
-@click.option("--seed", type=int, default=0, show_default=True, help="Master seed.")
+@click.option("--seed", type=click.IntRange(min=0), default=0, show_default=True,
+              help="Master seed (a non-negative integer).")
 @click.option("-o", "--out", type=click.Path(file_okay=False), default="out/simulate", show_default=True,
               help="Output folder for <experiment>.csv/.png/.txt.")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
@@ -62,19 +63,28 @@ def _setting(value):
 @click.option("--rounding/--no-rounding", default=None, help="Round image coordinates to pixels.")
 @click.option("-s", "--set", "settings", multiple=True, metavar="KEY=VALUE",
               help="Override any parameter (repeatable), e.g. t_norms=0.5:4.5:20, axes='1,0,0;0,1,0'.")
-@click.option("--list", "list_params", is_flag=True, help="Print the experiment's parameters and exit.")
+@click.option("--list", "list_params", is_flag=True,
+              help="List the experiments (with EXPERIMENT: its parameters) and exit.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 def simulate(experiment, trials, seed, out, jobs, settings, list_params, quiet, **named):
     """Reproduce the simulations of Weng-Huang-Ahuja 1989 and Tsai-Huang 1984.
 
-    EXPERIMENT: fig6 ... fig16, tsai-huang-tables, or all.  Writes EXPERIMENT.csv (every
-    plotted value), EXPERIMENT.png and EXPERIMENT.txt (the verdict, also printed) into --out.
-    Exit code 2 for an unknown experiment or an invalid parameter.
+    EXPERIMENT: fig6 ... fig16, tsai-huang-tables, crb, or all (``--list`` lists them).
+    Writes EXPERIMENT.csv (every plotted value), EXPERIMENT.png and EXPERIMENT.txt (the
+    verdict, also printed) into --out.  Exit code 2 for an unknown experiment or an invalid
+    parameter.
     """
     from .. import simulate as sim
 
     overrides = {NAMED[k]: v for k, v in named.items() if v is not None}
     overrides.update(_setting(settings))
+    if list_params and experiment is None:
+        for n, e in sim.EXPERIMENTS.items():
+            click.echo(f"{n}: {e.figure}")
+        return
+    if experiment is None:
+        raise click.UsageError("missing argument EXPERIMENT (one of: all, "
+                               f"{', '.join(sim.EXPERIMENTS)}; --list lists them)")
     if list_params:
         names = sim.experiment_names(experiment)
         params = sim.resolve_all(names, overrides, trials)

@@ -5,51 +5,29 @@ Each experiment is a plain function of its parameters (the papers' set-ups by de
 one overridable), a seed and a number of worker processes; it returns an ExperimentResult
 (the CSV rows, a verdict computed from them) and writes nothing unless asked
 (:func:`write_outputs`).  Deterministic for a given seed, whatever ``jobs``.
+
+Modules: experiment (the types), params (defaults, ``--set`` parsing), trials (the Monte
+Carlo workers: every call into twoview_cli.motion), execution (seeds, the process pool),
+outputs (CSV, PNG, TXT), sweeps (pieces several figures share), registry (EXPERIMENTS), one
+module per figure, plotting.
 """
 
-from . import fig6, fig7_8, fig9, fig10, fig11_15, fig12, fig13_14, fig16, tsai_huang
-from .core import (Experiment, ExperimentResult, csv_bytes, finish, format_param, plan, resolve_params, run_units,
-                   verdict_text, write_outputs)
-from ..errors import InputError
+from collections.abc import Callable
 
-EXPERIMENTS = {e.name: e for e in (
-    fig6.EXPERIMENT, fig7_8.FIG7, fig7_8.FIG8, fig9.EXPERIMENT, fig10.EXPERIMENT, fig11_15.FIG11,
-    fig12.EXPERIMENT, fig13_14.FIG13, fig13_14.FIG14, fig11_15.FIG15, fig16.EXPERIMENT,
-    tsai_huang.EXPERIMENT)}
+from .execution import plan, run_units
+from .experiment import Experiment, ExperimentResult, Finding, make_result
+from .outputs import csv_bytes, verdict_text, write_outputs
+from .params import format_param, resolve_params
+from .registry import EXPERIMENTS, experiment_names, resolve_all
 
 
-def experiment_names(name):
-    """["fig6", ...] for a name or "all"; InputError for an unknown one."""
-    if name == "all":
-        return list(EXPERIMENTS)
-    if name not in EXPERIMENTS:
-        raise InputError(f"unknown experiment {name!r}; choose one of: all, {', '.join(EXPERIMENTS)}")
-    return [name]
-
-
-def resolve_all(names, overrides=None, trials=None):
-    """{name: params}: the overrides applied to every named experiment that has the parameter
-    (all of them must for a single experiment); InputError if a key fits none."""
-    overrides = dict(overrides or {})
-    if trials is not None:
-        overrides["trials"] = trials
-    out = {}
-    for n in names:
-        e = EXPERIMENTS[n]
-        mine = {k: v for k, v in overrides.items() if k in e.defaults or len(names) == 1}
-        out[n] = resolve_params(e, mine)
-    unused = [k for k in overrides if not any(k in EXPERIMENTS[n].defaults for n in names)]
-    if unused:
-        raise InputError(f"no experiment among {', '.join(names)} has parameter(s) {', '.join(unused)}")
-    return out
-
-
-def run(name, overrides=None, trials=None, seed=0, jobs=1, progress=None):
+def run(name: str, overrides: dict | None = None, trials: int | None = None, seed: int = 0, jobs: int = 1,
+        progress: Callable[[int], None] | None = None) -> list[ExperimentResult]:
     """Run experiment ``name`` (or "all") -> list of ExperimentResult, in registry order.
 
     overrides: {parameter: value or text}; trials: trials per sweep point (default: the
     paper's); seed: the master seed; jobs: worker processes; progress(n) is called as units
-    finish, and ``progress.total`` is set to the number of units first if it is settable.
+    finish, and ``progress.start(total)`` first if it has one.
     All experiments' units share one pool, so ``all`` keeps every worker busy.
     """
     names = experiment_names(name)
@@ -63,10 +41,10 @@ def run(name, overrides=None, trials=None, seed=0, jobs=1, progress=None):
     out, k = [], 0
     for n in names:
         m = len(plans[n][0])
-        out.append(finish(EXPERIMENTS[n], params[n], results[k:k + m]))
+        out.append(make_result(EXPERIMENTS[n], params[n], results[k:k + m]))
         k += m
     return out
 
 
-__all__ = ["EXPERIMENTS", "Experiment", "ExperimentResult", "run", "resolve_params", "run_units",
-           "write_outputs", "csv_bytes", "verdict_text", "experiment_names", "format_param"]
+__all__ = ["EXPERIMENTS", "Experiment", "ExperimentResult", "Finding", "run", "resolve_params", "run_units",
+           "write_outputs", "csv_bytes", "verdict_text", "experiment_names", "resolve_all", "format_param"]

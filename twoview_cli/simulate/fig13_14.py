@@ -14,55 +14,58 @@ angle_error``.
 import numpy as np
 
 from . import plotting
-from .core import SCENE_DEFAULTS, SWEEP_ERRORS, Experiment, direction_sweep, mean_errors, motion_units
-from .fig11_15 import PANELS
+from .experiment import Experiment, ExperimentResult, Finding, Unit, columns_of, verdict_head
+from .params import SCENE_DEFAULTS
+from .sweeps import PANELS, SWEEP_ERRORS, direction_sweep, mean_errors, motion_units
 
 HEAD = ("panel", "angle_deg", "index", "axis_x", "axis_y", "axis_z")
 FIG13_COLUMNS = HEAD + SWEEP_ERRORS
-FIG14_COLUMNS = HEAD + ("axis_error", "angle_error")
+AXIS_ANGLE_ERRORS = ("axis_error", "angle_error")
+FIG14_COLUMNS = HEAD + AXIS_ANGLE_ERRORS
 DEFAULTS = dict(trials=100, n_points=12, T=(1.732, 0.0, -1.732), angles_deg=[5.0, 15.0],
                 n_directions=21, **SCENE_DEFAULTS)
 
 
-def _axes(params):
+def _axes(params: dict) -> np.ndarray:
     return direction_sweep(params["n_directions"], (1, 0, 0), (0, 0, 1))
 
 
-def units(params):
+def units(params: dict) -> list[Unit]:
     return motion_units(params, [(ax, a, params["T"]) for a in params["angles_deg"] for ax in _axes(params)])
 
 
-def _rows(params, results, metrics):
+def _rows(params: dict, results: list, metrics: tuple) -> list[tuple]:
     rows, k = [], 0
-    for p, a in zip(PANELS + "defghijklmnopqrstuvwxyz", params["angles_deg"]):
+    for p, a in zip(PANELS, params["angles_deg"]):
         for i, ax in enumerate(_axes(params)):
             rows.append((p, a, i, *ax, *mean_errors(results[k], metrics)))
             k += 1
     return rows
 
 
-def fig13_finish(params, results):
+def fig13_summarize(params: dict, results: list) -> Finding:
     rows = _rows(params, results, ("R", "T", "depth"))
-    arr = np.array([r[6:] for r in rows]).reshape(len(params["angles_deg"]), params["n_directions"], 3)
+    arr = columns_of(FIG13_COLUMNS, rows, SWEEP_ERRORS).reshape(len(params["angles_deg"]), params["n_directions"], 3)
     spread = np.max(arr, axis=1) / np.min(arr, axis=1)
     ok = bool(np.all(spread <= 2))
     per = "; ".join(f"({p}) {a:g} deg: {s[0]:.2f}, {s[1]:.2f}, {s[2]:.2f}"
                     for p, a, s in zip(PANELS, params["angles_deg"], spread))
-    verdict = (f"{'reproduced' if ok else 'NOT reproduced'}: as the axis turns from (1, 0, 0) to (0, 0, 1) "
+    verdict = (f"{verdict_head(ok)}: as the axis turns from (1, 0, 0) to (0, 0, 1) "
                f"the max/min of the mean errors of R, T-hat, depths is {per} (not significant: within "
                f"a factor of 2).")
-    return rows, verdict, ok
+    return Finding(rows=rows, verdict=verdict, reproduced=ok)
 
 
-def _trend(y):
+def _trend(y: np.ndarray) -> float:
     """Least-squares slope of y over the normalised index 0..1, relative to the mean of y."""
     x = np.linspace(0, 1, len(y))
     return float(np.polyfit(x, y, 1)[0] / np.mean(y))
 
 
-def fig14_finish(params, results):
+def fig14_summarize(params: dict, results: list) -> Finding:
     rows = _rows(params, results, ("axis", "angle"))
-    arr = np.array([r[6:] for r in rows]).reshape(len(params["angles_deg"]), params["n_directions"], 2)
+    arr = columns_of(FIG14_COLUMNS, rows, AXIS_ANGLE_ERRORS).reshape(len(params["angles_deg"]),
+                                                                  params["n_directions"], 2)
     parts, ok = [], True
     for p, a, panel in zip(PANELS, params["angles_deg"], arr):
         ta, tn = _trend(panel[:, 0]), _trend(panel[:, 1])
@@ -70,14 +73,14 @@ def fig14_finish(params, results):
         parts.append(f"({p}) {a:g} deg: axis error {panel[0, 0]:.3g} -> {panel[-1, 0]:.3g} "
                      f"(trend {100 * ta:+.0f}%), angle error {panel[0, 1]:.3g} -> {panel[-1, 1]:.3g} "
                      f"(trend {100 * tn:+.0f}%)")
-    verdict = (f"{'reproduced' if ok else 'NOT reproduced'}: from index 0 (axis parallel to the image "
+    verdict = (f"{verdict_head(ok)}: from index 0 (axis parallel to the image "
                f"plane) to index {params['n_directions'] - 1} (orthogonal), {'; '.join(parts)} "
                f"(trend = fitted change over the sweep relative to the mean; the paper: axis errors "
                f"slightly decrease, angle errors slightly increase).")
-    return rows, verdict, ok
+    return Finding(rows=rows, verdict=verdict, reproduced=ok)
 
 
-def _plot(result, fig_no, cols, labels):
+def _plot(result: ExperimentResult, fig_no: int, cols: tuple, labels: tuple):
     panels = sorted(set(result.column("panel")))
     titles = [f"({p}) rotation angle {result.column('angle_deg', lambda r: r['panel'] == p)[0]:g} deg"
               for p in panels]
@@ -88,18 +91,18 @@ def _plot(result, fig_no, cols, labels):
         x = result.column("index", sel)
         for c, lab, st in zip(cols, labels, ("-", "--", ":")):
             a.plot(x, result.column(c, sel), st, marker="o", ms=2.5, label=lab)
-    return plotting.finish(fig, axes)
+    return plotting.finalize(fig, axes)
 
 
 FIG13 = Experiment(
     "fig13", "relative errors vs rotation axis in the X-Z plane; T = (1.732, 0, -1.732)",
     "the rotation axis does not significantly influence the errors of R, T-hat and relative depths",
-    DEFAULTS, FIG13_COLUMNS, units, fig13_finish,
+    DEFAULTS, FIG13_COLUMNS, units, fig13_summarize,
     lambda r: _plot(r, 13, SWEEP_ERRORS, ("R", "T", "relative depths")))
 
 FIG14 = Experiment(
     "fig14", "relative errors of rotation axis and rotation angle vs rotation axis (as Fig. 13)",
     "as the rotation axis turns from parallel to orthogonal to the image plane, the errors in the "
     "rotation axis slightly decrease while those in the rotation angle slightly increase",
-    DEFAULTS, FIG14_COLUMNS, units, fig14_finish,
-    lambda r: _plot(r, 14, ("axis_error", "angle_error"), ("rotation axis", "rotation angle")))
+    DEFAULTS, FIG14_COLUMNS, units, fig14_summarize,
+    lambda r: _plot(r, 14, AXIS_ANGLE_ERRORS, ("rotation axis", "rotation angle")))

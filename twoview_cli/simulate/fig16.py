@@ -10,8 +10,9 @@ CSV columns: ``panel, T_x, T_y, T_z, m, resolution, R_error, T_error, depth_erro
 import numpy as np
 
 from . import plotting
-from .core import SCENE_DEFAULTS, SWEEP_ERRORS, Experiment, mean_errors, motion_units
-from .fig11_15 import PANELS
+from .experiment import Experiment, ExperimentResult, Finding, Unit, columns_of, verdict_head
+from .params import SCENE_DEFAULTS
+from .sweeps import PANELS, SWEEP_ERRORS, mean_errors, motion_units
 
 COLUMNS = ("panel", "T_x", "T_y", "T_z", "m", "resolution") + SWEEP_ERRORS
 DEFAULTS = dict(trials=100, n_points=12, axis=(1.0, 1.0, 1.0), angle_deg=5.0,
@@ -19,30 +20,30 @@ DEFAULTS = dict(trials=100, n_points=12, axis=(1.0, 1.0, 1.0), angle_deg=5.0,
                 **{k: v for k, v in SCENE_DEFAULTS.items() if k not in ("resolution", "rounding")})
 
 
-def units(params):
+def units(params: dict) -> list[Unit]:
     return motion_units(params, [(params["axis"], params["angle_deg"], T, {"resolution": 2 ** m})
                                  for T in params["translations"] for m in params["m_values"]])
 
 
-def finish(params, results):
+def summarize(params: dict, results: list) -> Finding:
     rows, k = [], 0
-    for p, T in zip(PANELS + "defghijklmnopqrstuvwxyz", params["translations"]):
+    for p, T in zip(PANELS, params["translations"]):
         for m in params["m_values"]:
             rows.append((p, *T, m, 2 ** m, *mean_errors(results[k])))
             k += 1
-    arr = np.array([r[6:] for r in rows]).reshape(len(params["translations"]), len(params["m_values"]), 3)
+    arr = columns_of(COLUMNS, rows, SWEEP_ERRORS).reshape(len(params["translations"]), len(params["m_values"]), 3)
     ratio = arr[:, :-1, :] / arr[:, 1:, :]          # error at 2^m / error at 2^(m+1)
     # Per curve, the geometric mean of the consecutive ratios (= the fitted factor per halving).
     per_curve = np.exp(np.mean(np.log(ratio), axis=1))  # (panels, 3)
     ok = bool(ratio.size and np.all((per_curve >= 1.5) & (per_curve <= 2.7)))
     per = "; ".join(f"({p}) R {g[0]:.2f}, T-hat {g[1]:.2f}, depths {g[2]:.2f}" for p, g in zip(PANELS, per_curve))
-    verdict = (f"{'reproduced' if ok else 'NOT reproduced'}: halving the resolution multiplies the errors "
+    verdict = (f"{verdict_head(ok)}: halving the resolution multiplies the errors "
                f"by (geometric mean over consecutive m) {per} (paper: roughly 2; band 1.5-2.7); single "
                f"consecutive ratios range {ratio.min():.2f}-{ratio.max():.2f} (trial noise).")
-    return rows, verdict, ok
+    return Finding(rows=rows, verdict=verdict, reproduced=ok)
 
 
-def plot(result):
+def plot(result: ExperimentResult):
     return plotting.sweep_panels(
         result, "m", "m (resolution 2^m x 2^m)", f"Fig. 16 - {result.figure}",
         lambda first, p: f"({p}) T = {plotting.vector_text(first, 'T')}", ms=3)
@@ -51,4 +52,4 @@ def plot(result):
 EXPERIMENT = Experiment(
     "fig16", "relative errors vs image resolution 2^m x 2^m; axis (1, 1, 1), 5 deg",
     "reducing the resolution by a factor of two roughly doubles the errors", DEFAULTS, COLUMNS,
-    units, finish, plot)
+    units, summarize, plot)

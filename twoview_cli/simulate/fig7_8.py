@@ -15,61 +15,55 @@ T_deviation, T_bias, R_actual, R_deviation, R_bias``.
 import numpy as np
 
 from . import plotting
-from .core import SCENE_DEFAULTS, Experiment, Unit, nanmean, scene_kwargs, trial_errors
+from .experiment import Experiment, ExperimentResult, Finding, Unit, columns_of, verdict_head
+from .params import SCENE_DEFAULTS
+from .sweeps import FIG7_MOTION as MOTION
+from .sweeps import fixed_motion_scene, spearman
+from .trials import METRICS, nanmean, trial_errors
 
-MOTION = dict(axis=(1.0, 0.9, 0.8), angle_deg=5.0, T=(0.5, -0.5, -3.0))
 QUANTITIES = ("E", "T", "R")
 
 FIG7_COLUMNS = ("trial", "E_actual", "E_estimated", "T_actual", "T_estimated", "R_actual", "R_estimated")
 FIG7_DEFAULTS = dict(trials=20, n_points=9, **MOTION, **SCENE_DEFAULTS)
 
-FIG8_COLUMNS = ("n_points",) + tuple(f"{q}_{s}" for q in QUANTITIES for s in ("actual", "deviation", "bias"))
+#: (quantity, statistic) columns of Fig. 8, quantity-major: reshaped to (n, 3 quantities, 3 stats).
+FIG8_STATS = tuple(f"{q}_{s}" for q in QUANTITIES for s in ("actual", "deviation", "bias"))
+FIG8_COLUMNS = ("n_points",) + FIG8_STATS
 FIG8_DEFAULTS = dict(trials=20, n_points=list(range(8, 21)), **MOTION, **SCENE_DEFAULTS)
 
 
-def _scene(params, n):
-    return scene_kwargs(params, n_points=n, axis=params["axis"], angle_deg=params["angle_deg"],
-                        T=params["T"])
-
-
-def _pairs(u):
-    """(actual (trials, 3), estimated (trials, 3)) of E, T, R."""
-    return u["errors"][:, 0, :3], u["estimated"]
-
-
-def _spearman(a, b):
-    ok = ~(np.isnan(a) | np.isnan(b))
-    ra, rb = np.argsort(np.argsort(a[ok])), np.argsort(np.argsort(b[ok]))
-    return float(np.corrcoef(ra, rb)[0, 1]) if ok.sum() > 2 else float("nan")
+def actual_and_estimated(u: dict) -> tuple[np.ndarray, np.ndarray]:
+    """(actual (trials, 3), estimated (trials, 3)) relative errors of E, T, R of one unit."""
+    return u["errors"][:, 0, [METRICS.index(q) for q in QUANTITIES]], u["estimated"]
 
 
 # --- Fig. 7 -----------------------------------------------------------------------------------
 
-def fig7_units(params):
+def fig7_units(params: dict) -> list[Unit]:
     return [Unit(trial_errors, dict(trials=params["trials"], covariance=True,
-                                    scene=_scene(params, params["n_points"])))]
+                                    scene=fixed_motion_scene(params, params["n_points"])))]
 
 
-def fig7_finish(params, results):
-    act, est = _pairs(results[0])
+def fig7_summarize(params: dict, results: list) -> Finding:
+    act, est = actual_and_estimated(results[0])
     rows = [(t + 1, act[t, 0], est[t, 0], act[t, 1], est[t, 1], act[t, 2], est[t, 2])
             for t in range(len(act))]
-    rho = [_spearman(act[:, k], est[:, k]) for k in range(3)]
+    rho = [spearman(act[:, k], est[:, k]) for k in range(3)]
     # "very similar curves of errors in E, T and R": rank correlation of actual E with T and R.
-    sim = [_spearman(act[:, 0], act[:, k]) for k in (1, 2)]
+    sim = [spearman(act[:, 0], act[:, k]) for k in (1, 2)]
     worst = int(np.nanargmax(act[:, 0])) + 1
     flagged = int(np.nanargmax(est[:, 0])) + 1
     ok = min(rho) >= 0.5
-    verdict = (f"{'reproduced' if ok else 'NOT reproduced'}: rank correlation of estimated with actual "
+    verdict = (f"{verdict_head(ok)}: rank correlation of estimated with actual "
                f"errors over {len(act)} trials is {rho[0]:.2f} (E), {rho[1]:.2f} (T-hat), {rho[2]:.2f} (R); "
                f"actual E errors correlate with T-hat's at {sim[0]:.2f} and R's at {sim[1]:.2f}.  "
                f"The worst trial (actual E error {np.nanmax(act[:, 0]):.3g}) is No. {worst}; the largest "
                f"estimated E error is at No. {flagged}"
                f"{' (the estimate flags it)' if worst == flagged else ''}.")
-    return rows, verdict, ok
+    return Finding(rows=rows, verdict=verdict, reproduced=ok)
 
 
-def fig7_plot(result):
+def fig7_plot(result: ExperimentResult):
     x = result.column("trial")
     fig, axes = plotting.panels(3, ["(a) E", "(b) T", "(c) R"], "trial No.", "relative error",
                                 f"Fig. 7 - {result.figure}")
@@ -77,29 +71,29 @@ def fig7_plot(result):
         ax.plot(x, result.column(f"{q}_actual"), "-o", ms=3, label="actual")
         ax.plot(x, result.column(f"{q}_estimated"), "--s", ms=3, label="estimated")
         ax.set_xticks(x[::2])
-    return plotting.finish(fig, axes)
+    return plotting.finalize(fig, axes)
 
 
 # --- Fig. 8 -----------------------------------------------------------------------------------
 
-def fig8_units(params):
-    return [Unit(trial_errors, dict(trials=params["trials"], covariance=True, scene=_scene(params, n)))
+def fig8_units(params: dict) -> list[Unit]:
+    return [Unit(trial_errors, dict(trials=params["trials"], covariance=True, scene=fixed_motion_scene(params, n)))
             for n in params["n_points"]]
 
 
-def fig8_stats(u):
+def fig8_stats(u: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(actual, deviation, bias) means over the trials, each (3,) for E, T, R."""
-    act, est = _pairs(u)
+    act, est = actual_and_estimated(u)
     return nanmean(act), nanmean(np.abs(est - act)), nanmean(est) - nanmean(act)
 
 
-def fig8_finish(params, results):
+def fig8_summarize(params: dict, results: list) -> Finding:
     rows = []
     for n, u in zip(params["n_points"], results):
         a, d, b = fig8_stats(u)
         rows.append((n, *np.column_stack([a, d, b]).ravel()))
     ns = np.array(params["n_points"])
-    arr = np.array([r[1:] for r in rows]).reshape(len(rows), 3, 3)    # (n, quantity, stat)
+    arr = columns_of(FIG8_COLUMNS, rows, FIG8_STATS).reshape(len(rows), 3, 3)   # (n, quantity, stat)
     ratio = arr[:, :, 1] / arr[:, :, 0]
     sel = ns >= 9
     parts = []
@@ -115,12 +109,12 @@ def fig8_finish(params, results):
         fall = (f"  Actual E error falls from {arr[i8, 0, 0]:.3g} at 8 points to "
                 f"{arr[i12, 0, 0]:.3g} at 12; deviation/actual at 8 points is "
                 f"{', '.join(f'{ratio[i8, k]:.2f}' for k in range(3))} (E, T, R).")
-    verdict = (f"{'reproduced' if ok else 'NOT reproduced'}: deviation / actual error for n >= 9 "
+    verdict = (f"{verdict_head(ok)}: deviation / actual error for n >= 9 "
                f"(paper: about one half; test bound 0.7), mean (range) over n: {'; '.join(parts)}.{fall}")
-    return rows, verdict, ok
+    return Finding(rows=rows, verdict=verdict, reproduced=ok)
 
 
-def fig8_plot(result):
+def fig8_plot(result: ExperimentResult):
     x = result.column("n_points")
     fig, axes = plotting.panels(3, ["(a) E", "(b) T", "(c) R"], "number of point correspondences",
                                 "relative error", f"Fig. 8 - {result.figure}")
@@ -129,17 +123,17 @@ def fig8_plot(result):
         ax.plot(x, result.column(f"{q}_deviation"), linestyle=(0, (8, 3)), label="deviation")
         ax.plot(x, result.column(f"{q}_bias"), linestyle=(0, (2, 2)), label="bias")
         ax.axhline(0, color="k", lw=0.5)
-    return plotting.finish(fig, axes)
+    return plotting.finalize(fig, axes)
 
 
 FIG7 = Experiment(
     "fig7", "actual and estimated relative errors of E, T, R; 9 points, 20 trials",
     "the estimated errors are strongly correlated with the actual errors; the very similar curves "
     "of E, T and R show that the accuracy of E dominates", FIG7_DEFAULTS, FIG7_COLUMNS,
-    fig7_units, fig7_finish, fig7_plot)
+    fig7_units, fig7_summarize, fig7_plot)
 
 FIG8 = Experiment(
     "fig8", "actual error, deviation and bias of the error estimation vs number of points",
     "errors decrease very quickly beyond 8 points; the mean deviation between estimated and actual "
     "error is about a half of the actual error, except with 8 points", FIG8_DEFAULTS, FIG8_COLUMNS,
-    fig8_units, fig8_finish, fig8_plot)
+    fig8_units, fig8_summarize, fig8_plot)

@@ -10,44 +10,46 @@ CSV columns: ``n_points, depth_error`` (mean over the trials), ``depth_error_med
 import numpy as np
 
 from . import plotting
-from .core import Experiment, Unit, nanmean, trial_errors
-from .fig7_8 import FIG8_DEFAULTS, _scene
+from .experiment import Experiment, ExperimentResult, Finding, Unit, column_map, verdict_head
+from .fig7_8 import FIG8_DEFAULTS
+from .sweeps import fixed_motion_scene
+from .trials import METRICS, nanmean, trial_errors
 
 COLUMNS = ("n_points", "depth_error", "depth_error_median")
 DEFAULTS = dict(FIG8_DEFAULTS, trials=100)
-DEPTH = 3       # index of "depth" in METRICS
+DEPTH = METRICS.index("depth")
 
 
-def units(params):
-    return [Unit(trial_errors, dict(trials=params["trials"], scene=_scene(params, n)))
+def units(params: dict) -> list[Unit]:
+    return [Unit(trial_errors, dict(trials=params["trials"], scene=fixed_motion_scene(params, n)))
             for n in params["n_points"]]
 
 
-def finish(params, results):
+def summarize(params: dict, results: list) -> Finding:
     rows = [(n, float(nanmean(u["errors"][:, 0, DEPTH])), float(np.nanmedian(u["errors"][:, 0, DEPTH])))
             for n, u in zip(params["n_points"], results)]
-    e = np.array([r[1] for r in rows])
+    e = column_map(COLUMNS, rows)["depth_error"]
     ns = np.array(params["n_points"])
     falls = int(np.sum(np.diff(e) < 0))
     # Rank correlation of the error with n: trial noise makes single steps go up now and then.
     rho = float(np.corrcoef(np.argsort(np.argsort(ns)), np.argsort(np.argsort(e)))[0, 1]) if len(e) > 2 else -1.0
     ok = len(e) > 1 and e[0] > 2 * e[-1] and rho <= -0.6
-    verdict = (f"{'reproduced' if ok else 'NOT reproduced'}: mean relative depth error falls from "
+    verdict = (f"{verdict_head(ok)}: mean relative depth error falls from "
                f"{e[0]:.3g} at {ns[0]} points to {e[-1]:.3g} at {ns[-1]} points "
                f"({e[0] / e[-1]:.1f}x); rank correlation with n {rho:.2f}, lower at {falls} of "
                f"{len(e) - 1} steps.")
-    return rows, verdict, ok
+    return Finding(rows=rows, verdict=verdict, reproduced=ok)
 
 
-def plot(result):
+def plot(result: ExperimentResult):
     fig, axes = plotting.panels(1, ["relative depths"], "number of point correspondences",
                                 "relative error", f"Fig. 9 - {result.figure}", width=4.5)
     axes[0].plot(result.column("n_points"), result.column("depth_error"), "-o", ms=3, label="mean")
     axes[0].plot(result.column("n_points"), result.column("depth_error_median"), "--", label="median")
-    return plotting.finish(fig, axes)
+    return plotting.finalize(fig, axes)
 
 
 EXPERIMENT = Experiment(
     "fig9", "relative error of relative depths vs number of points (motion of Fig. 8)",
     "the text states only the set-up (mean relative depth errors, 100 trials); the plotted trend, "
-    "as in Fig. 8, is a quick fall of the errors as points are added beyond 8", DEFAULTS, COLUMNS, units, finish, plot)
+    "as in Fig. 8, is a quick fall of the errors as points are added beyond 8", DEFAULTS, COLUMNS, units, summarize, plot)

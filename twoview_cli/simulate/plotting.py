@@ -1,11 +1,15 @@
 """Small matplotlib helpers (Agg, imported on use) so every figure looks alike: modest size,
 one panel per sub-figure of the paper, (a), (b), (c) titles, legend in every panel."""
 
+from collections.abc import Callable, Sequence
+from typing import Any
+
 #: Line styles of the paper's figures: solid for errors, long / short dashes for Fig. 8.
 STYLES = {"R": "-", "T": "--", "depth": ":", "E": "-."}
 
 
-def panels(n, titles, xlabel, ylabel, suptitle, width=3.6, height=3.0, logy=False):
+def panels(n: int, titles: Sequence[str], xlabel: str, ylabel: str, suptitle: str, width: float = 3.6,
+           height: float = 3.0, logy: bool = False) -> tuple[Any, list]:
     """A figure with ``n`` side-by-side panels titled ``titles``; -> (fig, axes list)."""
     import matplotlib
     matplotlib.use("Agg", force=False)
@@ -24,8 +28,8 @@ def panels(n, titles, xlabel, ylabel, suptitle, width=3.6, height=3.0, logy=Fals
     return fig, axes
 
 
-def finish(fig, axes):
-    """Legends and layout."""
+def finalize(fig: Any, axes: Sequence) -> Any:
+    """Legends in every panel that has labelled lines, and a tight layout.  -> fig."""
     for ax in axes:
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7)
@@ -33,14 +37,15 @@ def finish(fig, axes):
     return fig
 
 
-def sweep_panels(result, x, xlabel, suptitle, title, ms=2.5, ref=False):
+def sweep_panels(result: Any, x: str, xlabel: str, suptitle: str, title: Callable[[Callable, str], str],
+                 ms: float = 2.5, ref: bool = False) -> Any:
     """One panel per value of the ``panel`` column, each plotting the mean R, T-hat and depth
-    errors (core.SWEEP_ERRORS) against column ``x``.
+    errors (sweeps.SWEEP_ERRORS) against column ``x``.
 
     title(first, p) -> the panel's title, where ``first(column)`` is that column's first value
     in panel p.  ref: also draw the ``<column>_ref`` curves faintly (Fig. 15 over Fig. 11).
     """
-    from .core import SWEEP_ERRORS
+    from .sweeps import SWEEP_ERRORS
     panel_ids = sorted(set(result.column("panel")))
 
     def where(p):
@@ -56,9 +61,9 @@ def sweep_panels(result, x, xlabel, suptitle, title, ms=2.5, ref=False):
             if ref:
                 a.plot(xs, result.column(c + "_ref", where(p)), st, color=line.get_color(),
                        alpha=0.35, lw=1, label=f"{lab}, Fig. 11 set-up")
-    return finish(fig, axes)
+    return finalize(fig, axes)
 
 
-def vector_text(first, prefix):
+def vector_text(first: Callable[[str], float], prefix: str) -> str:
     """'(x, y, z)' of the columns prefix_x, prefix_y, prefix_z."""
     return "(" + ", ".join(f"{first(f'{prefix}_{c}'):g}" for c in "xyz") + ")"

@@ -23,19 +23,15 @@ paper_eps_cond_H`` (paper_* only on the tsai-huang rows, NaN elsewhere).
 
 import numpy as np
 
-from ..errors import TwoviewError
-from ..motion.weng1989 import design_matrix
-from ..motion.linalg import homogeneous
-from ..motion.tsai_huang1984 import translation_from_ratios
-from ..synthetic import make_scene
 from . import plotting
-from .core import Experiment, Unit
-from ..metrics import rel_err_R
+from .experiment import Experiment, ExperimentResult, Finding, Unit, columns_of, verdict_head
+from .trials import TSAI_HUANG_ALGS as ALGS
+from .trials import perturbed_trials
 
 COLUMNS = ("table", "motion", "n_points", "perturbation_pct", "algorithm", "E_error", "R_error",
            "T_ratio_error", "eps_cond_H", "paper_E_error", "paper_R_error", "paper_T_ratio_error",
            "paper_eps_cond_H")
-ALGS = ("tsai-huang", "weng")
+ERRORS = ("E_error", "R_error", "T_ratio_error", "eps_cond_H")
 
 DEFAULTS = dict(trials=100, motion_a_angle_deg=78.0, motion_a_direction_angles=(52.0, 75.0, 42.0),
                 motion_a_ratios=(23.0, -10.0), motion_b_angle_deg=1.0,
@@ -57,7 +53,7 @@ PAPER = {
 }
 
 
-def motion(params, which):
+def motion(params: dict, which: str) -> tuple[tuple, float, tuple]:
     """(axis (3,), angle_deg, T (3,)) of motion "A" or "B"."""
     k = f"motion_{which.lower()}_"
     axis = np.cos(np.radians(params[k + "direction_angles"]))
@@ -66,7 +62,7 @@ def motion(params, which):
     return tuple(axis), params[k + "angle_deg"], (rx * dz, ry * dz, dz)
 
 
-def cells(params):
+def cells(params: dict) -> list[tuple]:
     """(table, motion, n_points, perturbation_pct) of every table cell, in table order."""
     out = [("I", "A", params["n_points"], p) for p in params["perturbations_pct"]]
     out += [("II", "A", n, params["table2_perturbation_pct"]) for n in params["n_points_table2"]]
@@ -75,55 +71,17 @@ def cells(params):
     return out
 
 
-def _e9(E):
-    return E / E[2, 2]
-
-
-def _ratios(T):
-    with np.errstate(divide="ignore", invalid="ignore"):     # T_z = 0: infinite ratios, infinite error
-        return np.array([T[0] / T[2], T[1] / T[2]])
-
-
-def cell_trials(seed_seq, trials, scene, perturbation_pct):
-    """``trials`` perturbed trials of one cell -> (trials, len(ALGS), 4) of (E, R, T-ratio,
-    eps cond H) errors; NaN where an estimate failed."""
-    from ..motion import ALGORITHMS as fns
-    rng = np.random.default_rng(seed_seq)
-    eps = perturbation_pct / 100.0
-    out = np.full((trials, len(ALGS), 4), np.nan)
-    for t in range(trials):
-        s = make_scene(rng=rng, image_size=np.inf, rounding=False, **scene)
-        x2 = s.x2_n * (1.0 + eps * rng.uniform(-1.0, 1.0, size=s.x2_n.shape))
-        A = design_matrix(homogeneous(s.x1_n), homogeneous(x2))
-        cond = eps * np.linalg.cond(A[:, :8])
-        E0, r0 = _e9(s.E), _ratios(s.T)
-        for j, a in enumerate(ALGS):
-            try:
-                r = fns[a](s.x1_n, x2)
-            except TwoviewError:
-                continue
-            if r.T is None:
-                continue
-            # Tsai-Huang: the ratios of Theorem I, (phi1.phi2/phi2.phi3, phi1.phi2/phi1.phi3), from
-            # their E (estimate_motion_tsai_huang's T-hat comes from the squares (22)-(24), which
-            # lose a small dz: sqrt of a difference clipped at 0).  Weng: from its T-hat.
-            T = translation_from_ratios(r.E) if a == "tsai-huang" else r.T
-            out[t, j] = (np.linalg.norm(_e9(r.E) - E0) / np.linalg.norm(E0), rel_err_R(r.R, s.R),
-                         np.linalg.norm(_ratios(T) - r0) / np.linalg.norm(r0), cond)
-    return out
-
-
-def units(params):
+def units(params: dict) -> list[Unit]:
     us = []
     for _, m, n, p in cells(params):
         axis, angle, T = motion(params, m)
         scene = dict(n_points=n, axis=axis, angle_deg=angle, T=T, object_size=params["object_size"],
                      object_distance=params["object_distance"])
-        us.append(Unit(cell_trials, dict(trials=params["trials"], scene=scene, perturbation_pct=p)))
+        us.append(Unit(perturbed_trials, dict(trials=params["trials"], scene=scene, perturbation_pct=p)))
     return us
 
 
-def finish(params, results):
+def summarize(params: dict, results: list) -> Finding:
     rows = []
     med = {}
     for (tab, m, n, p), u in zip(cells(params), results):
@@ -136,8 +94,9 @@ def finish(params, results):
     th = {k[:3]: v for k, v in med.items() if k[3] == "tsai-huang"}
     wg = {k[:3]: v for k, v in med.items() if k[3] == "weng"}
     checks = []
-    rows1 = [r for r in rows if r[0] == "I" and r[4] == "tsai-huang"]
-    e1 = np.array([r[5:8] for r in rows1])
+    ours = [r for r in rows if r[COLUMNS.index("algorithm")] == "tsai-huang"]
+    rows1 = [r for r in ours if r[COLUMNS.index("table")] == "I"]
+    e1 = columns_of(COLUMNS, rows1, ERRORS[:3])     # E, R, T-ratio errors of Table I
     # E and R grow strictly; the translation-ratio error grows until it saturates near 100%
     # (the paper's own 54% -> 95% at 1-2%).
     d = np.diff(e1, axis=0)
@@ -166,14 +125,14 @@ def finish(params, results):
                    f"({B4[2]:.3g} vs {A4[2]:.3g}) and eps cond(H) ({B4[3]:.3g} vs {A4[3]:.3g})"))
     w_better = sum(wg[k][1] < th[k][1] for k in th)
     ok = all(c for c, _ in checks)
-    verdict = (f"{'reproduced' if ok else 'NOT reproduced'} (medians over {params['trials']} trials, "
+    verdict = (f"{verdict_head(ok)} (medians over {params['trials']} trials, "
                f"Tsai-Huang's algorithm): " + "; ".join(f"{t} [{'ok' if c else 'FAILS'}]" for c, t in checks)
                + f".  Weng et al.'s algorithm on the same data has the smaller R error in {w_better} of "
                f"{len(th)} cells.")
-    return rows, verdict, ok
+    return Finding(rows=rows, verdict=verdict, reproduced=ok)
 
 
-def plot(result):
+def plot(result: ExperimentResult):
     """The four tables, ours (median) against the paper's, as bar charts of E, R, T-ratio errors."""
     fig, axes = plotting.panels(4, ["Table I: vs perturbation (8 points)", "Table II: vs points (1%)",
                                     "Table III: vs points (3%)", "Table IV: motion A vs B (2%, 20 points)"],
@@ -199,7 +158,7 @@ def plot(result):
         ax.set_xticks(x)
         ax.set_xticklabels(labels, fontsize=7)
         ax.set_ylim(1e-3, 3)
-    return plotting.finish(fig, axes)
+    return plotting.finalize(fig, axes)
 
 
 EXPERIMENT = Experiment(
@@ -207,4 +166,4 @@ EXPERIMENT = Experiment(
     "Table I: even 1% perturbation gives significant errors; Table II: more points reduce the error "
     "drastically (1%); Table III: at 3% more points still reduce R's error significantly but not "
     "the translation's; Table IV: a small motion (B) gives much larger errors and eps cond(H)",
-    DEFAULTS, COLUMNS, units, finish, plot)
+    DEFAULTS, COLUMNS, units, summarize, plot)

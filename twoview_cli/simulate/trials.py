@@ -1,0 +1,123 @@
+"""Monte Carlo trials: every call simulate makes into the motion library is in this module
+(``ALGORITHMS``, ``motion_covariance``, ``design_matrix``, ``translation_from_ratios``, and the
+CRB experiment's ``estimate_motion`` / ``refine_motion``), so an API change there is adapted here.
+
+Each trial function is a Unit worker ``worker(seed_seq, **kwargs)``: it seeds its own
+``default_rng`` from the SeedSequence and returns plain arrays; an estimate that fails
+(TwoviewError) leaves NaN.
+"""
+
+import numpy as np
+
+from ..errors import TwoviewError
+from ..metrics import rel_err_axis_angle, rel_err_depths, rel_err_E, rel_err_R, rel_err_T
+from ..motion import ALGORITHMS
+from ..motion.covariance import motion_covariance
+from ..motion.linalg import homogeneous
+from ..motion.tsai_huang1984 import translation_from_ratios
+from ..motion.weng1989 import design_matrix
+from ..synthetic import make_scene
+
+#: Per-trial metrics returned by :func:`trial_errors`, in this order.
+METRICS = ("E", "T", "R", "depth", "axis", "angle")
+#: Estimated errors (3.49)-(3.50) returned when ``covariance=True``.
+ESTIMATED = ("E_est", "T_est", "R_est")
+#: The algorithms of the Tsai-Huang tables, in their CSV order.
+TSAI_HUANG_ALGS = ("tsai-huang", "weng")
+
+
+def _metrics(result, scene) -> tuple:
+    """The METRICS of one estimate (NaN where undefined)."""
+    ax, an = rel_err_axis_angle(result.R, scene.R)
+    return (rel_err_E(result.E, scene.E), rel_err_T(result.T, scene.T), rel_err_R(result.R, scene.R),
+            rel_err_depths(result.depths, scene.depths), ax, an)
+
+
+def trial_errors(seed_seq: np.random.SeedSequence, trials: int, scene: dict,
+                 variants: tuple = (("weng", True),), covariance: bool = False) -> dict:
+    """Run ``trials`` Section-V trials and measure the actual (and estimated) relative errors.
+
+    scene: make_scene keyword arguments (n_points, axis, angle_deg, T, object_size, ...).
+    variants: (algorithm, rounded) pairs estimated on the *same* scene: rounded=True uses the
+      rounded observations, False the exact projections (Fig. 6's "no roundoff" curve).
+    covariance: also compute the first-order estimated errors (3.49)-(3.50) of the first
+      variant (must be ("weng", True) or ("weng", False)) with sigma = p / sqrt(12).
+    Returns {"errors": (trials, len(variants), len(METRICS)), "estimated": (trials, 3) or None};
+    an estimate that fails (TwoviewError) leaves NaN.
+    """
+    rng = np.random.default_rng(seed_seq)
+    errs = np.full((trials, len(variants), len(METRICS)), np.nan)
+    est = np.full((trials, len(ESTIMATED)), np.nan) if covariance else None
+    for t in range(trials):
+        s = make_scene(rng=rng, **scene)
+        for j, (alg, rounded) in enumerate(variants):
+            x1, x2 = (s.x1_obs, s.x2_obs) if rounded else (s.x1_n, s.x2_n)
+            try:
+                r = ALGORITHMS[alg](x1, x2)
+            except TwoviewError:
+                continue
+            errs[t, j] = _metrics(r, s)
+            if covariance and j == 0:
+                try:
+                    c = motion_covariance(x1, x2, r, sigma=s.sigma)
+                except TwoviewError:
+                    continue
+                est[t] = (c.E_rel, c.T_rel, c.R_rel)
+    return {"errors": errs, "estimated": est}
+
+
+def _e9(E: np.ndarray) -> np.ndarray:
+    return E / E[2, 2]
+
+
+def translation_ratios(T: np.ndarray) -> np.ndarray:
+    """(dx/dz, dy/dz) (2,) of a translation (3,); infinite when T_z = 0."""
+    with np.errstate(divide="ignore", invalid="ignore"):     # T_z = 0: infinite ratios, infinite error
+        return np.array([T[0] / T[2], T[1] / T[2]])
+
+
+def perturbed_trials(seed_seq: np.random.SeedSequence, trials: int, scene: dict,
+                     perturbation_pct: float) -> np.ndarray:
+    """``trials`` trials of one Tsai-Huang table cell (Tsai & Huang 1984, Sec. V): (X', Y')
+    perturbed by ``X' (1 + p/100 u)``, u uniform in [-1, 1].
+
+    -> (trials, len(TSAI_HUANG_ALGS), 4) of (E, R, T-ratio, eps cond H) errors; NaN where an
+    estimate failed.
+    """
+    rng = np.random.default_rng(seed_seq)
+    eps = perturbation_pct / 100.0
+    out = np.full((trials, len(TSAI_HUANG_ALGS), 4), np.nan)
+    for t in range(trials):
+        s = make_scene(rng=rng, image_size=np.inf, rounding=False, **scene)
+        x2 = s.x2_n * (1.0 + eps * rng.uniform(-1.0, 1.0, size=s.x2_n.shape))
+        A = design_matrix(homogeneous(s.x1_n), homogeneous(x2))
+        cond = eps * np.linalg.cond(A[:, :8])
+        E0, r0 = _e9(s.E), translation_ratios(s.T)
+        for j, a in enumerate(TSAI_HUANG_ALGS):
+            try:
+                r = ALGORITHMS[a](s.x1_n, x2)
+            except TwoviewError:
+                continue
+            if r.T is None:
+                continue
+            # Tsai-Huang: the ratios of Theorem I, (phi1.phi2/phi2.phi3, phi1.phi2/phi1.phi3), from
+            # their E (estimate_motion_tsai_huang's T-hat comes from the squares (22)-(24), which
+            # lose a small dz: sqrt of a difference clipped at 0).  Weng: from its T-hat.
+            T = translation_from_ratios(r.E) if a == "tsai-huang" else r.T
+            out[t, j] = (np.linalg.norm(_e9(r.E) - E0) / np.linalg.norm(E0), rel_err_R(r.R, s.R),
+                         np.linalg.norm(translation_ratios(T) - r0) / np.linalg.norm(r0), cond)
+    return out
+
+
+def nanmean(a: np.ndarray, axis: int = 0) -> np.ndarray:
+    """Mean over trials ignoring failed (NaN) ones; NaN if all failed, without a warning."""
+    a = np.asarray(a, dtype=float)
+    n = np.sum(~np.isnan(a), axis=axis)
+    s = np.nansum(a, axis=axis)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(n > 0, s / np.maximum(n, 1), np.nan)
+
+
+def count_failures(unit_results: list) -> int:
+    """Number of trials of the first variant whose estimate failed, over all units."""
+    return int(sum(np.isnan(u["errors"][:, 0, 0]).sum() for u in unit_results))

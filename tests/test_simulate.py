@@ -225,3 +225,54 @@ class TestSimulateCommand:
         res = CliRunner().invoke(cli, ["simulate", *args, "-q", "--out", str(tmp_path)])
         assert res.exit_code == 2, res.output
         assert not list(tmp_path.iterdir())
+
+
+class TestSimulateCommandInput:
+    """Every bad option value gives exit 2 and one line on stderr, never a traceback."""
+
+    def test_list_without_experiment_lists_them(self):
+        res = CliRunner().invoke(cli, ["simulate", "--list"])
+        assert res.exit_code == 0, res.output
+        names = [line.split(":")[0] for line in res.output.splitlines()]
+        assert names == list(simulate.EXPERIMENTS)
+
+    def test_list_with_experiment_prints_its_parameters(self):
+        res = CliRunner().invoke(cli, ["simulate", "fig10", "--list"])
+        assert res.exit_code == 0, res.output
+        assert res.output.splitlines()[0] == "fig10:"
+        keys = {line.split("=")[0].strip() for line in res.output.splitlines()[1:]}
+        assert keys == set(simulate.EXPERIMENTS["fig10"].defaults)
+
+    def test_missing_experiment_is_a_usage_error(self):
+        res = CliRunner().invoke(cli, ["simulate"])
+        assert res.exit_code == 2 and "EXPERIMENT" in res.output
+
+    @pytest.mark.parametrize("args", [
+        ["fig7", "--set", "T=0,0,0"], ["fig7", "--translation", "0,0,0"],
+        ["fig12", "--set", "translations=0,0,0;1,0,0;1,1,1"], ["fig7", "--set", "T=1e-320,0,0"],
+        ["fig7", "--set", "angle_deg=nan"], ["fig7", "--angle", "inf"], ["fig7", "--set", "object_size=-1"],
+        ["fig7", "--set", "object_size=1e308"], ["fig7", "--set", "object_distance=1e-300"],
+        ["fig7", "--image-size", "1e300"], ["fig10", "--set", "t_norms=1e308:1e308:3"],
+        ["fig7", "--seed", "-1"], ["fig7", "--trials", str(10 ** 12)], ["fig7", "--trials", "1e9"],
+        ["fig8", "--set", "n_points="], ["fig8", "--points", ""], ["fig7", "--axis", "1,,"],
+        ["fig7", "--axis", "a,b,c"], ["fig7", "--translation", "1;2;3"], ["fig7", "--set", "T=1,2,3,4"],
+        ["fig10", "--set", "t_norms=1:2:0"], ["fig10", "--set", "t_norms=inf:2:3"],
+        ["fig8", "--set", "n_points=8:1e400"], ["fig8", "--set", "n_points=1e400"],
+        ["fig8", "--set", "n_points=8:100000000"], ["fig7", "--resolution", str(2 ** 40)],
+        ["fig16", "--set", "m_values=6"], ["fig16", "--set", "m_values=40"], ["fig7", "--set", "=3"],
+        ["fig11", "--set", "n_directions=1e9"], ["tsai-huang-tables", "--set", "delta_z=1e-300"],
+        ["tsai-huang-tables", "--set", "motion_b_ratios=0,0"]])
+    def test_bad_value_exits_2_with_one_line(self, args, tmp_path):
+        res = CliRunner().invoke(cli, ["simulate", *args, "--trials", "1", "-q", "--out", str(tmp_path)]
+                                 if "--trials" not in args else ["simulate", *args, "-q", "--out", str(tmp_path)])
+        assert res.exit_code == 2, (res.output, res.exception)
+        assert isinstance(res.exception, SystemExit)                   # no traceback
+        lines = [line for line in res.output.splitlines() if line.startswith(("twoview: error:", "Error:"))]
+        assert len(lines) == 1, res.output
+        assert not list(tmp_path.iterdir())
+
+    def test_large_seed_and_jobs_run(self, tmp_path):
+        res = CliRunner().invoke(cli, ["simulate", "fig7", "--trials", "2", "--seed", str(2 ** 40), "-j", "1000",
+                                       "-q", "--out", str(tmp_path)])
+        assert res.exit_code == 0, res.output
+        assert (tmp_path / "fig7.csv").read_text().count("\n") == 3

@@ -1,6 +1,7 @@
 """The types every experiment shares: a unit of work, the registered experiment, what its
 summary finds, and the result the outputs are written from."""
 
+import warnings
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -73,8 +74,11 @@ class ExperimentResult:
 
 
 def make_result(experiment: Experiment, params: dict, unit_results: list) -> ExperimentResult:
-    """Summarise an experiment's unit results into an ExperimentResult."""
-    f = experiment.summarize(params, unit_results)
+    """Summarise an experiment's unit results into an ExperimentResult.  Silent: NaN means of
+    failed trials are reported in the data, not as numpy warnings."""
+    with warnings.catch_warnings(), np.errstate(all="ignore"):
+        warnings.simplefilter("ignore", RuntimeWarning)
+        f = experiment.summarize(params, unit_results)
     return ExperimentResult(name=experiment.name, figure=experiment.figure, claim=experiment.claim,
                             params=params, columns=tuple(experiment.columns), rows=f.rows,
                             verdict=f.verdict, reproduced=bool(f.reproduced), notes=tuple(f.notes))

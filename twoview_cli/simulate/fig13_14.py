@@ -57,8 +57,11 @@ def fig13_summarize(params: dict, results: list) -> Finding:
 
 
 def _trend(y: np.ndarray) -> float:
-    """Least-squares slope of y over the normalised index 0..1, relative to the mean of y."""
+    """Least-squares slope of y (n,) over the normalised index 0..1, relative to the mean of y
+    (NaN if a point of y is missing)."""
     x = np.linspace(0, 1, len(y))
+    if not np.all(np.isfinite(y)):
+        return float("nan")
     return float(np.polyfit(x, y, 1)[0] / np.mean(y))
 
 

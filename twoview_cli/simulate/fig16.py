@@ -9,6 +9,7 @@ CSV columns: ``panel, T_x, T_y, T_z, m, resolution, R_error, T_error, depth_erro
 
 import numpy as np
 
+from ..errors import InputError
 from . import plotting
 from .experiment import Experiment, ExperimentResult, Finding, Unit, columns_of, verdict_head
 from .params import SCENE_DEFAULTS
@@ -21,6 +22,9 @@ DEFAULTS = dict(trials=100, n_points=12, axis=(1.0, 1.0, 1.0), angle_deg=5.0,
 
 
 def units(params: dict) -> list[Unit]:
+    if len(params["m_values"]) < 2:
+        raise InputError(f"fig16 compares consecutive resolutions: m_values needs at least two values, "
+                         f"got {params['m_values']}")
     return motion_units(params, [(params["axis"], params["angle_deg"], T, {"resolution": 2 ** m})
                                  for T in params["translations"] for m in params["m_values"]])
 

@@ -51,6 +51,9 @@ def fig7_summarize(params: dict, results: list) -> Finding:
     rho = [spearman(act[:, k], est[:, k]) for k in range(3)]
     # "very similar curves of errors in E, T and R": rank correlation of actual E with T and R.
     sim = [spearman(act[:, 0], act[:, k]) for k in (1, 2)]
+    if np.isnan(act[:, 0]).all() or np.isnan(est[:, 0]).all():
+        return Finding(rows=rows, verdict=f"NOT reproduced: none of the {len(act)} trials gave both an "
+                                          f"actual and an estimated error", reproduced=False)
     worst = int(np.nanargmax(act[:, 0])) + 1
     flagged = int(np.nanargmax(est[:, 0])) + 1
     ok = min(rho) >= 0.5

@@ -3,6 +3,7 @@
 the package versions), built as bytes and written atomically."""
 
 import io
+import warnings
 from pathlib import Path
 from typing import Any
 
@@ -50,6 +51,9 @@ def write_outputs(experiment: Experiment, result: ExperimentResult, out_dir: str
     out = Path(out_dir)
     paths = {ext: out / f"{result.name}.{ext}" for ext in ("csv", "png", "txt")}
     write_bytes_atomic(paths["csv"], csv_bytes(result))
-    write_bytes_atomic(paths["png"], png_bytes(experiment.plot(result)))
+    with warnings.catch_warnings():         # silent: NaN or non-positive values on a log axis
+        warnings.simplefilter("ignore")
+        png = png_bytes(experiment.plot(result))
+    write_bytes_atomic(paths["png"], png)
     write_bytes_atomic(paths["txt"], verdict_text(result))
     return paths

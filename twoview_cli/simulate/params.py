@@ -26,6 +26,10 @@ _MAX = {"trials": 10 ** 6, "n_points": 10 ** 6, "resolution": 2 ** 30, "n_direct
         "n_points_table4": 10 ** 6}
 #: Longest sweep list accepted.
 _MAX_LIST = 10 ** 4
+#: Largest magnitude of any real parameter, and smallest positive one (scene units are those of
+#: the focal length; beyond these the projections overflow or underflow double precision).
+_MAX_MAGNITUDE = 1e9
+_MIN_POSITIVE = 1e-9
 
 
 def _floats(text: str) -> list[float]:
@@ -118,17 +122,25 @@ def _check_range(key: str, value: Any) -> None:
         flat.extend(v if isinstance(v, tuple) else [v])
     if any(isinstance(v, float) and not math.isfinite(v) for v in flat):
         raise InputError(f"{key} must be finite, got {value!r}")
+    if any(isinstance(v, float) and abs(v) > _MAX_MAGNITUDE for v in flat):
+        raise InputError(f"{key} must be at most {_MAX_MAGNITUDE:g} in magnitude, got {value!r}")
     if key in _POSITIVE and any(v <= 0 for v in flat):
         raise InputError(f"{key} must be positive, got {value!r}")
+    if key in _POSITIVE and any(v < _MIN_POSITIVE for v in flat):
+        raise InputError(f"{key} must be at least {_MIN_POSITIVE:g}, got {value!r}")
     if key in _INT_MIN and any(v < _INT_MIN[key] for v in flat):
         raise InputError(f"{key} must be at least {_INT_MIN[key]}, got {value!r}")
     if key in _MAX and any(v > _MAX[key] for v in flat):
         raise InputError(f"{key} must be at most {_MAX[key]}, got {value!r}")
     if isinstance(value, tuple) and key in ("axis", "direction") and not any(flat):
         raise InputError(f"{key} must not be the zero vector")
-    if key in ("T", "translations") and any(not any(v) for v in (value if key == "translations" else [value])):
+    if key in ("T", "translations") and any(math.hypot(*v) < _MIN_POSITIVE
+                                            for v in (value if key == "translations" else [value])):
         raise InputError(f"{key}: a zero translation has no epipolar geometry (T-hat is undefined); "
-                         f"give a non-zero translation")
+                         f"give a translation of length at least {_MIN_POSITIVE:g}")
+    if key.endswith("_ratios") and not any(flat):
+        raise InputError(f"{key}: the translation-ratio error is relative to (dx/dz, dy/dz), which "
+                         f"must not be (0, 0)")
 
 
 def resolve_params(experiment: Any, overrides: dict | None = None) -> dict:

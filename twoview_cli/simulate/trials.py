@@ -22,6 +22,9 @@ from ..synthetic import make_scene
 METRICS = ("E", "T", "R", "depth", "axis", "angle")
 #: Estimated errors (3.49)-(3.50) returned when ``covariance=True``.
 ESTIMATED = ("E_est", "T_est", "R_est")
+#: What a failed estimate raises: a typed error, or LAPACK giving up on a degenerate draw
+#: (for instance an image so large that the design matrix overflows).
+_FAILURES = (TwoviewError, np.linalg.LinAlgError)
 #: The algorithms of the Tsai-Huang tables, in their CSV order.
 TSAI_HUANG_ALGS = ("tsai-huang", "weng")
 
@@ -48,21 +51,22 @@ def trial_errors(seed_seq: np.random.SeedSequence, trials: int, scene: dict,
     rng = np.random.default_rng(seed_seq)
     errs = np.full((trials, len(variants), len(METRICS)), np.nan)
     est = np.full((trials, len(ESTIMATED)), np.nan) if covariance else None
-    for t in range(trials):
-        s = make_scene(rng=rng, **scene)
-        for j, (alg, rounded) in enumerate(variants):
-            x1, x2 = (s.x1_obs, s.x2_obs) if rounded else (s.x1_n, s.x2_n)
-            try:
-                r = ALGORITHMS[alg](x1, x2)
-            except TwoviewError:
-                continue
-            errs[t, j] = _metrics(r, s)
-            if covariance and j == 0:
+    with np.errstate(all="ignore"):             # silent: a degenerate draw shows as NaN / inf
+        for t in range(trials):
+            s = make_scene(rng=rng, **scene)
+            for j, (alg, rounded) in enumerate(variants):
+                x1, x2 = (s.x1_obs, s.x2_obs) if rounded else (s.x1_n, s.x2_n)
                 try:
-                    c = motion_covariance(x1, x2, r, sigma=s.sigma)
-                except TwoviewError:
+                    r = ALGORITHMS[alg](x1, x2)
+                except _FAILURES:
                     continue
-                est[t] = (c.E_rel, c.T_rel, c.R_rel)
+                errs[t, j] = _metrics(r, s)
+                if covariance and j == 0:
+                    try:
+                        c = motion_covariance(x1, x2, r, sigma=s.sigma)
+                    except _FAILURES:
+                        continue
+                    est[t] = (c.E_rel, c.T_rel, c.R_rel)
     return {"errors": errs, "estimated": est}
 
 
@@ -88,24 +92,31 @@ def perturbed_trials(seed_seq: np.random.SeedSequence, trials: int, scene: dict,
     eps = perturbation_pct / 100.0
     out = np.full((trials, len(TSAI_HUANG_ALGS), 4), np.nan)
     for t in range(trials):
-        s = make_scene(rng=rng, image_size=np.inf, rounding=False, **scene)
-        x2 = s.x2_n * (1.0 + eps * rng.uniform(-1.0, 1.0, size=s.x2_n.shape))
-        A = design_matrix(homogeneous(s.x1_n), homogeneous(x2))
-        cond = eps * np.linalg.cond(A[:, :8])
-        E0, r0 = _e9(s.E), translation_ratios(s.T)
-        for j, a in enumerate(TSAI_HUANG_ALGS):
-            try:
-                r = ALGORITHMS[a](s.x1_n, x2)
-            except TwoviewError:
-                continue
-            if r.T is None:
-                continue
-            # Tsai-Huang: the ratios of Theorem I, (phi1.phi2/phi2.phi3, phi1.phi2/phi1.phi3), from
-            # their E (estimate_motion_tsai_huang's T-hat comes from the squares (22)-(24), which
-            # lose a small dz: sqrt of a difference clipped at 0).  Weng: from its T-hat.
-            T = translation_from_ratios(r.E) if a == "tsai-huang" else r.T
-            out[t, j] = (np.linalg.norm(_e9(r.E) - E0) / np.linalg.norm(E0), rel_err_R(r.R, s.R),
-                         np.linalg.norm(translation_ratios(T) - r0) / np.linalg.norm(r0), cond)
+        with np.errstate(all="ignore"):
+            out[t] = _perturbed_trial(make_scene(rng=rng, image_size=np.inf, rounding=False, **scene), rng, eps)
+    return out
+
+
+def _perturbed_trial(s, rng: np.random.Generator, eps: float) -> np.ndarray:
+    """(len(TSAI_HUANG_ALGS), 4) errors of one perturbed trial on scene s."""
+    out = np.full((len(TSAI_HUANG_ALGS), 4), np.nan)
+    x2 = s.x2_n * (1.0 + eps * rng.uniform(-1.0, 1.0, size=s.x2_n.shape))
+    A = design_matrix(homogeneous(s.x1_n), homogeneous(x2))
+    cond = eps * np.linalg.cond(A[:, :8])
+    E0, r0 = _e9(s.E), translation_ratios(s.T)
+    for j, a in enumerate(TSAI_HUANG_ALGS):
+        try:
+            r = ALGORITHMS[a](s.x1_n, x2)
+        except _FAILURES:
+            continue
+        if r.T is None:
+            continue
+        # Tsai-Huang: the ratios of Theorem I, (phi1.phi2/phi2.phi3, phi1.phi2/phi1.phi3), from
+        # their E (estimate_motion_tsai_huang's T-hat comes from the squares (22)-(24), which
+        # lose a small dz: sqrt of a difference clipped at 0).  Weng: from its T-hat.
+        T = translation_from_ratios(r.E) if a == "tsai-huang" else r.T
+        out[j] = (np.linalg.norm(_e9(r.E) - E0) / np.linalg.norm(E0), rel_err_R(r.R, s.R),
+                  np.linalg.norm(translation_ratios(T) - r0) / np.linalg.norm(r0), cond)
     return out
 
 

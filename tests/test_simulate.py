@@ -15,7 +15,7 @@ from twoview_cli.cli.main import cli
 from twoview_cli.errors import InputError
 from twoview_cli.simulate import execution, fig6, fig7_8, fig11_15, fig16, params, sweeps
 from twoview_cli.metrics import axis_angle, rel_err_axis_angle, rel_err_depths, rel_err_E
-from twoview_cli.synthetic import rotation_matrix
+from twoview_cli.synthetic import make_scene, rotation_matrix
 
 
 def run1(name, seed, **overrides):
@@ -276,3 +276,69 @@ class TestSimulateCommandInput:
                                        "-q", "--out", str(tmp_path)])
         assert res.exit_code == 0, res.output
         assert (tmp_path / "fig7.csv").read_text().count("\n") == 3
+
+
+class TestFisher:
+    """The Cramer-Rao bound of simulate/fisher.py (twoview simulate crb)."""
+
+    def test_jacobians_match_finite_differences(self):
+        from twoview_cli.simulate import fisher
+        rng = np.random.default_rng(140)
+        s = make_scene(n_points=10, rng=rng)
+        Jp, Js = fisher.projection_jacobians(s.points1, s.R, s.T)
+        n, h = len(s.points1), 1e-6
+        zero_p, zero_s = np.zeros(5), np.zeros((n, 3))
+        for k in range(5):
+            p = np.zeros(5)
+            p[k] = h
+            fd = (fisher.perturbed_projections(s.points1, s.R, s.T, p, zero_s)
+                  - fisher.perturbed_projections(s.points1, s.R, s.T, -p, zero_s)) / (2 * h)
+            # central differences: O(h^2) truncation, O(eps / h) rounding on entries of order 1
+            assert np.allclose(fd, Jp[:, :, k], atol=1e-8), k
+        for k in range(3):
+            ds = np.zeros((n, 3))
+            ds[:, k] = h
+            fd = (fisher.perturbed_projections(s.points1, s.R, s.T, zero_p, ds)
+                  - fisher.perturbed_projections(s.points1, s.R, s.T, zero_p, -ds)) / (2 * h)
+            assert np.allclose(fd, Js[:, :, k], atol=1e-8), k
+
+    def test_bound_is_below_the_refined_estimate_mse(self):
+        from twoview_cli.metrics import rel_err_R, rel_err_T
+        from twoview_cli.motion import estimate_motion
+        from twoview_cli.motion.refine import refine_motion
+        from twoview_cli.simulate import fisher
+        rng = np.random.default_rng(141)
+        s = make_scene(n_points=16, rng=rng)
+        b = fisher.motion_bound(s.points1, s.R, s.T, s.sigma)
+        err = []
+        for _ in range(400):
+            x1 = s.x1_n + s.sigma * rng.standard_normal(s.x1_n.shape)
+            x2 = s.x2_n + s.sigma * rng.standard_normal(s.x2_n.shape)
+            r = refine_motion(x1, x2, estimate_motion(x1, x2))
+            err.append((rel_err_R(r.R, s.R) ** 2, rel_err_T(r.T, s.T) ** 2))
+        err = np.array(err)
+        mse, se = err.mean(axis=0), err.std(axis=0, ddof=1) / np.sqrt(len(err))
+        bound = np.array([b.R_rel ** 2, b.T_rel ** 2])
+        assert np.all(bound <= mse + 3 * se), (bound, mse, se)
+        # and the bound is attainable at this noise: the refined estimate is close to it
+        assert np.all(mse <= 1.6 * bound), (bound, mse)
+
+    def test_bound_scales_with_sigma_and_falls_with_points(self):
+        from twoview_cli.simulate import fisher
+        rng = np.random.default_rng(142)
+        s = make_scene(n_points=40, rng=rng)
+        b1 = fisher.motion_bound(s.points1, s.R, s.T, 1e-3)
+        b2 = fisher.motion_bound(s.points1, s.R, s.T, 2e-3)
+        assert np.isclose(b2.R_rel, 2 * b1.R_rel) and np.isclose(b2.T_rel, 2 * b1.T_rel)
+        b_half = fisher.motion_bound(s.points1[:20], s.R, s.T, 1e-3)
+        assert b_half.R_rel > b1.R_rel and b_half.T_rel > b1.T_rel
+
+
+class TestCRB:
+    def test_refined_beats_linear_and_nears_the_bound(self):
+        r = run1("crb", 14, trials=150, n_points=[12, 40])
+        for q in "RT":
+            assert np.all(r.column(f"rmse_{q}_refined") < r.column(f"rmse_{q}_linear"))
+            eff = r.column(f"eff_{q}_refined")
+            assert np.all(eff > 0.6) and np.all(eff < 1 + 4 * r.column(f"eff_{q}_refined_se")), eff
+        assert r.column("crb_R")[1] < r.column("crb_R")[0]

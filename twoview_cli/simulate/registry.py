@@ -1,7 +1,7 @@
 """The registered experiments, by CLI name, and the parameters of a set of them."""
 
 from ..errors import InputError
-from . import fig6, fig7_8, fig9, fig10, fig11_15, fig12, fig13_14, fig16, tsai_huang
+from . import crb, fig6, fig7_8, fig9, fig10, fig11_15, fig12, fig13_14, fig16, tsai_huang
 from .experiment import Experiment
 from .params import resolve_params
 
@@ -9,7 +9,7 @@ from .params import resolve_params
 EXPERIMENTS: dict[str, Experiment] = {e.name: e for e in (
     fig6.EXPERIMENT, fig7_8.FIG7, fig7_8.FIG8, fig9.EXPERIMENT, fig10.EXPERIMENT, fig11_15.FIG11,
     fig12.EXPERIMENT, fig13_14.FIG13, fig13_14.FIG14, fig11_15.FIG15, fig16.EXPERIMENT,
-    tsai_huang.EXPERIMENT)}
+    tsai_huang.EXPERIMENT, crb.EXPERIMENT)}
 
 
 def experiment_names(name: str) -> list[str]:

@@ -1,6 +1,7 @@
 """Monte Carlo trials: every call simulate makes into the motion library is in this module
 (``ALGORITHMS``, ``motion_covariance``, ``design_matrix``, ``translation_from_ratios``, and the
-CRB experiment's ``estimate_motion`` / ``refine_motion``), so an API change there is adapted here.
+CRB experiment's ``estimate_motion`` / ``refine_motion``), so an API change there is adapted here
+(fisher.py also takes ``tangent_basis`` from motion.refine).
 
 Each trial function is a Unit worker ``worker(seed_seq, **kwargs)``: it seeds its own
 ``default_rng`` from the SeedSequence and returns plain arrays; an estimate that fails
@@ -11,12 +12,14 @@ import numpy as np
 
 from ..errors import TwoviewError
 from ..metrics import rel_err_axis_angle, rel_err_depths, rel_err_E, rel_err_R, rel_err_T
-from ..motion import ALGORITHMS
+from ..motion import ALGORITHMS, estimate_motion
 from ..motion.covariance import motion_covariance
+from ..motion.refine import refine_motion
 from ..motion.linalg import homogeneous
 from ..motion.tsai_huang1984 import translation_from_ratios
 from ..motion.weng1989 import design_matrix
 from ..synthetic import make_scene
+from .fisher import motion_bound
 
 #: Per-trial metrics returned by :func:`trial_errors`, in this order.
 METRICS = ("E", "T", "R", "depth", "axis", "angle")
@@ -25,6 +28,8 @@ ESTIMATED = ("E_est", "T_est", "R_est")
 #: What a failed estimate raises: a typed error, or LAPACK giving up on a degenerate draw
 #: (for instance an image so large that the design matrix overflows).
 _FAILURES = (TwoviewError, np.linalg.LinAlgError)
+#: Squared quantities of one CRB trial, in this order (the bounds and the estimators' errors).
+CRB_SQUARES = ("crb_R", "crb_T", "linear_R", "linear_T", "refined_R", "refined_T")
 #: The algorithms of the Tsai-Huang tables, in their CSV order.
 TSAI_HUANG_ALGS = ("tsai-huang", "weng")
 
@@ -117,6 +122,43 @@ def _perturbed_trial(s, rng: np.random.Generator, eps: float) -> np.ndarray:
         T = translation_from_ratios(r.E) if a == "tsai-huang" else r.T
         out[j] = (np.linalg.norm(_e9(r.E) - E0) / np.linalg.norm(E0), rel_err_R(r.R, s.R),
                   np.linalg.norm(translation_ratios(T) - r0) / np.linalg.norm(r0), cond)
+    return out
+
+
+def crb_trials(seed_seq: np.random.SeedSequence, trials: int, scene: dict, gaussian_noise: bool = True) -> np.ndarray:
+    """``trials`` scenes, each with its Cramer-Rao bound and the errors of the linear estimate
+    (Weng et al. Sec. II, ``estimate_motion``) and of its Sampson refinement (``refine_motion``).
+
+    gaussian_noise: observe the exact projections plus iid N(0, sigma^2) noise, sigma = p / sqrt 12
+      (the likelihood the bound is for); False: the scene's observations (rounded to pixels).
+    -> (trials, len(CRB_SQUARES)): squared bounds and squared relative errors of R
+    (``||dR|| / sqrt 3``) and T-hat; NaN where an estimate failed.
+    """
+    rng = np.random.default_rng(seed_seq)
+    out = np.full((trials, len(CRB_SQUARES)), np.nan)
+    with np.errstate(all="ignore"):
+        for t in range(trials):
+            s = make_scene(rng=rng, **scene)
+            if gaussian_noise:
+                x1 = s.x1_n + s.sigma * rng.standard_normal(s.x1_n.shape)
+                x2 = s.x2_n + s.sigma * rng.standard_normal(s.x2_n.shape)
+            else:
+                x1, x2 = s.x1_obs, s.x2_obs
+            try:
+                b = motion_bound(s.points1, s.R, s.T, s.sigma)
+                out[t, :2] = b.R_rel ** 2, b.T_rel ** 2
+            except _FAILURES:
+                pass
+            try:
+                lin = estimate_motion(x1, x2)
+            except _FAILURES:
+                continue
+            out[t, 2:4] = rel_err_R(lin.R, s.R) ** 2, rel_err_T(lin.T, s.T) ** 2
+            try:
+                ref = refine_motion(x1, x2, lin)
+            except _FAILURES:
+                continue
+            out[t, 4:] = rel_err_R(ref.R, s.R) ** 2, rel_err_T(ref.T, s.T) ** 2
     return out
 
 

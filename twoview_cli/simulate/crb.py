@@ -17,6 +17,8 @@ eff_T_refined`` (efficiencies), ``eff_R_refined_se, eff_T_refined_se`` (their st
 delta method), ``trials_used``.
 """
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from . import plotting
@@ -24,6 +26,9 @@ from .experiment import Experiment, ExperimentResult, Finding, Unit, column_map,
 from .params import SCENE_DEFAULTS
 from .sweeps import FIG7_MOTION, fixed_motion_scene
 from .trials import CRB_SQUARES, crb_trials
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 ESTIMATORS = ("linear", "refined")
 COLUMNS = (("n_points", "crb_R", "crb_T")
@@ -96,7 +101,7 @@ def summarize(params: dict, results: list) -> Finding:
     return Finding(rows=rows, verdict=verdict, reproduced=ok, notes=tuple(notes))
 
 
-def plot(result: ExperimentResult):
+def plot(result: ExperimentResult) -> "Figure":
     x = result.column("n_points")
     fig, axes = plotting.panels(3, ["(a) relative error of R", "(b) relative error of T-hat",
                                     "(c) efficiency CRB / MSE"], "number of point correspondences",

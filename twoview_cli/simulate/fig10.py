@@ -6,12 +6,17 @@ Set-up (Sec. V-C): 12 points, rotation axis (1, 0, 0), 5 degrees, T = |T| (1, 0,
 CSV columns: ``T_norm, R_error, T_error, depth_error`` (mean relative errors).
 """
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from . import plotting
 from .experiment import Experiment, ExperimentResult, Finding, Unit, columns_of, verdict_head
 from .params import SCENE_DEFAULTS
 from .sweeps import SWEEP_ERRORS, mean_errors, motion_units
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 COLUMNS = ("T_norm",) + SWEEP_ERRORS
 DEFAULTS = dict(trials=100, n_points=12, axis=(1.0, 0.0, 0.0), angle_deg=5.0, direction=(1.0, 0.0, 1.0),
@@ -36,7 +41,7 @@ def summarize(params: dict, results: list) -> Finding:
     return Finding(rows=rows, verdict=verdict, reproduced=ok)
 
 
-def plot(result: ExperimentResult):
+def plot(result: ExperimentResult) -> "Figure":
     fig, axes = plotting.panels(1, ["errors vs |T|"], "magnitude of translation |T|", "relative error",
                                 f"Fig. 10 - {result.figure}", width=4.5, logy=True)
     x = result.column("T_norm")

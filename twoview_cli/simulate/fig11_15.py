@@ -10,12 +10,17 @@ Fig. 11 CSV columns: ``panel, axis_x, axis_y, axis_z, index, T_x, T_y, T_z, R_er
 depth_error``.  Fig. 15 adds ``R_error_ref, T_error_ref, depth_error_ref`` (the Fig. 11 set-up).
 """
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from . import plotting
 from .experiment import Experiment, ExperimentResult, Finding, Unit, columns_of, verdict_head
 from .params import SCENE_DEFAULTS
 from .sweeps import PANELS, SWEEP_ERRORS, direction_sweep, mean_errors, motion_units
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 REF_ERRORS = tuple(f"{c}_ref" for c in SWEEP_ERRORS)
 COLUMNS = ("panel", "axis_x", "axis_y", "axis_z", "index", "T_x", "T_y", "T_z") + SWEEP_ERRORS
@@ -92,7 +97,7 @@ def fig15_summarize(params: dict, results: list) -> Finding:
     return Finding(rows=rows, verdict=verdict, reproduced=ok)
 
 
-def _plot(result: ExperimentResult, fig_no: int, ref: bool = False):
+def _plot(result: ExperimentResult, fig_no: int, ref: bool = False) -> "Figure":
     return plotting.sweep_panels(
         result, "index", "horizontal index", f"Fig. {fig_no} - {result.figure}",
         lambda first, p: f"({p}) rotation axis {plotting.vector_text(first, 'axis')}", ref=ref)

@@ -9,12 +9,17 @@ CSV columns: ``panel, axis_x, axis_y, axis_z, T_x, T_y, T_z, angle_deg, R_error,
 depth_error``.
 """
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from . import plotting
 from .experiment import Experiment, ExperimentResult, Finding, Unit, columns_of, verdict_head
 from .params import SCENE_DEFAULTS
 from .sweeps import PANELS, SWEEP_ERRORS, mean_errors, motion_units
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 COLUMNS = ("panel", "axis_x", "axis_y", "axis_z", "T_x", "T_y", "T_z", "angle_deg") + SWEEP_ERRORS
 DEFAULTS = dict(trials=100, n_points=12, axes=[(0.0, 1.0, 0.0), (0.0, 0.0, 1.0), (1.0, 1.0, 1.0)],
@@ -50,7 +55,7 @@ def summarize(params: dict, results: list) -> Finding:
     return Finding(rows=rows, verdict=verdict, reproduced=ok)
 
 
-def plot(result: ExperimentResult):
+def plot(result: ExperimentResult) -> "Figure":
     return plotting.sweep_panels(
         result, "angle_deg", "rotation angle (degrees)", f"Fig. 12 - {result.figure}",
         lambda first, p: f"({p}) axis {plotting.vector_text(first, 'axis')}, T {plotting.vector_text(first, 'T')}")

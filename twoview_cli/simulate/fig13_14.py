@@ -11,12 +11,17 @@ depth_error``.  Fig. 14: ``panel, angle_deg, index, axis_x, axis_y, axis_z, axis
 angle_error``.
 """
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from . import plotting
 from .experiment import Experiment, ExperimentResult, Finding, Unit, columns_of, verdict_head
 from .params import SCENE_DEFAULTS
 from .sweeps import PANELS, SWEEP_ERRORS, direction_sweep, mean_errors, motion_units
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 HEAD = ("panel", "angle_deg", "index", "axis_x", "axis_y", "axis_z")
 FIG13_COLUMNS = HEAD + SWEEP_ERRORS
@@ -83,7 +88,7 @@ def fig14_summarize(params: dict, results: list) -> Finding:
     return Finding(rows=rows, verdict=verdict, reproduced=ok)
 
 
-def _plot(result: ExperimentResult, fig_no: int, cols: tuple, labels: tuple):
+def _plot(result: ExperimentResult, fig_no: int, cols: tuple, labels: tuple) -> "Figure":
     panels = sorted(set(result.column("panel")))
     titles = [f"({p}) rotation angle {result.column('angle_deg', lambda r: r['panel'] == p)[0]:g} deg"
               for p in panels]

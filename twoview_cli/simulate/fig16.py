@@ -7,6 +7,8 @@ m = 6..10 (the OCR does not give the range); 100 trials each.
 CSV columns: ``panel, T_x, T_y, T_z, m, resolution, R_error, T_error, depth_error``.
 """
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from ..errors import InputError
@@ -14,6 +16,9 @@ from . import plotting
 from .experiment import Experiment, ExperimentResult, Finding, Unit, columns_of, verdict_head
 from .params import SCENE_DEFAULTS
 from .sweeps import PANELS, SWEEP_ERRORS, mean_errors, motion_units
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 COLUMNS = ("panel", "T_x", "T_y", "T_z", "m", "resolution") + SWEEP_ERRORS
 DEFAULTS = dict(trials=100, n_points=12, axis=(1.0, 1.0, 1.0), angle_deg=5.0,
@@ -47,7 +52,7 @@ def summarize(params: dict, results: list) -> Finding:
     return Finding(rows=rows, verdict=verdict, reproduced=ok)
 
 
-def plot(result: ExperimentResult):
+def plot(result: ExperimentResult) -> "Figure":
     return plotting.sweep_panels(
         result, "m", "m (resolution 2^m x 2^m)", f"Fig. 16 - {result.figure}",
         lambda first, p: f"({p}) T = {plotting.vector_text(first, 'T')}", ms=3)

@@ -10,12 +10,17 @@ CSV columns: ``index, T_x, T_y, T_z`` (the true translation), ``R_new, R_lt, R_l
 (mean relative error of R), ``T_new, T_lt, T_lt_exact`` (mean ||T-hat error||).
 """
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from . import plotting
 from .experiment import Experiment, ExperimentResult, Finding, Unit, column_map, verdict_head
 from .params import SCENE_DEFAULTS, scene_kwargs
 from .trials import METRICS, count_failures, nanmean, trial_errors
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 COLUMNS = ("index", "T_x", "T_y", "T_z", "R_new", "R_lt", "R_lt_exact", "T_new", "T_lt", "T_lt_exact")
 VARIANTS = (("weng", True), ("lt", True), ("lt", False))
@@ -66,7 +71,7 @@ def summarize(params: dict, results: list) -> Finding:
     return Finding(rows=rows, verdict=verdict, reproduced=ok, notes=tuple(notes))
 
 
-def plot(result: ExperimentResult):
+def plot(result: ExperimentResult) -> "Figure":
     x = result.column("index")
     fig, axes = plotting.panels(2, ["(a) relative errors of R", "(b) relative errors of T"],
                                 "horizontal index", "relative error", f"Fig. 6 - {result.figure}")

@@ -12,6 +12,8 @@ Fig. 8: for each number of points, 20 trials.  CSV columns: ``n_points``, then f
 T_deviation, T_bias, R_actual, R_deviation, R_bias``.
 """
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from . import plotting
@@ -20,6 +22,9 @@ from .params import SCENE_DEFAULTS
 from .sweeps import FIG7_MOTION as MOTION
 from .sweeps import fixed_motion_scene, spearman
 from .trials import METRICS, nanmean, trial_errors
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 QUANTITIES = ("E", "T", "R")
 
@@ -66,7 +71,7 @@ def fig7_summarize(params: dict, results: list) -> Finding:
     return Finding(rows=rows, verdict=verdict, reproduced=ok)
 
 
-def fig7_plot(result: ExperimentResult):
+def fig7_plot(result: ExperimentResult) -> "Figure":
     x = result.column("trial")
     fig, axes = plotting.panels(3, ["(a) E", "(b) T", "(c) R"], "trial No.", "relative error",
                                 f"Fig. 7 - {result.figure}")
@@ -117,7 +122,7 @@ def fig8_summarize(params: dict, results: list) -> Finding:
     return Finding(rows=rows, verdict=verdict, reproduced=ok)
 
 
-def fig8_plot(result: ExperimentResult):
+def fig8_plot(result: ExperimentResult) -> "Figure":
     x = result.column("n_points")
     fig, axes = plotting.panels(3, ["(a) E", "(b) T", "(c) R"], "number of point correspondences",
                                 "relative error", f"Fig. 8 - {result.figure}")

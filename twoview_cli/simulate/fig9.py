@@ -7,6 +7,8 @@ to 256 x 256, 100 trials per number of points.  Error: ``||D_est - D|| / ||D||``
 CSV columns: ``n_points, depth_error`` (mean over the trials), ``depth_error_median``.
 """
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from . import plotting
@@ -14,6 +16,9 @@ from .experiment import Experiment, ExperimentResult, Finding, Unit, column_map,
 from .fig7_8 import FIG8_DEFAULTS
 from .sweeps import fixed_motion_scene
 from .trials import METRICS, nanmean, trial_errors
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 COLUMNS = ("n_points", "depth_error", "depth_error_median")
 DEFAULTS = dict(FIG8_DEFAULTS, trials=100)
@@ -41,7 +46,7 @@ def summarize(params: dict, results: list) -> Finding:
     return Finding(rows=rows, verdict=verdict, reproduced=ok)
 
 
-def plot(result: ExperimentResult):
+def plot(result: ExperimentResult) -> "Figure":
     fig, axes = plotting.panels(1, ["relative depths"], "number of point correspondences",
                                 "relative error", f"Fig. 9 - {result.figure}", width=4.5)
     axes[0].plot(result.column("n_points"), result.column("depth_error"), "-o", ms=3, label="mean")
@@ -52,4 +57,5 @@ def plot(result: ExperimentResult):
 EXPERIMENT = Experiment(
     "fig9", "relative error of relative depths vs number of points (motion of Fig. 8)",
     "the text states only the set-up (mean relative depth errors, 100 trials); the plotted trend, "
-    "as in Fig. 8, is a quick fall of the errors as points are added beyond 8", DEFAULTS, COLUMNS, units, summarize, plot)
+    "as in Fig. 8, is a quick fall of the errors as points are added beyond 8",
+    DEFAULTS, COLUMNS, units, summarize, plot)

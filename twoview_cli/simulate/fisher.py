@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from ..motion.linalg import rotation_exp, skew
+from ..motion.linalg import rotation_exp
 from ..motion.refine import tangent_basis
 
 
@@ -80,7 +80,10 @@ def projection_jacobians(points1: np.ndarray, R: np.ndarray, T: np.ndarray) -> t
     dpi[:, :, 2] = -Q[:, :2] / Q[:, 2:3] ** 2
     # dQ/dp: omega -> [omega]_x R P = -[R P]_x omega; delta -> |T| B  (N, 3, 5)
     dQ_dp = np.empty((n, 3, 5))
-    dQ_dp[:, :, :3] = -np.array([skew(v) for v in RP])
+    dQ_dp[:, :, :3] = 0.0
+    dQ_dp[:, 0, 1], dQ_dp[:, 0, 2] = RP[:, 2], -RP[:, 1]          # -[RP]_x, row by row
+    dQ_dp[:, 1, 0], dQ_dp[:, 1, 2] = -RP[:, 2], RP[:, 0]
+    dQ_dp[:, 2, 0], dQ_dp[:, 2, 1] = RP[:, 1], -RP[:, 0]
     dQ_dp[:, :, 3:] = t * B
     # dP/ds with P = z (x, y, 1): columns x, y, z  (N, 3, 3); dQ/ds = R dP/ds
     dP_ds = np.zeros((n, 3, 3))

@@ -21,12 +21,17 @@ T_ratio_error, eps_cond_H, paper_E_error, paper_R_error, paper_T_ratio_error,
 paper_eps_cond_H`` (paper_* only on the tsai-huang rows, NaN elsewhere).
 """
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from . import plotting
 from .experiment import Experiment, ExperimentResult, Finding, Unit, columns_of, verdict_head
 from .trials import TSAI_HUANG_ALGS as ALGS
 from .trials import perturbed_trials
+
+if TYPE_CHECKING:
+    from matplotlib.figure import Figure
 
 COLUMNS = ("table", "motion", "n_points", "perturbation_pct", "algorithm", "E_error", "R_error",
            "T_ratio_error", "eps_cond_H", "paper_E_error", "paper_R_error", "paper_T_ratio_error",
@@ -132,7 +137,7 @@ def summarize(params: dict, results: list) -> Finding:
     return Finding(rows=rows, verdict=verdict, reproduced=ok)
 
 
-def plot(result: ExperimentResult):
+def plot(result: ExperimentResult) -> "Figure":
     """The four tables, ours (median) against the paper's, as bar charts of E, R, T-ratio errors."""
     fig, axes = plotting.panels(4, ["Table I: vs perturbation (8 points)", "Table II: vs points (1%)",
                                     "Table III: vs points (3%)", "Table IV: motion A vs B (2%, 20 points)"],

@@ -13,9 +13,9 @@ from click.testing import CliRunner
 from twoview_cli import simulate
 from twoview_cli.cli.main import cli
 from twoview_cli.errors import InputError
-from twoview_cli.simulate import core, fig6, fig7_8, fig11_15, fig16
+from twoview_cli.simulate import execution, fig6, fig7_8, fig11_15, fig16, params, sweeps
 from twoview_cli.metrics import axis_angle, rel_err_axis_angle, rel_err_depths, rel_err_E
-from twoview_cli.synthetic import rotation_matrix
+from twoview_cli.synthetic import make_scene, rotation_matrix
 
 
 def run1(name, seed, **overrides):
@@ -47,12 +47,12 @@ class TestErrors:
 
 class TestCoerce:
     def test_types(self):
-        assert core.coerce("t_norms", [0.5], "0.5:4.5:5") == [0.5, 1.5, 2.5, 3.5, 4.5]
-        assert core.coerce("n_points", [8], "8:11") == [8, 9, 10, 11]
-        assert core.coerce("axes", [(1.0, 0.0, 0.0)], "1,0,0;0,1,0") == [(1, 0, 0), (0, 1, 0)]
-        assert core.coerce("axis", (1.0, 0.0, 0.0), "0,1,2") == (0, 1, 2)
-        assert core.coerce("rounding", True, "false") is False
-        assert core.coerce("n_points", 12, 9) == 9
+        assert params.coerce("t_norms", [0.5], "0.5:4.5:5") == [0.5, 1.5, 2.5, 3.5, 4.5]
+        assert params.coerce("n_points", [8], "8:11") == [8, 9, 10, 11]
+        assert params.coerce("axes", [(1.0, 0.0, 0.0)], "1,0,0;0,1,0") == [(1, 0, 0), (0, 1, 0)]
+        assert params.coerce("axis", (1.0, 0.0, 0.0), "0,1,2") == (0, 1, 2)
+        assert params.coerce("rounding", True, "false") is False
+        assert params.coerce("n_points", 12, 9) == 9
 
     @pytest.mark.parametrize("key,default,value", [
         ("n_points", 12, "7"), ("n_points", 12, "9.5"), ("axis", (1.0, 0.0, 0.0), "1,0"),
@@ -60,7 +60,7 @@ class TestCoerce:
         ("rounding", True, "maybe"), ("t_norms", [0.5], "a,b"), ("trials", 100, "0")])
     def test_rejects(self, key, default, value):
         with pytest.raises(InputError):
-            core.coerce(key, default, value)
+            params.coerce(key, default, value)
 
     def test_unknown_parameter(self):
         with pytest.raises(InputError, match="no parameter"):
@@ -77,10 +77,10 @@ class TestDeterminism:
         assert simulate.csv_bytes(a) != simulate.csv_bytes(c)
 
     def test_seeds_do_not_depend_on_other_experiments(self):
-        s = core.seeds_for("fig10", 3, 4)
+        s = execution.seeds_for("fig10", 3, 4)
         assert [x.generate_state(2).tolist() for x in s] == \
-               [x.generate_state(2).tolist() for x in core.seeds_for("fig10", 3, 4)]
-        assert s[0].generate_state(2).tolist() != core.seeds_for("fig11", 3, 4)[0].generate_state(2).tolist()
+               [x.generate_state(2).tolist() for x in execution.seeds_for("fig10", 3, 4)]
+        assert s[0].generate_state(2).tolist() != execution.seeds_for("fig11", 3, 4)[0].generate_state(2).tolist()
 
 
 class TestFig6:
@@ -104,7 +104,7 @@ class TestFig7:
         # correlation (measured 0.3-0.8 over seeds; 0.54-0.68 with 200).
         r = run1("fig7", 7, trials=200)
         for q in fig7_8.QUANTITIES:
-            assert fig7_8._spearman(r.column(f"{q}_actual"), r.column(f"{q}_estimated")) > 0.45
+            assert sweeps.spearman(r.column(f"{q}_actual"), r.column(f"{q}_estimated")) > 0.45
         assert len(r.rows) == 200
 
 
@@ -141,7 +141,7 @@ class TestFig10:
 class TestFig11:
     def test_orthogonal_translation_is_better(self):
         r = run1("fig11", 21, trials=50, n_directions=2)
-        ratio, _ = fig11_15._index_ratios(r.rows, 2)
+        ratio, _ = fig11_15.index_ratios(r.rows, 2)
         assert np.all(ratio[:, :2] > 1.3), ratio      # R and T-hat: index 20 below index 0
 
 
@@ -225,3 +225,120 @@ class TestSimulateCommand:
         res = CliRunner().invoke(cli, ["simulate", *args, "-q", "--out", str(tmp_path)])
         assert res.exit_code == 2, res.output
         assert not list(tmp_path.iterdir())
+
+
+class TestSimulateCommandInput:
+    """Every bad option value gives exit 2 and one line on stderr, never a traceback."""
+
+    def test_list_without_experiment_lists_them(self):
+        res = CliRunner().invoke(cli, ["simulate", "--list"])
+        assert res.exit_code == 0, res.output
+        names = [line.split(":")[0] for line in res.output.splitlines()]
+        assert names == list(simulate.EXPERIMENTS)
+
+    def test_list_with_experiment_prints_its_parameters(self):
+        res = CliRunner().invoke(cli, ["simulate", "fig10", "--list"])
+        assert res.exit_code == 0, res.output
+        assert res.output.splitlines()[0] == "fig10:"
+        keys = {line.split("=")[0].strip() for line in res.output.splitlines()[1:]}
+        assert keys == set(simulate.EXPERIMENTS["fig10"].defaults)
+
+    def test_missing_experiment_is_a_usage_error(self):
+        res = CliRunner().invoke(cli, ["simulate"])
+        assert res.exit_code == 2 and "EXPERIMENT" in res.output
+
+    @pytest.mark.parametrize("args", [
+        ["fig7", "--set", "T=0,0,0"], ["fig7", "--translation", "0,0,0"],
+        ["fig12", "--set", "translations=0,0,0;1,0,0;1,1,1"], ["fig7", "--set", "T=1e-320,0,0"],
+        ["fig7", "--set", "angle_deg=nan"], ["fig7", "--angle", "inf"], ["fig7", "--set", "object_size=-1"],
+        ["fig7", "--set", "object_size=1e308"], ["fig7", "--set", "object_distance=1e-300"],
+        ["fig7", "--image-size", "1e300"], ["fig10", "--set", "t_norms=1e308:1e308:3"],
+        ["fig7", "--seed", "-1"], ["fig7", "--trials", str(10 ** 12)], ["fig7", "--trials", "1e9"],
+        ["fig8", "--set", "n_points="], ["fig8", "--points", ""], ["fig7", "--axis", "1,,"],
+        ["fig7", "--axis", "a,b,c"], ["fig7", "--translation", "1;2;3"], ["fig7", "--set", "T=1,2,3,4"],
+        ["fig10", "--set", "t_norms=1:2:0"], ["fig10", "--set", "t_norms=inf:2:3"],
+        ["fig8", "--set", "n_points=8:1e400"], ["fig8", "--set", "n_points=1e400"],
+        ["fig8", "--set", "n_points=8:100000000"], ["fig7", "--resolution", str(2 ** 40)],
+        ["fig16", "--set", "m_values=6"], ["fig16", "--set", "m_values=40"], ["fig7", "--set", "=3"],
+        ["fig11", "--set", "n_directions=1e9"], ["tsai-huang-tables", "--set", "delta_z=1e-300"],
+        ["tsai-huang-tables", "--set", "motion_b_ratios=0,0"]])
+    def test_bad_value_exits_2_with_one_line(self, args, tmp_path):
+        res = CliRunner().invoke(cli, ["simulate", *args, "--trials", "1", "-q", "--out", str(tmp_path)]
+                                 if "--trials" not in args else ["simulate", *args, "-q", "--out", str(tmp_path)])
+        assert res.exit_code == 2, (res.output, res.exception)
+        assert isinstance(res.exception, SystemExit)                   # no traceback
+        lines = [line for line in res.output.splitlines() if line.startswith(("twoview: error:", "Error:"))]
+        assert len(lines) == 1, res.output
+        assert not list(tmp_path.iterdir())
+
+    def test_large_seed_and_jobs_run(self, tmp_path):
+        res = CliRunner().invoke(cli, ["simulate", "fig7", "--trials", "2", "--seed", str(2 ** 40), "-j", "1000",
+                                       "-q", "--out", str(tmp_path)])
+        assert res.exit_code == 0, res.output
+        assert (tmp_path / "fig7.csv").read_text().count("\n") == 3
+
+
+class TestFisher:
+    """The Cramer-Rao bound of simulate/fisher.py (twoview simulate crb)."""
+
+    def test_jacobians_match_finite_differences(self):
+        from twoview_cli.simulate import fisher
+        rng = np.random.default_rng(140)
+        s = make_scene(n_points=10, rng=rng)
+        Jp, Js = fisher.projection_jacobians(s.points1, s.R, s.T)
+        n, h = len(s.points1), 1e-6
+        zero_p, zero_s = np.zeros(5), np.zeros((n, 3))
+        for k in range(5):
+            p = np.zeros(5)
+            p[k] = h
+            fd = (fisher.perturbed_projections(s.points1, s.R, s.T, p, zero_s)
+                  - fisher.perturbed_projections(s.points1, s.R, s.T, -p, zero_s)) / (2 * h)
+            # central differences: O(h^2) truncation, O(eps / h) rounding on entries of order 1
+            assert np.allclose(fd, Jp[:, :, k], atol=1e-8), k
+        for k in range(3):
+            ds = np.zeros((n, 3))
+            ds[:, k] = h
+            fd = (fisher.perturbed_projections(s.points1, s.R, s.T, zero_p, ds)
+                  - fisher.perturbed_projections(s.points1, s.R, s.T, zero_p, -ds)) / (2 * h)
+            assert np.allclose(fd, Js[:, :, k], atol=1e-8), k
+
+    def test_bound_is_below_the_refined_estimate_mse(self):
+        from twoview_cli.metrics import rel_err_R, rel_err_T
+        from twoview_cli.motion import estimate_motion
+        from twoview_cli.motion.refine import refine_motion
+        from twoview_cli.simulate import fisher
+        rng = np.random.default_rng(141)
+        s = make_scene(n_points=16, rng=rng)
+        b = fisher.motion_bound(s.points1, s.R, s.T, s.sigma)
+        err = []
+        for _ in range(400):
+            x1 = s.x1_n + s.sigma * rng.standard_normal(s.x1_n.shape)
+            x2 = s.x2_n + s.sigma * rng.standard_normal(s.x2_n.shape)
+            r = refine_motion(x1, x2, estimate_motion(x1, x2))
+            err.append((rel_err_R(r.R, s.R) ** 2, rel_err_T(r.T, s.T) ** 2))
+        err = np.array(err)
+        mse, se = err.mean(axis=0), err.std(axis=0, ddof=1) / np.sqrt(len(err))
+        bound = np.array([b.R_rel ** 2, b.T_rel ** 2])
+        assert np.all(bound <= mse + 3 * se), (bound, mse, se)
+        # and the bound is attainable at this noise: the refined estimate is close to it
+        assert np.all(mse <= 1.6 * bound), (bound, mse)
+
+    def test_bound_scales_with_sigma_and_falls_with_points(self):
+        from twoview_cli.simulate import fisher
+        rng = np.random.default_rng(142)
+        s = make_scene(n_points=40, rng=rng)
+        b1 = fisher.motion_bound(s.points1, s.R, s.T, 1e-3)
+        b2 = fisher.motion_bound(s.points1, s.R, s.T, 2e-3)
+        assert np.isclose(b2.R_rel, 2 * b1.R_rel) and np.isclose(b2.T_rel, 2 * b1.T_rel)
+        b_half = fisher.motion_bound(s.points1[:20], s.R, s.T, 1e-3)
+        assert b_half.R_rel > b1.R_rel and b_half.T_rel > b1.T_rel
+
+
+class TestCRB:
+    def test_refined_beats_linear_and_nears_the_bound(self):
+        r = run1("crb", 14, trials=150, n_points=[12, 40])
+        for q in "RT":
+            assert np.all(r.column(f"rmse_{q}_refined") < r.column(f"rmse_{q}_linear"))
+            eff = r.column(f"eff_{q}_refined")
+            assert np.all(eff > 0.6) and np.all(eff < 1 + 4 * r.column(f"eff_{q}_refined_se")), eff
+        assert r.column("crb_R")[1] < r.column("crb_R")[0]

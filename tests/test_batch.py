@@ -161,7 +161,7 @@ class TestBatchCommand:
             rep = json.loads((out / "seq" / p / "report.json").read_text())
             assert rep["outputs"]["report"] == str(out / "seq" / p / "report.json")
         rows = read_csv(out / "summary.csv")
-        assert list(rows[0]) == B.COLUMNS
+        assert list(rows[0]) == B.COLUMNS + B.CLOSURE_COLUMNS
         assert [r["status"] for r in rows] == ["ok", "ok"]
         assert all(float(r["rotation_angle_deg"]) > 5 and float(r["rotation_std_deg"]) > 0 for r in rows)
         js = json.loads((out / "summary.json").read_text())

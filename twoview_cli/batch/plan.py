@@ -91,14 +91,14 @@ def calibration_sha256(calib: "Calibration") -> str:
 
 
 def plan_batch(dirs: Sequence[str | Path], calib_path: str | Path | None, out: str | Path,
-               pairs: str = "consecutive") -> list[PairJob]:
+               pairs: str = "consecutive", closure: bool = False) -> list[PairJob]:
     """Every pair of every folder, in folder order, then pair order.
 
     dirs: folders of images; a ``calib.yaml`` inside a folder overrides ``calib_path`` (which
     may be None when every folder has one).  Outputs go to ``out/<folder name>/<a>__<b>/``.
     Raises InputError (usage) for a missing folder, a folder with fewer than two images or no
     calibration, two folders with the same name, two images with the same stem, or a --pairs
-    spec that gives no pair.
+    spec that gives no pair.  closure: add every (i, i+1) and (i, i+2) (the closure triplets).
     """
     from ..camera import read_calibration
     if not dirs:
@@ -123,7 +123,11 @@ def plan_batch(dirs: Sequence[str | Path], calib_path: str | Path | None, out: s
         if cal is None:
             raise InputError(f"{d} has no {FOLDER_CALIB} and no --calib was given")
         most = max(most, len(images))
-        for i, j in pair_indices(len(images), pairs):
+        indices = pair_indices(len(images), pairs)
+        if closure:
+            from .closure import with_closure_pairs
+            indices = with_closure_pairs(indices, len(images))
+        for i, j in indices:
             jobs.append(PairJob(folder=label, image1=images[i], image2=images[j], calib=cal,
                                 out_dir=out / label / f"{images[i].stem}__{images[j].stem}"))
     if not jobs:

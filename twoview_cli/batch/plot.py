@@ -36,17 +36,19 @@ def folder_groups(summaries: Sequence[PairSummary]) -> list[tuple[str, int, int]
     return groups
 
 
-def summary_png(summaries: Sequence[PairSummary], dpi: int = 100) -> bytes:
+def summary_png(summaries: Sequence[PairSummary], closure: dict | None = None,
+                dpi: int = 100) -> bytes:
     """summary.png's bytes (summary_figure drawn by Agg)."""
     buf = io.BytesIO()
-    summary_figure(summaries).savefig(buf, dpi=dpi, format="png")
+    summary_figure(summaries, closure).savefig(buf, dpi=dpi, format="png")
     return buf.getvalue()
 
 
-def summary_figure(summaries: Sequence[PairSummary]):
+def summary_figure(summaries: Sequence[PairSummary], closure: dict | None = None):
     """The summary figure (a matplotlib Figure on an Agg canvas; no pyplot state): per pair a
     column of markers (no joining lines: pairs are not a series), the legend right of the
-    panels, pair labels under the last panel, each failed / degenerate pair's column shaded."""
+    panels, pair labels under the last panel, each failed / degenerate pair's column shaded;
+    with closure stats (batch.closure.closure_stats), their calibration plot on the right."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
     from matplotlib.patches import Patch
@@ -54,9 +56,15 @@ def summary_figure(summaries: Sequence[PairSummary]):
     n = len(summaries)
     x = np.arange(n)
     width = min(24.0, max(7.0, 0.3 * n + 4.0))
-    fig = Figure(figsize=(width, 8.0), layout="constrained")
+    curve = closure is not None and "calibration_curve" in closure
+    fig = Figure(figsize=(width + (5.0 if curve else 0.0), 8.0), layout="constrained")
     FigureCanvasAgg(fig)
-    ax = fig.subplots(3, 1, sharex=True)
+    panels = fig
+    if curve:
+        from .closure import draw_calibration
+        panels, right = fig.subfigures(1, 2, width_ratios=[width, 5.0])
+        draw_calibration(right.subplots(1, 1), closure)
+    ax = panels.subplots(3, 1, sharex=True)
     marker = {"ls": "none", "ms": 6}
     ax[0].plot(x, _values(summaries, "rotation_angle_deg"), "o", color="C0", **marker,
                label="rotation angle")

@@ -20,7 +20,11 @@ COLUMNS = [
     "rotation_error_deg", "translation_error_deg", "time_s", "resumed", "out_dir",
 ]
 
-_ARRAYS = {"R": (3, 3), "T": (3,)}
+_ARRAYS = {"R": (3, 3), "T": (3,), "cov_omega": (3, 3), "cov_T": (3, 3), "cov_omega_T": (3, 3)}
+
+
+def _array(v: list | None) -> np.ndarray | None:
+    return None if v is None else np.array(v, float)
 
 
 @dataclass(frozen=True, eq=False)
@@ -60,6 +64,9 @@ class PairSummary:
     translation_error_deg: float | None = None
     time_s: float | None = None
     resumed: bool = False
+    cov_omega: np.ndarray | None = None
+    cov_T: np.ndarray | None = None
+    cov_omega_T: np.ndarray | None = None
 
     @classmethod
     def from_report(cls, report: dict, *, folder: str, image1: str, image2: str,
@@ -84,7 +91,11 @@ class PairSummary:
                    degenerate=degenerate,
                    crosscheck_rotation_diff_deg=x.get("rotation_diff_deg"),
                    crosscheck_translation_diff_deg=x.get("translation_diff_deg"),
-                   crosscheck_disagrees=x.get("disagrees"))
+                   crosscheck_disagrees=x.get("disagrees"),
+                   **{k: _array(e.get(key)) for k, key in (
+                       ("cov_omega", "rotation_covariance_rad2"),
+                       ("cov_T", "translation_direction_covariance"),
+                       ("cov_omega_T", "rotation_translation_covariance"))})
 
     @classmethod
     def failed(cls, *, folder: str, image1: str, image2: str, out_dir: str, error: str,

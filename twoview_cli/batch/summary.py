@@ -9,6 +9,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import OutputError
+from .closure import CLOSURE_COLUMNS, TripletSummary
 from .record import COLUMNS, PairSummary
 
 SCHEMA = "twoview.batch/1"
@@ -53,17 +54,27 @@ def summarize(summaries: Sequence[PairSummary]) -> dict:
     return stats
 
 
-def summary_csv(summaries: Sequence[PairSummary]) -> str:
-    """summary.csv text: header COLUMNS, one row per pair (tables.csv_text, floats .10g)."""
+ALL_COLUMNS = COLUMNS + CLOSURE_COLUMNS
+
+
+def _rows(summaries: Sequence[PairSummary], triplets: Sequence[TripletSummary]) -> list[dict]:
+    return ([{**dict.fromkeys(CLOSURE_COLUMNS), **s.columns()} for s in summaries]
+            + [t.columns(ALL_COLUMNS) for t in triplets])
+
+
+def summary_csv(summaries: Sequence[PairSummary], triplets: Sequence[TripletSummary] = ()) -> str:
+    """summary.csv text: header ALL_COLUMNS, one row per pair, then one per closure triplet
+    (tables.csv_text, floats .10g)."""
     from ..tables import csv_text
-    return csv_text(COLUMNS, [s.columns() for s in summaries], float_format=FLOAT_FORMAT)
+    return csv_text(ALL_COLUMNS, _rows(summaries, triplets), float_format=FLOAT_FORMAT)
 
 
-def summary_json(summaries: Sequence[PairSummary], stats: dict, meta: Mapping) -> str:
+def summary_json(summaries: Sequence[PairSummary], stats: dict, meta: Mapping,
+                 triplets: Sequence[TripletSummary] = ()) -> str:
     """summary.json text (schema twoview.batch/1): meta, versions, stats, columns, rows."""
     from ..report import versions
     doc = {"schema": SCHEMA, **meta, "versions": versions(), "stats": stats,
-           "columns": COLUMNS, "rows": [s.columns() for s in summaries]}
+           "columns": ALL_COLUMNS, "rows": _rows(summaries, triplets)}
     return json.dumps(doc, indent=2, allow_nan=False) + "\n"
 
 
@@ -89,17 +100,19 @@ def write_files(files: Mapping[Path, bytes | str]) -> None:
 
 
 def write_summary(out: str | Path, summaries: Sequence[PairSummary], stats: dict,
-                  meta: Mapping, extra: Mapping[str, bytes | str] | None = None) -> dict[str, Path]:
+                  meta: Mapping, extra: Mapping[str, bytes | str] | None = None,
+                  triplets: Sequence[TripletSummary] = ()) -> dict[str, Path]:
     """Write summary.csv, summary.json and summary.png into ``out`` as one set (write_files).
     meta: extra keys for summary.json (folders, pairs, options, ground_truth, ...).
+    triplets: closure triplets (rows after the pairs; their stats under stats["closure"]).
     extra: more files of the same set, {file name in out: contents} (e.g. a closure table).
     -> {"csv": path, "json": path, "plot": path, <each extra file name>: path}."""
     from .plot import summary_png
     out = Path(out)
     paths = {"csv": out / "summary.csv", "json": out / "summary.json", "plot": out / "summary.png"}
-    files = {paths["csv"]: summary_csv(summaries),
-             paths["json"]: summary_json(summaries, stats, meta),
-             paths["plot"]: summary_png(summaries)}
+    files = {paths["csv"]: summary_csv(summaries, triplets),
+             paths["json"]: summary_json(summaries, stats, meta, triplets),
+             paths["plot"]: summary_png(summaries, stats.get("closure"))}
     for name, data in (extra or {}).items():
         paths[name] = out / name
         files[paths[name]] = data

@@ -34,12 +34,15 @@ EXIT_INTERRUPTED = 130
               help="cameras.json (world-to-camera K, R, t per image name) to evaluate against.")
 @click.option("--scheduler", default=None, metavar="ADDRESS|local",
               help="Run on a Dask cluster (tcp://host:8786) or a local one (needs twoview[dask]).")
+@click.option("--closure", is_flag=True,
+              help="Also run the pairs (i, i+2) and check the error bars without ground truth: "
+                   "every triplet i, i+1, i+2 must close (R02 = R12 R01, coplanar baselines).")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @run_options
 @click.pass_context
 def batch(ctx: click.Context, dirs: tuple[str, ...], calib: str | None, out: str, pairs: str,
           jobs: int, threads: int | None, resume: bool, overwrite: bool, ground_truth: str | None,
-          scheduler: str | None, quiet: bool, **kw) -> None:
+          scheduler: str | None, closure: bool, quiet: bool, **kw) -> None:
     """Motion between the pairs of image sequences, one folder per sequence.
 
     Images of each DIR are sorted naturally (img2 before img10); a calib.yaml inside a DIR
@@ -53,6 +56,7 @@ def batch(ctx: click.Context, dirs: tuple[str, ...], calib: str | None, out: str
     """
     from ..batch import (add_ground_truth, batch_lock, plan_batch, run_batch, summarize,
                          write_summary)
+    from ..batch.closure import closure_stats, triplets
     from ..batch.execute import check_workers
     from ..ground_truth import load_ground_truth
 
@@ -67,7 +71,7 @@ def batch(ctx: click.Context, dirs: tuple[str, ...], calib: str | None, out: str
     if scheduler and not log.isEnabledFor(logging.DEBUG):    # Dask logs its start-up at INFO
         os.environ.setdefault("DASK_DISTRIBUTED__LOGGING__DISTRIBUTED", "warning")
     gt = load_ground_truth(ground_truth) if ground_truth else None
-    plan = plan_batch(dirs, calib, out, pairs)
+    plan = plan_batch(dirs, calib, out, pairs, closure)
     failures = 0
     bar = None if quiet else click.progressbar(length=len(plan), label="pairs", file=sys.stderr,
                                                show_eta=True, show_pos=True)
@@ -97,9 +101,12 @@ def batch(ctx: click.Context, dirs: tuple[str, ...], calib: str | None, out: str
         if gt is not None:
             summaries = add_ground_truth(summaries, gt)
         stats = summarize(summaries)
-        meta = {"folders": [str(d) for d in dirs], "pairs": pairs, "options": options.to_dict(),
-                "ground_truth": ground_truth}
-        paths = write_summary(out, summaries, stats, meta)
+        trips = triplets(plan, summaries) if closure else []
+        if closure:
+            stats["closure"] = closure_stats(trips)
+        meta = {"folders": [str(d) for d in dirs], "pairs": pairs, "closure": closure,
+                "options": options.to_dict(), "ground_truth": ground_truth}
+        paths = write_summary(out, summaries, stats, meta, triplets=trips)
     click.echo(format_summary(stats, paths))
     if stats["failed"] or stats["degenerate"]:
         ctx.exit(EXIT_SOME_FAILED)
@@ -114,5 +121,14 @@ def format_summary(stats: dict, paths: dict) -> str:
         lines.append(f"{key:<11s} error median {g['median_error_deg']:.4f} deg, mean "
                      f"{g['mean_error_deg']:.4f} deg; within 1/2/3 estimated std: "
                      f"{w['1']}/{w['2']}/{w['3']} of {g['evaluated']}")
+    c = stats.get("closure")
+    if c is not None:
+        lines.append(f"closure     {c['triplets']} triplets, {c['left_out']} left out"
+                     + (f"; rotation within 2 sigma: {c['rotation_within_2sigma']}/{c['evaluated']} "
+                        f"({c['rotation_within_2sigma_fraction']:.0%}), median closure / sigma "
+                        f"{c['median_closure_over_sigma']:.2f}; coplanarity within 2 sigma: "
+                        + (f"{c['coplanarity_within_2sigma_fraction']:.0%}"
+                           if c['coplanarity_within_2sigma_fraction'] is not None else "n/a")
+                        if c["evaluated"] else ""))
     lines += [f"wrote {k:<5s} {p}" for k, p in paths.items()]
     return "\n".join(lines)

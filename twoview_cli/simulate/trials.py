@@ -1,5 +1,5 @@
 """Monte Carlo trials: every call simulate makes into the motion library is in this module
-(``ALGORITHMS``, ``motion_covariance``, ``design_matrix``, ``translation_from_ratios``, and the
+(``ESTIMATORS``, ``ALGORITHMS``, ``motion_covariance``, ``design_matrix``, ``translation_from_ratios``, and the
 CRB experiment's ``estimate_motion`` / ``refine_motion``), so an API change there is adapted here
 (fisher.py also takes ``tangent_basis`` from motion.refine).
 
@@ -12,7 +12,7 @@ import numpy as np
 
 from ..errors import TwoviewError
 from ..metrics import rel_err_axis_angle, rel_err_depths, rel_err_E, rel_err_R, rel_err_T
-from ..motion import ALGORITHMS, estimate_motion
+from ..motion import ALGORITHMS, ESTIMATORS, LTSolution, estimate_motion
 from ..motion.covariance import motion_covariance
 from ..motion.refine import refine_motion
 from ..motion.linalg import homogeneous
@@ -34,10 +34,12 @@ CRB_SQUARES = ("crb_R", "crb_T", "linear_R", "linear_T", "refined_R", "refined_T
 TSAI_HUANG_ALGS = ("tsai-huang", "weng")
 
 
-def _metrics(result, scene) -> tuple:
-    """The METRICS of one estimate (NaN where undefined)."""
-    ax, an = rel_err_axis_angle(result.R, scene.R)
-    return (rel_err_E(result.E, scene.E), rel_err_T(result.T, scene.T), rel_err_R(result.R, scene.R),
+def _metrics(result, internals, scene) -> tuple:
+    """The METRICS of one estimate (NaN where undefined).  The paper's L-T uses W (2.17) as its
+    rotation, so its R errors are those of W (LTSolution), not of the nearest rotation."""
+    R = internals.W if isinstance(internals, LTSolution) else result.R
+    ax, an = rel_err_axis_angle(R, scene.R)
+    return (rel_err_E(result.E, scene.E), rel_err_T(result.T, scene.T), rel_err_R(R, scene.R),
             rel_err_depths(result.depths, scene.depths), ax, an)
 
 
@@ -62,13 +64,13 @@ def trial_errors(seed_seq: np.random.SeedSequence, trials: int, scene: dict,
             for j, (alg, rounded) in enumerate(variants):
                 x1, x2 = (s.x1_obs, s.x2_obs) if rounded else (s.x1_n, s.x2_n)
                 try:
-                    r = ALGORITHMS[alg](x1, x2)
+                    r, internals = ESTIMATORS[alg].solve(x1, x2, 1e-9, "w")
                 except _FAILURES:
                     continue
-                errs[t, j] = _metrics(r, s)
+                errs[t, j] = _metrics(r, internals, s)
                 if covariance and j == 0:
                     try:
-                        c = motion_covariance(x1, x2, r, sigma=s.sigma)
+                        c = motion_covariance(x1, x2, internals, sigma=s.sigma)
                     except _FAILURES:
                         continue
                     est[t] = (c.E_rel, c.T_rel, c.R_rel)

@@ -1,0 +1,135 @@
+"""Homography-based motion: shared machinery for the planar and the pure-rotation solvers.
+
+When all points lie on one plane ``n^T X1 = d`` (camera-1 coordinates), or the camera only
+rotates (``T = 0``, the step-4 case of Weng et al. 1989), the correspondences obey a
+homography of calibrated coordinates, ``x2 ~ H x1`` with
+
+    H = R + T-hat m^T,   m = ||T|| n / d        (plane-induced homography)
+    H = R                                       (infinite homography, T = 0)
+
+and the linear algorithm's A^T A (2.10) has a null space of more than one dimension.
+
+Both solvers here minimise the symmetric transfer error, 4 residuals per point,
+
+    r_i = (pi(H X_i) - x'_i,  pi(H^-1 X'_i) - x_i),   pi(y) = y[:2] / y[2],
+
+over a minimal parametrisation p of H, by Levenberg-Marquardt, and give the first-order
+covariance of p as refine.py does: at the optimum ``J^T r = 0`` and to first order
+``dp = -(J^T J)^-1 J^T G dx`` with ``G_i = dr_i / dx_i`` (4 x 4, x_i = (u, v, u', v')), so
+
+    Gamma_p = (J^T J)^-1 (sum_i J_i^T G_i Sigma_i G_i^T J_i) (J^T J)^-1,
+
+a sum over points (each r_i depends on its own point only): O(n), no n x n matrix.
+"""
+
+import numpy as np
+
+from .linalg import homogeneous
+
+
+def transfer_residuals(X1, X2, H):
+    """Symmetric transfer residuals r (N, 4) = (forward (2), backward (2)), focal units.
+
+    X1, X2: (N, 3) image vectors; H (3, 3) with ``X2 ~ H X1``."""
+    y = X1 @ H.T
+    z = X2 @ np.linalg.inv(H).T
+    return np.hstack([y[:, :2] / y[:, 2:] - X2[:, :2], z[:, :2] / z[:, 2:] - X1[:, :2]])
+
+
+def transfer_jacobian(X1, X2, H, dH):
+    """J (N, 4, P): derivative of the transfer residuals with respect to P parameters whose
+    effect on H is ``dH`` (P, 3, 3) (``H(p) = H + sum_k p_k dH_k`` to first order)."""
+    Hinv = np.linalg.inv(H)
+    y, z = X1 @ H.T, X2 @ Hinv.T
+    f, b = y[:, :2] / y[:, 2:], z[:, :2] / z[:, 2:]
+    J = np.empty((len(X1), 4, len(dH)))
+    for k, D in enumerate(dH):
+        dy = X1 @ D.T
+        dz = -(z @ D.T) @ Hinv.T                 # d(H^-1 X') = -H^-1 dH H^-1 X'
+        J[:, :2, k] = (dy[:, :2] - f * dy[:, 2:]) / y[:, 2:]
+        J[:, 2:, k] = (dz[:, :2] - b * dz[:, 2:]) / z[:, 2:]
+    return J
+
+
+def coordinate_gradients(X1, X2, H):
+    """G (N, 4, 4): d r_i / d(u_i, v_i, u'_i, v'_i) of the transfer residuals."""
+    Hinv = np.linalg.inv(H)
+    y, z = X1 @ H.T, X2 @ Hinv.T
+    f, b = y[:, :2] / y[:, 2:], z[:, :2] / z[:, 2:]
+    G = np.zeros((len(X1), 4, 4))
+    for c in range(2):
+        G[:, :2, c] = (H[None, :2, c] - f * H[2, c]) / y[:, 2:]
+        G[:, 2:, 2 + c] = (Hinv[None, :2, c] - b * Hinv[2, c]) / z[:, 2:]
+    G[:, 0, 2] = G[:, 1, 3] = -1.0
+    G[:, 2, 0] = G[:, 3, 1] = -1.0
+    return G
+
+
+def sandwich_covariance(J, G, c1, c2):
+    """Gamma_p (P, P) of the module docstring.  J (N, 4, P), G (N, 4, 4); c1, c2: noise of
+    image 1 and 2, (2, 2) or (N, 2, 2), focal units.  Returns (Gamma_p, cond(J^T J))."""
+    n = len(J)
+    S = np.zeros((n, 4, 4))
+    S[:, :2, :2] = c1
+    S[:, 2:, 2:] = c2
+    M = np.einsum("nab,nbc,ndc->nad", G, S, G)            # G_i Sigma_i G_i^T
+    JtJ = np.einsum("nap,naq->pq", J, J)
+    mid = np.einsum("nap,nab,nbq->pq", J, M, J)
+    cond = np.linalg.cond(JtJ)
+    if not np.isfinite(cond) or cond > 1e14:
+        return 1e6 * np.eye(J.shape[2]), cond     # unbounded in practice, but finite (JSON)
+    Hinv = np.linalg.inv(JtJ)
+    return Hinv @ mid @ Hinv, cond
+
+
+def levenberg_marquardt(X1, X2, params, h_of, dh_of, retract, max_iter=50, tol=1e-12):
+    """Minimise the transfer error over a parametrisation of H.
+
+    params: the current parameters (any object); h_of(params) -> H (3, 3);
+    dh_of(params) -> dH (P, 3, 3); retract(params, p (P,)) -> new params.
+    -> (params, iterations, cost = sum r_i^2)."""
+    r = transfer_residuals(X1, X2, h_of(params)).ravel()
+    cost, lam, it = r @ r, 1e-3, 0
+    for it in range(1, max_iter + 1):
+        J = transfer_jacobian(X1, X2, h_of(params), dh_of(params)).reshape(len(r), -1)
+        JtJ, g = J.T @ J, J.T @ r
+        while True:
+            try:
+                p = -np.linalg.solve(JtJ + lam * np.diag(np.diag(JtJ)), g)
+            except np.linalg.LinAlgError:
+                return params, it, cost
+            cand = retract(params, p)
+            r2 = transfer_residuals(X1, X2, h_of(cand)).ravel()
+            c2 = r2 @ r2
+            if np.isfinite(c2) and c2 <= cost:
+                break
+            lam *= 10
+            if lam > 1e12:
+                return params, it, cost
+        params, r, lam = cand, r2, max(lam / 10, 1e-12)
+        done = np.linalg.norm(p) < tol or cost - c2 <= tol * cost
+        cost = c2
+        if done:
+            break
+    return params, it, cost
+
+
+def nearest_rotation(M):
+    """The rotation closest to M (3, 3) in the Frobenius norm (SVD, det +1).  -> (3, 3)."""
+    U, _, Vt = np.linalg.svd(M)
+    return U @ np.diag([1.0, 1.0, np.linalg.det(U @ Vt)]) @ Vt
+
+
+def rotation_from_bearings(x1_n, x2_n):
+    """Least-squares rotation aligning the unit rays of x1_n to those of x2_n (both (N, 2)),
+    ``b2 ~ R b1`` (Kabsch / the orthogonal Procrustes problem).  -> R (3, 3)."""
+    b1, b2 = homogeneous(x1_n), homogeneous(x2_n)
+    b1 /= np.linalg.norm(b1, axis=1, keepdims=True)
+    b2 /= np.linalg.norm(b2, axis=1, keepdims=True)
+    return nearest_rotation(b2.T @ b1)
+
+
+def project(X, H):
+    """pi(H X_i) (N, 2) for image vectors X (N, 3)."""
+    y = X @ H.T
+    return y[:, :2] / y[:, 2:]

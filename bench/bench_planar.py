@@ -1,0 +1,120 @@
+"""Semi-synthetic planar and pure-rotation pairs: a bundled photograph as the texture of a
+plane, rendered from two known poses, through the pipeline's correspondences, the
+configuration verdict and the homography solvers; and the verdict on real fountain-P11 pairs.
+
+Image 1 is samples/fountain-P11/0004.jpg itself: camera 1 (K of calib/fountain-P11.yaml)
+looking at a plane ``n . X1 = d`` carrying that picture.  Image 2 is warpPerspective of it by
+the plane-induced homography ``K (R + T n^T / d) K^-1`` (``x2 = R x1 + T``; T = 0 for a pure
+rotation), then both get Gaussian noise and JPEG compression.  The pairs go through
+``run_pair`` (DIS flow, forward-backward check, MAGSAC++ E), then ``configuration.classify``
+on the used samples and planar_motion / rotation_motion on the homography's inliers.
+
+Usage: python bench/bench_planar.py [--no-fountain]   Prints one row per pair.
+"""
+
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))   # the scene and image generators the tests use
+
+from twoview_cli.camera import read_calibration
+from twoview_cli.configuration import classify
+from twoview_cli.metrics import rotation_error_deg, translation_error_deg
+from twoview_cli.motion.planar import planar_covariance, planar_motion, transfer_sigma
+from twoview_cli.motion.pure_rotation import rotation_covariance, rotation_motion
+from twoview_cli.pipeline import run_pair
+from twoview_cli.run_options import RunOptions
+from twoview_cli.synthetic import rotation_matrix
+
+from planar_scenes import render_plane_pair  # noqa: E402
+
+
+#: (name, rotation axis, angle deg, T, plane normal, plane distance d, noise grey levels, JPEG q)
+CASES = [
+    ("planar", (0.2, 1.0, 0.1), 3.0, (0.25, 0.03, 0.05), (0.1, -0.2, 1.0), 3.0, 2.0, 90),
+    ("planar-tilted", (1.0, 0.3, 0.0), 2.0, (0.1, -0.15, 0.05), (-0.3, 0.25, 1.0), 3.0, 2.0, 85),
+    ("planar-forward", (0.0, 0.0, 1.0), 2.0, (0.05, 0.02, 0.25), (0.0, 0.1, 1.0), 3.0, 3.0, 80),
+    ("rotation", (0.2, 1.0, 0.1), 4.0, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), 3.0, 2.0, 90),
+    ("rotation-roll", (0.1, -0.3, 1.0), 3.0, (0.0, 0.0, 0.0), (0.0, 0.0, 1.0), 3.0, 3.0, 80),
+]
+
+
+def used_samples(result):
+    """The samples E was fitted to, calibrated: (x1_n, x2_n) (M, 2), and the mean focal."""
+    u = result.used
+    f = 0.25 * (sum(result.calib1.focal_px) + sum(result.calib2.focal_px))
+    return result.calib1.undistort(result.x1_px[u]), result.calib2.undistort(result.x2_px[u]), f
+
+
+def solve(result, options=RunOptions()):
+    """The verdict and the homography motion of one pipeline result.  -> (evidence, motion,
+    covariance) (motion, covariance None for ``general``/``degenerate``)."""
+    x1, x2, f = used_samples(result)
+    ev = classify(x1, x2, np.ones(len(x1), bool), options.ransac_threshold_px / f, f, options.seed)
+    m = ev.homography_inliers
+    if ev.configuration == "planar":
+        mot = planar_motion(x1[m], x2[m], ev.H)
+        cov = planar_covariance(x1[m], x2[m], mot, sigma=transfer_sigma(mot.residuals, 8))
+    elif ev.configuration == "pure_rotation":
+        mot = rotation_motion(x1[m], x2[m], ev.H)
+        cov = rotation_covariance(x1[m], x2[m], mot, sigma=transfer_sigma(mot.residuals, 3))
+    else:
+        return ev, None, None
+    return ev, mot, cov
+
+
+def bench_renders(tmp):
+    cal = read_calibration(ROOT / "calib/fountain-P11.yaml")
+    texture = cv2.imread(str(ROOT / "samples/fountain-P11/0004.jpg"), cv2.IMREAD_COLOR)
+    cal = cal.scaled_to(texture.shape[1], texture.shape[0])
+    print(f"{'case':>15} | {'verdict':>13} | {'n_E':>4} | {'n_H':>4} | {'ratio':>5} | "
+          f"{'H par px':>8} | {'R err':>7} | {'R std':>7} | {'T err':>6} | {'lin R err':>9} | {'s':>4}")
+    for name, axis, angle, T, normal, d, noise, q in CASES:
+        R, T = rotation_matrix(axis, angle), np.asarray(T, float)
+        im1, im2 = render_plane_pair(texture, cal.K, R, T, normal, d, noise, q)
+        p1, p2 = Path(tmp) / f"{name}_1.png", Path(tmp) / f"{name}_2.png"
+        cv2.imwrite(str(p1), im1)
+        cv2.imwrite(str(p2), im2)
+        t0 = time.perf_counter()
+        r = run_pair(p1, p2, cal, options=RunOptions(crosscheck=False, sigma=0.5))
+        ev, mot, cov = solve(r)
+        dt = time.perf_counter() - t0
+        er = rotation_error_deg(mot.R, R) if mot is not None else float("nan")
+        rs = cov.rotation_std_deg if cov is not None else float("nan")
+        et = (translation_error_deg(mot.T, T) if getattr(mot, "T", None) is not None
+              and np.linalg.norm(T) > 0 else float("nan"))
+        print(f"{name:>15} | {ev.configuration:>13} | {ev.n_E_inliers:>4} | {ev.n_H_inliers:>4} | "
+              f"{ev.h_e_ratio:5.3f} | {ev.homography_parallax_px:8.2f} | {er:7.4f} | {rs:7.4f} | "
+              f"{et:6.3f} | {rotation_error_deg(r.motion.R, R):9.4f} | {dt:4.2f}")
+
+
+def bench_fountain():
+    from twoview_cli.camera import Calibration
+    from twoview_cli.ground_truth import load_ground_truth
+    data = ROOT.parent / "shared/data/fountain-P11"
+    if not data.exists():
+        print(f"{data} not found: fountain verdicts skipped")
+        return
+    gt = load_ground_truth(data / "cameras.json")
+    names = sorted(gt)
+    cal = Calibration(gt[names[0]][0], np.zeros(5), 1536, 1024)
+    pairs = [(names[i], names[i + k]) for k in (1, 2, 3) for i in range(0, len(names) - k, 1 if k == 1 else 3)]
+    print(f"\n{'fountain pair':>19} | {'verdict':>8} | {'n_E':>4} | {'n_H':>4} | {'ratio':>5} | {'par px':>6}")
+    for a, b in pairs:
+        r = run_pair(data / "images" / a, data / "images" / b, cal, options=RunOptions(crosscheck=False))
+        ev, _, _ = solve(r)
+        print(f"{a + ' ' + b:>19} | {ev.configuration:>8} | {ev.n_E_inliers:>4} | {ev.n_H_inliers:>4} | "
+              f"{ev.h_e_ratio:5.3f} | {ev.median_parallax_px:6.2f}")
+
+
+if __name__ == "__main__":
+    with tempfile.TemporaryDirectory() as tmp:
+        bench_renders(tmp)
+    if "--no-fountain" not in sys.argv:
+        bench_fountain()

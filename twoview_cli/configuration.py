@@ -1,0 +1,196 @@
+"""General, planar or pure rotation: the evidence and the verdict.
+
+Weng et al.'s linear algorithm (1989, Section II) needs points off any one plane: on a plane
+A^T A (2.10) has a null space of dimension > 1 and E is not determined; with T ~ 0 (step 4)
+neither T-hat nor the depths exist.  Both cases make every correspondence obey one
+homography ``x2 ~ H x1`` (calibrated), so the verdict compares a homography with E fitted to
+the same correspondences by the same robust estimator (MAGSAC++, same threshold, same seed):
+
+1. ``degenerate`` when neither model has ``min_num_inliers`` inliers: nothing is determined.
+2. ``general`` when ``n_H / n_E <= max_h_inlier_ratio``: the epipolar geometry explains
+   points the homography cannot, i.e. points with parallax off the plane support E.
+3. Otherwise the homography explains (nearly) everything E does: the scene is a plane or the
+   camera only rotated.  The homography's parallax decides which: the median, over the
+   homography's inliers, of ``|pi(H x1) - pi(R_b x1)|`` in pixels, R_b the rotation that best
+   aligns the rays x1 with H x1.  A pure rotation has H = R, hence no parallax; a plane seen
+   from two centres has the parallax of the translation.  Below ``min_parallax_px``: the
+   translation moves no point by more than the noise, and the verdict is ``pure_rotation``;
+   above it: ``planar``.
+
+Why COLMAP's rule (TwoViewGeometry: max_H_inlier_ratio = 0.8, min_num_inliers = 15) rather
+than Torr's GRIC (1998): GRIC needs the noise sigma before any motion is fitted (this
+pipeline estimates sigma from the motion's residuals afterwards), and its robust cap
+(lambda_3 (r - d) = 4 sigma^2 per point for H) lets a homography absorb off-plane points
+cheaply: with E costing ~1 + ln 4 per point and H ~2 per planar and 4 per off-plane point,
+GRIC prefers H up to ~20 % off-plane points, exactly where the issue demands ``general``.
+The inlier ratio needs no sigma (both counts use the robust threshold the user already
+gave) and is the rule a widely used SfM system ships.  COLMAP's own planar-vs-panoramic test
+(the decomposed translation is exactly zero) fails under noise, hence the parallax test.
+"""
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .errors import InputError
+from .motion.homography import project, rotation_from_bearings, transfer_residuals
+from .motion.linalg import check_correspondences, homogeneous
+
+CONFIGURATIONS = ("general", "planar", "pure_rotation", "degenerate")
+
+
+@dataclass(frozen=True)
+class ConfigurationOptions:
+    """Thresholds of the verdict (RunOptions fields in the pipeline).
+
+    max_h_inlier_ratio: ``n_H / n_E`` above which the scene is planar or a pure rotation
+      (COLMAP's max_H_inlier_ratio).
+    min_parallax_px: median homography parallax (pixels) below which it is a pure rotation.
+    min_num_inliers: fewer inliers than this for both E and H: ``degenerate`` (COLMAP's).
+    h_threshold_scale: a point is a homography inlier within ``h_threshold_scale`` times the
+      E threshold.  The homography's distance has 2 degrees of freedom, the epipolar one 1:
+      sqrt(chi2_2(0.95) / chi2_1(0.95)) = 1.25 lets a noisy point on the plane pass both
+      tests equally often, so a plane's ratio is ~1 whatever the threshold-to-noise ratio.
+    confidence: MAGSAC++ confidence of the homography fit (as essential_inliers').
+    """
+
+    max_h_inlier_ratio: float = 0.9
+    h_threshold_scale: float = 2.0
+    min_parallax_px: float = 1.0
+    min_num_inliers: int = 15
+    confidence: float = 0.9999
+
+    def __post_init__(self):
+        if not 0.0 < self.max_h_inlier_ratio <= 1.0:
+            raise InputError(f"max_h_inlier_ratio must be in (0, 1], got {self.max_h_inlier_ratio}")
+        if not self.min_parallax_px >= 0.0:
+            raise InputError(f"min_parallax_px must be >= 0, got {self.min_parallax_px}")
+        if self.min_num_inliers < 4:
+            raise InputError(f"min_num_inliers must be at least 4, got {self.min_num_inliers}")
+
+
+@dataclass(frozen=True)
+class ConfigurationEvidence:
+    """The verdict and what it rests on.
+
+    configuration: one of CONFIGURATIONS.
+    H (3, 3) or None: calibrated homography, ``X2 ~ H X1`` (None when MAGSAC found none).
+    homography_inliers (N,) bool; n_E_inliers, n_H_inliers; h_e_ratio = n_H / n_E.
+    homography_parallax_px: median |pi(H x1) - pi(R_b x1)| over the H inliers (the verdict's
+      parallax; NaN without H).
+    median_parallax_px: median |x2 - pi(R_e x1)| over the E inliers, R_e the best rotation of
+      their rays: the rotation-compensated flow, noise included (for the report).
+    threshold_px, focal_px: the inlier threshold used and the focal length converting it.
+    options: the ConfigurationOptions applied.
+    """
+
+    configuration: str
+    H: "np.ndarray | None"
+    homography_inliers: np.ndarray
+    n_E_inliers: int
+    n_H_inliers: int
+    h_e_ratio: float
+    homography_parallax_px: float
+    median_parallax_px: float
+    threshold_px: float
+    focal_px: float
+    options: ConfigurationOptions
+
+    def to_dict(self) -> dict:
+        """The evidence as report.json's ``configuration`` object (JSON types; no masks)."""
+        nan = lambda v: None if not np.isfinite(v) else float(v)
+        return {"configuration": self.configuration,
+                "n_E_inliers": self.n_E_inliers, "n_H_inliers": self.n_H_inliers,
+                "h_e_ratio": nan(self.h_e_ratio),
+                "homography_parallax_px": nan(self.homography_parallax_px),
+                "median_parallax_px": nan(self.median_parallax_px),
+                "threshold_px": self.threshold_px,
+                "H": None if self.H is None else self.H.tolist(),
+                "options": asdict(self.options)}
+
+
+def homography_distances(x1_n, x2_n, H):
+    """Per-point distance (N,) of the correspondences (N, 2) to the homography H (3, 3), focal
+    units: ``sqrt((|r_fwd|^2 + |r_bwd|^2) / 4)`` of the symmetric transfer residuals, which
+    for noise sigma in both images is ~ sigma * chi_2 (like the 1-dof Sampson distance of E
+    is ~ sigma * chi_1)."""
+    r = transfer_residuals(homogeneous(x1_n), homogeneous(x2_n), H)
+    return np.sqrt(np.sum(r ** 2, axis=1) / 4.0)
+
+
+def fit_homography(x1_n, x2_n, threshold_n, focal_px, seed=0, confidence=0.9999):
+    """MAGSAC++ homography of calibrated correspondences (N, 2), then one least-squares refit
+    on the points within ``threshold_n`` of it.  MAGSAC runs in pixel-scaled coordinates
+    (``x_n * focal_px``): in focal units (thresholds ~1e-3) OpenCV's USAC homography loses
+    most inliers.  -> H (3, 3) calibrated (``X2 ~ H X1``) or None."""
+    import cv2
+    if len(x1_n) < 4:
+        return None
+    cv2.setRNGSeed(int(seed))
+    S = np.diag([focal_px, focal_px, 1.0])
+    Hp, mask = cv2.findHomography(x1_n * focal_px, x2_n * focal_px, cv2.USAC_MAGSAC,
+                                  float(threshold_n * focal_px), confidence=confidence)
+    if Hp is None or not np.isfinite(Hp).all() or abs(np.linalg.det(Hp)) < 1e-12:
+        return None
+    H = np.linalg.inv(S) @ Hp @ S
+    inl = homography_distances(x1_n, x2_n, H) <= threshold_n
+    if inl.sum() >= 8:
+        Hp, _ = cv2.findHomography(x1_n[inl] * focal_px, x2_n[inl] * focal_px, 0)
+        if Hp is not None and np.isfinite(Hp).all() and abs(np.linalg.det(Hp)) > 1e-12:
+            H = np.linalg.inv(S) @ Hp @ S
+    return H / np.linalg.norm(H)
+
+
+def homography_parallax(x1_n, H, focal_px) -> float:
+    """Median |pi(H x1) - pi(R_b x1)| in pixels over x1_n (N, 2), R_b the least-squares
+    rotation of the rays x1 -> H x1 (zero for H = R).  -> float."""
+    Hx = project(homogeneous(x1_n), H)
+    Rb = rotation_from_bearings(x1_n, Hx)
+    return float(np.median(np.linalg.norm(Hx - project(homogeneous(x1_n), Rb), axis=1)) * focal_px)
+
+
+def rotation_compensated_parallax(x1_n, x2_n, focal_px) -> float:
+    """Median |x2 - pi(R_b x1)| in pixels, R_b the best rotation of the rays.  -> float."""
+    if len(x1_n) < 2:
+        return float("nan")
+    Rb = rotation_from_bearings(x1_n, x2_n)
+    return float(np.median(np.linalg.norm(x2_n - project(homogeneous(x1_n), Rb), axis=1)) * focal_px)
+
+
+def classify(x1_n, x2_n, essential_inlier_mask, threshold_n, focal_px, seed=0,
+             options=ConfigurationOptions()) -> ConfigurationEvidence:
+    """Decide general / planar / pure_rotation / degenerate (module docstring).
+
+    x1_n, x2_n: (N, 2) calibrated correspondences, all of them (those E was fitted to);
+    essential_inlier_mask: (N,) bool, E's MAGSAC++ inliers; threshold_n: the inlier threshold
+    in focal units (the one E used); focal_px: focal length converting it to pixels.
+    """
+    x1, x2 = check_correspondences(x1_n, x2_n, min_points=1)
+    e_mask = np.asarray(essential_inlier_mask, bool)
+    if e_mask.shape != (len(x1),):
+        raise InputError(f"essential_inlier_mask must have shape ({len(x1)},), got {e_mask.shape}")
+    if not (threshold_n > 0 and focal_px > 0):
+        raise InputError("threshold_n and focal_px must be positive")
+    H = fit_homography(x1, x2, threshold_n, focal_px, seed, options.confidence)
+    if H is None:
+        h_mask = np.zeros(len(x1), bool)
+    else:
+        h_mask = homography_distances(x1, x2, H) <= options.h_threshold_scale * threshold_n
+    h_mask &= e_mask
+    n_e, n_h = int(e_mask.sum()), int(h_mask.sum())
+    ratio = n_h / n_e if n_e else (np.inf if n_h else np.nan)
+    h_par = homography_parallax(x1[h_mask], H, focal_px) if H is not None and n_h else np.nan
+    par = rotation_compensated_parallax(x1[e_mask], x2[e_mask], focal_px)
+    if max(n_e, n_h) < options.min_num_inliers:
+        verdict = "degenerate"
+    elif n_h < options.min_num_inliers or ratio <= options.max_h_inlier_ratio:
+        verdict = "general"
+    elif h_par < options.min_parallax_px:
+        verdict = "pure_rotation"
+    else:
+        verdict = "planar"
+    return ConfigurationEvidence(configuration=verdict, H=H, homography_inliers=h_mask,
+                                 n_E_inliers=n_e, n_H_inliers=n_h, h_e_ratio=float(ratio),
+                                 homography_parallax_px=float(h_par), median_parallax_px=par,
+                                 threshold_px=float(threshold_n * focal_px),
+                                 focal_px=float(focal_px), options=options)

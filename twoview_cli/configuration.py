@@ -3,28 +3,36 @@
 Weng et al.'s linear algorithm (1989, Section II) needs points off any one plane: on a plane
 A^T A (2.10) has a null space of dimension > 1 and E is not determined; with T ~ 0 (step 4)
 neither T-hat nor the depths exist.  Both cases make every correspondence obey one
-homography ``x2 ~ H x1`` (calibrated), so the verdict compares a homography with E fitted to
-the same correspondences by the same robust estimator (MAGSAC++, same threshold, same seed):
+homography ``x2 ~ H x1`` (calibrated), so the verdict compares a homography, fitted by the
+same robust estimator as E (MAGSAC++, same threshold t, same seed), with E's inliers:
 
 1. ``degenerate`` when neither model has ``min_num_inliers`` inliers: nothing is determined.
-2. ``general`` when ``n_H / n_E <= max_h_inlier_ratio``: the epipolar geometry explains
-   points the homography cannot, i.e. points with parallax off the plane support E.
+2. ``general`` when ``n_H / n_E <= max_h_inlier_ratio``, n_E = E's inliers, n_H = those of
+   them within ``h_threshold_scale * t`` of H: E explains points that the homography cannot.
+   For an E inlier (distance <= t to its epipolar line) the distance to H is about
+   ``sqrt(d_E^2 + p^2)`` with p its parallax along the epipolar line relative to the
+   homography's plane, so with the default scale 2 a point counts against the plane when
+   its parallax exceeds ~sqrt(3) t: "the parallax supports" E.
 3. Otherwise the homography explains (nearly) everything E does: the scene is a plane or the
    camera only rotated.  The homography's parallax decides which: the median, over the
    homography's inliers, of ``|pi(H x1) - pi(R_b x1)|`` in pixels, R_b the rotation that best
    aligns the rays x1 with H x1.  A pure rotation has H = R, hence no parallax; a plane seen
-   from two centres has the parallax of the translation.  Below ``min_parallax_px``: the
-   translation moves no point by more than the noise, and the verdict is ``pure_rotation``;
-   above it: ``planar``.
+   from two centres has the parallax of the translation.  Below ``min_parallax_px`` the
+   translation moves the points by less than the noise: ``pure_rotation``; else ``planar``.
+   (pi(H x1) is the fitted homography's prediction, so this parallax carries no image noise.)
 
-Why COLMAP's rule (TwoViewGeometry: max_H_inlier_ratio = 0.8, min_num_inliers = 15) rather
-than Torr's GRIC (1998): GRIC needs the noise sigma before any motion is fitted (this
-pipeline estimates sigma from the motion's residuals afterwards), and its robust cap
-(lambda_3 (r - d) = 4 sigma^2 per point for H) lets a homography absorb off-plane points
-cheaply: with E costing ~1 + ln 4 per point and H ~2 per planar and 4 per off-plane point,
-GRIC prefers H up to ~20 % off-plane points, exactly where the issue demands ``general``.
-The inlier ratio needs no sigma (both counts use the robust threshold the user already
-gave) and is the rule a widely used SfM system ships.  COLMAP's own planar-vs-panoramic test
+Why COLMAP's rule (TwoViewGeometry: the H/E inlier ratio, min_num_inliers = 15) rather than
+Torr's GRIC (1998): GRIC needs the noise sigma before any motion is fitted (this pipeline
+estimates sigma from the motion's residuals afterwards), and its robust cap (lambda_3 (r - d)
+= 4 per point for H, in sigma^2) lets a homography absorb off-plane points cheaply: with E
+costing ~1 + ln 4 per point and H ~2 per planar and 4 per off-plane point, GRIC prefers H
+up to ~20 % off-plane points, exactly where the issue demands ``general``.  The inlier ratio
+needs no sigma, only the robust threshold the user already gave.  Two changes to COLMAP's
+version, both measured (tests/test_configuration.py, bench/README.md): n_H is counted among
+E's inliers with the 2-dof-aware threshold above (with one threshold for a 1-dof and a 2-dof
+distance, a plane's ratio fell to ~0.8 at sigma = 0.8 px, t = 1 px), and the default ratio
+is 0.94 instead of 0.8 (planes and rotations measured >= 0.95 at sigma <= 0.8 px; scenes
+with 20 % of their points off the plane <= 0.92).  COLMAP's own planar-vs-panoramic test
 (the decomposed translation is exactly zero) fails under noise, hence the parallax test.
 """
 
@@ -44,17 +52,17 @@ class ConfigurationOptions:
     """Thresholds of the verdict (RunOptions fields in the pipeline).
 
     max_h_inlier_ratio: ``n_H / n_E`` above which the scene is planar or a pure rotation
-      (COLMAP's max_H_inlier_ratio).
+      (COLMAP's max_H_inlier_ratio, 0.8 there; see the module docstring for 0.94).
     min_parallax_px: median homography parallax (pixels) below which it is a pure rotation.
     min_num_inliers: fewer inliers than this for both E and H: ``degenerate`` (COLMAP's).
-    h_threshold_scale: a point is a homography inlier within ``h_threshold_scale`` times the
-      E threshold.  The homography's distance has 2 degrees of freedom, the epipolar one 1:
-      sqrt(chi2_2(0.95) / chi2_1(0.95)) = 1.25 lets a noisy point on the plane pass both
-      tests equally often, so a plane's ratio is ~1 whatever the threshold-to-noise ratio.
+    h_threshold_scale: an E inlier is a homography inlier within ``h_threshold_scale`` times
+      the E threshold (the homography's distance has 2 degrees of freedom, the epipolar one
+      1): with 2, a noisy point on the plane passes unless its along-line noise exceeds
+      sqrt(3) t, so a plane's ratio stays ~1 up to sigma ~ t (module docstring).
     confidence: MAGSAC++ confidence of the homography fit (as essential_inliers').
     """
 
-    max_h_inlier_ratio: float = 0.9
+    max_h_inlier_ratio: float = 0.94
     h_threshold_scale: float = 2.0
     min_parallax_px: float = 1.0
     min_num_inliers: int = 15
@@ -75,7 +83,8 @@ class ConfigurationEvidence:
 
     configuration: one of CONFIGURATIONS.
     H (3, 3) or None: calibrated homography, ``X2 ~ H X1`` (None when MAGSAC found none).
-    homography_inliers (N,) bool; n_E_inliers, n_H_inliers; h_e_ratio = n_H / n_E.
+    homography_inliers (N,) bool: E inliers within h_threshold_scale * t of H (the points the
+      planar and rotation solvers use); n_E_inliers, n_H_inliers; h_e_ratio = n_H / n_E.
     homography_parallax_px: median |pi(H x1) - pi(R_b x1)| over the H inliers (the verdict's
       parallax; NaN without H).
     median_parallax_px: median |x2 - pi(R_e x1)| over the E inliers, R_e the best rotation of

@@ -1,0 +1,160 @@
+"""configuration.classify: general / planar / pure_rotation / degenerate, on synthetic scenes
+at sigma = 0.5 px (rates over random scenes), at the near-planar boundary, on a real
+fountain-P11 pair (general) and on semi-synthetic renders of a bundled photograph."""
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from planar_scenes import F_PX, make_pixel_scene, render_plane_pair
+
+from twoview_cli.camera import read_calibration
+from twoview_cli.configuration import ConfigurationOptions, classify
+from twoview_cli.correspondences import essential_inliers
+from twoview_cli.errors import InputError
+from twoview_cli.metrics import rotation_error_deg
+from twoview_cli.motion.planar import planar_motion
+from twoview_cli.motion.pure_rotation import rotation_motion
+from twoview_cli.pipeline import run_pair
+from twoview_cli.run_options import RunOptions
+from twoview_cli.synthetic import rotation_matrix
+
+ROOT = Path(__file__).resolve().parents[1]
+THRESHOLD_N = 1.0 / F_PX      # the pipeline's default 1 px
+
+
+def _verdicts(seed, kind, n_scenes, off_plane=0.0, **kw):
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n_scenes):
+        sc = make_pixel_scene(rng, kind, n=300, sigma_px=0.5, off_plane=off_plane,
+                              outliers=0.05, **kw)
+        e = essential_inliers(sc.x1_obs, sc.x2_obs, THRESHOLD_N, seed=0)
+        out.append(classify(sc.x1_obs, sc.x2_obs, e, THRESHOLD_N, F_PX, seed=0).configuration)
+    return out
+
+
+def _pipeline_points(result):
+    u = result.used
+    return result.calib1.undistort(result.x1_px[u]), result.calib2.undistort(result.x2_px[u])
+
+
+class TestClassifyRates:
+    """At least 99 % right at sigma = 0.5 px, 5 % outliers, 1 px threshold."""
+
+    def test_planar_scenes(self):
+        v = _verdicts(100, "planar", 150)
+        assert v.count("planar") >= 0.99 * len(v)
+
+    def test_pure_rotations(self):
+        v = _verdicts(101, "rotation", 150)
+        assert v.count("pure_rotation") >= 0.99 * len(v)
+
+    def test_general_scenes(self):
+        v = _verdicts(102, "general", 150)
+        assert v.count("general") >= 0.99 * len(v)
+
+    def test_twenty_percent_off_the_plane_is_never_planar(self):
+        v = _verdicts(103, "planar", 300, off_plane=0.2)
+        assert v.count("planar") == 0 and v.count("general") == len(v)
+
+
+class TestClassifyBoundary:
+    """Near-planar scenes: the off-plane part decides only when its parallax supports E."""
+
+    def test_two_percent_off_the_plane_stays_planar(self):
+        v = _verdicts(104, "planar", 60, off_plane=0.02)
+        assert v.count("planar") == len(v)
+
+    def test_fifteen_percent_off_the_plane_goes_general(self):
+        v = _verdicts(111, "planar", 60, off_plane=0.15)
+        assert v.count("general") >= 0.95 * len(v)
+
+    def test_off_plane_points_without_parallax_stay_planar(self):
+        # 30 % off the plane, but a 2 cm baseline at 10 m: parallax far below 1 px
+        v = _verdicts(105, "planar", 40, off_plane=0.3, T=(0.002, 0.0, 0.0))
+        assert "general" not in v
+
+    def test_ratio_threshold_is_the_boundary(self):
+        rng = np.random.default_rng(106)
+        sc = make_pixel_scene(rng, "planar", n=400, sigma_px=0.5, off_plane=0.1)
+        e = essential_inliers(sc.x1_obs, sc.x2_obs, THRESHOLD_N, seed=0)
+        ev = classify(sc.x1_obs, sc.x2_obs, e, THRESHOLD_N, F_PX)
+        assert 0.8 < ev.h_e_ratio < 0.97
+        below = ConfigurationOptions(max_h_inlier_ratio=ev.h_e_ratio - 1e-9)
+        at = ConfigurationOptions(max_h_inlier_ratio=ev.h_e_ratio)
+        assert classify(sc.x1_obs, sc.x2_obs, e, THRESHOLD_N, F_PX, options=below).configuration == "planar"
+        assert classify(sc.x1_obs, sc.x2_obs, e, THRESHOLD_N, F_PX, options=at).configuration == "general"
+
+    def test_parallax_threshold_separates_rotation_from_plane(self):
+        rng = np.random.default_rng(107)
+        sc = make_pixel_scene(rng, "planar", n=300, sigma_px=0.5)
+        e = essential_inliers(sc.x1_obs, sc.x2_obs, THRESHOLD_N, seed=0)
+        ev = classify(sc.x1_obs, sc.x2_obs, e, THRESHOLD_N, F_PX)
+        assert ev.configuration == "planar" and ev.homography_parallax_px > 1.0
+        high = ConfigurationOptions(min_parallax_px=ev.homography_parallax_px * 1.01)
+        assert classify(sc.x1_obs, sc.x2_obs, e, THRESHOLD_N, F_PX,
+                        options=high).configuration == "pure_rotation"
+
+
+class TestClassifyEvidence:
+    def test_evidence_is_consistent_and_serialisable(self):
+        sc = make_pixel_scene(np.random.default_rng(108), "planar", n=200, sigma_px=0.5)
+        e = essential_inliers(sc.x1_obs, sc.x2_obs, THRESHOLD_N, seed=0)
+        ev = classify(sc.x1_obs, sc.x2_obs, e, THRESHOLD_N, F_PX)
+        assert ev.n_E_inliers == e.sum() and ev.n_H_inliers == ev.homography_inliers.sum()
+        assert not (ev.homography_inliers & ~e).any()
+        assert ev.h_e_ratio == pytest.approx(ev.n_H_inliers / ev.n_E_inliers)
+        assert ev.threshold_px == pytest.approx(1.0)
+        d = json.loads(json.dumps(ev.to_dict()))
+        assert d["configuration"] == "planar" and d["options"]["max_h_inlier_ratio"] == 0.94
+        assert np.array(d["H"]).shape == (3, 3)
+
+    def test_too_few_inliers_is_degenerate(self):
+        sc = make_pixel_scene(np.random.default_rng(109), "general", n=10, sigma_px=0.5)
+        ev = classify(sc.x1_obs, sc.x2_obs, np.ones(10, bool), THRESHOLD_N, F_PX)
+        assert ev.configuration == "degenerate"
+
+    def test_bad_input_is_rejected(self):
+        sc = make_pixel_scene(np.random.default_rng(110), "general", n=30, sigma_px=0.5)
+        with pytest.raises(InputError):
+            classify(sc.x1_obs, sc.x2_obs, np.ones(29, bool), THRESHOLD_N, F_PX)
+        with pytest.raises(InputError):
+            classify(sc.x1_obs, sc.x2_obs, np.ones(30, bool), 0.0, F_PX)
+        with pytest.raises(InputError):
+            ConfigurationOptions(max_h_inlier_ratio=1.5)
+
+
+class TestClassifyImages:
+    """End to end through run_pair's correspondences (DIS flow, forward-backward, MAGSAC++)."""
+
+    def test_real_fountain_pair_is_general(self):
+        cal = read_calibration(ROOT / "calib/fountain-P11.yaml")
+        r = run_pair(ROOT / "samples/fountain-P11/0004.jpg", ROOT / "samples/fountain-P11/0005.jpg",
+                     cal, options=RunOptions(crosscheck=False))
+        x1, x2 = _pipeline_points(r)
+        f = np.mean(r.calib1.focal_px)
+        ev = classify(x1, x2, np.ones(len(x1), bool), 1.0 / f, f)
+        assert ev.configuration == "general" and ev.h_e_ratio < 0.8
+
+    @pytest.mark.parametrize("T, kind", [((0.25, 0.03, 0.05), "planar"), ((0, 0, 0), "pure_rotation")])
+    def test_rendered_plane_is_recovered(self, tmp_path, T, kind):
+        cal = read_calibration(ROOT / "calib/fountain-P11.yaml")
+        tex = cv2.imread(str(ROOT / "samples/fountain-P11/0004.jpg"), cv2.IMREAD_COLOR)
+        cal = cal.scaled_to(tex.shape[1], tex.shape[0])
+        R = rotation_matrix((0.2, 1.0, 0.1), 3.0)
+        im1, im2 = render_plane_pair(tex, cal.K, R, np.asarray(T, float), (0.1, -0.2, 1.0), 3.0,
+                                     noise=2.0, quality=90)
+        cv2.imwrite(str(tmp_path / "1.png"), im1)
+        cv2.imwrite(str(tmp_path / "2.png"), im2)
+        r = run_pair(tmp_path / "1.png", tmp_path / "2.png", cal,
+                     options=RunOptions(crosscheck=False, sigma=0.5))
+        x1, x2 = _pipeline_points(r)
+        f = np.mean(r.calib1.focal_px)
+        ev = classify(x1, x2, np.ones(len(x1), bool), 1.0 / f, f)
+        assert ev.configuration == kind
+        m = ev.homography_inliers
+        solve = planar_motion if kind == "planar" else rotation_motion
+        assert rotation_error_deg(solve(x1[m], x2[m], ev.H).R, R) < 0.05

@@ -72,9 +72,10 @@ def sandwich_covariance(J, G, c1, c2):
     S = np.zeros((n, 4, 4))
     S[:, :2, :2] = c1
     S[:, 2:, 2:] = c2
-    M = np.einsum("nab,nbc,ndc->nad", G, S, G)            # G_i Sigma_i G_i^T
-    JtJ = np.einsum("nap,naq->pq", J, J)
-    mid = np.einsum("nap,nab,nbq->pq", J, M, J)
+    M = G @ S @ G.transpose(0, 2, 1)                      # G_i Sigma_i G_i^T  (N, 4, 4)
+    Jf = J.reshape(-1, J.shape[2])                        # (4N, P): sums over points by BLAS
+    JtJ = Jf.T @ Jf
+    mid = Jf.T @ (M @ J).reshape(-1, J.shape[2])
     cond = np.linalg.cond(JtJ)
     if not np.isfinite(cond) or cond > 1e14:
         return 1e6 * np.eye(J.shape[2]), cond     # unbounded in practice, but finite (JSON)

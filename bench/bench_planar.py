@@ -94,6 +94,41 @@ def bench_renders(tmp):
               f"{et:6.3f} | {rotation_error_deg(r.motion.R, R):9.4f} | {dt:4.2f}")
 
 
+def bench_chessboard_renders(tmp, seed=0):
+    """Each of the 25 bundled chessboard views (calib/chessboard/, 640 x 512) as the texture of
+    a plane 1 unit away, seen again after a random stereo-like motion (0.5-3 deg, baseline
+    0.05-0.15 mostly sideways, normal tilted ~0.3): the closest stand-in for planar stereo
+    pairs.  Prints a summary: verdicts, median and worst rotation error, within 3 std."""
+    from twoview_cli.camera import Calibration
+    c = read_calibration(ROOT / "calib/chessboard.yaml")
+    cal = Calibration(c.K, np.zeros(5), c.width, c.height)     # rendered without distortion
+    rng = np.random.default_rng(seed)
+    verdicts, errs, within3, lin = [], [], 0, []
+    for path in sorted((ROOT / "calib/chessboard").glob("*.jpg")):
+        tex = cv2.imread(str(path), cv2.IMREAD_COLOR)
+        R = rotation_matrix(rng.normal(size=3), rng.uniform(0.5, 3.0))
+        T = np.array([rng.uniform(0.05, 0.15), *rng.normal(scale=0.02, size=2)])
+        n = np.array([*rng.normal(scale=0.3, size=2), 1.0])
+        im1, im2 = render_plane_pair(tex, cal.K, R, T, n, 1.0, 2.0, 90, seed=len(errs))
+        cv2.imwrite(str(Path(tmp) / "c1.png"), im1)
+        cv2.imwrite(str(Path(tmp) / "c2.png"), im2)
+        r = run_pair(Path(tmp) / "c1.png", Path(tmp) / "c2.png", cal,
+                     options=RunOptions(crosscheck=False, sigma=0.5))
+        ev, mot, cov = solve(r)
+        verdicts.append(ev.configuration)
+        lin.append(rotation_error_deg(r.motion.R, R))
+        if mot is None:
+            errs.append(lin[-1])
+            continue
+        errs.append(rotation_error_deg(mot.R, R))
+        within3 += errs[-1] <= 3 * cov.rotation_std_deg
+    print(f"\nchessboard textures, {len(errs)} pairs: verdicts "
+          f"{ {v: verdicts.count(v) for v in set(verdicts)} }; rotation error median "
+          f"{np.median(errs):.4f} deg, max {np.max(errs):.4f} deg, > 1 deg: "
+          f"{int(np.sum(np.array(errs) > 1))}; within 3 std: {within3}; the paper's linear "
+          f"solution on the same samples: median {np.median(lin):.2f} deg")
+
+
 def bench_fountain():
     from twoview_cli.camera import Calibration
     from twoview_cli.ground_truth import load_ground_truth
@@ -116,5 +151,6 @@ def bench_fountain():
 if __name__ == "__main__":
     with tempfile.TemporaryDirectory() as tmp:
         bench_renders(tmp)
+        bench_chessboard_renders(tmp)
     if "--no-fountain" not in sys.argv:
         bench_fountain()

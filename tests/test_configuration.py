@@ -117,6 +117,11 @@ class TestClassifyEvidence:
         ev = classify(sc.x1_obs, sc.x2_obs, np.ones(10, bool), THRESHOLD_N, F_PX)
         assert ev.configuration == "degenerate"
 
+    def test_failed_essential_fit_leaves_the_homography(self):
+        sc = make_pixel_scene(np.random.default_rng(112), "planar", n=200, sigma_px=0.5)
+        ev = classify(sc.x1_obs, sc.x2_obs, np.zeros(200, bool), THRESHOLD_N, F_PX)
+        assert ev.configuration == "planar" and ev.n_E_inliers == 0 and ev.n_H_inliers > 190
+
     def test_bad_input_is_rejected(self):
         sc = make_pixel_scene(np.random.default_rng(110), "general", n=30, sigma_px=0.5)
         with pytest.raises(InputError):

@@ -84,7 +84,8 @@ class ConfigurationEvidence:
     configuration: one of CONFIGURATIONS.
     H (3, 3) or None: calibrated homography, ``X2 ~ H X1`` (None when MAGSAC found none).
     homography_inliers (N,) bool: E inliers within h_threshold_scale * t of H (the points the
-      planar and rotation solvers use); n_E_inliers, n_H_inliers; h_e_ratio = n_H / n_E.
+      planar and rotation solvers use; all points within it when E has fewer than
+      min_num_inliers); n_E_inliers, n_H_inliers; h_e_ratio = n_H / n_E (inf when n_E = 0).
     homography_parallax_px: median |pi(H x1) - pi(R_b x1)| over the H inliers (the verdict's
       parallax; NaN without H).
     median_parallax_px: median |x2 - pi(R_e x1)| over the E inliers, R_e the best rotation of
@@ -185,8 +186,10 @@ def classify(x1_n, x2_n, essential_inlier_mask, threshold_n, focal_px, seed=0,
         h_mask = np.zeros(len(x1), bool)
     else:
         h_mask = homography_distances(x1, x2, H) <= options.h_threshold_scale * threshold_n
-    h_mask &= e_mask
-    n_e, n_h = int(e_mask.sum()), int(h_mask.sum())
+    n_e = int(e_mask.sum())
+    if n_e >= options.min_num_inliers:      # else E failed: H's own inliers stand alone
+        h_mask &= e_mask
+    n_h = int(h_mask.sum())
     ratio = n_h / n_e if n_e else (np.inf if n_h else np.nan)
     h_par = homography_parallax(x1[h_mask], H, focal_px) if H is not None and n_h else np.nan
     par = rotation_compensated_parallax(x1[e_mask], x2[e_mask], focal_px)

@@ -168,6 +168,16 @@ class TestPlanarCovariance:
         assert abs(cov.cov_T @ m.T).max() < 1e-12 * np.abs(cov.cov_T).max() + 1e-300
 
 
+    def test_short_baseline_flags_the_translation(self):
+        sc = _plane(17, n=200, T=(0.005, 0.0, 0.0), sigma_px=0.5)    # ~0.5 px of parallax
+        m = planar_motion(sc.x1_obs, sc.x2_obs, _dlt(sc.x1_obs, sc.x2_obs))
+        cov = planar_covariance(sc.x1_obs, sc.x2_obs, m, sigma=0.5 / F_PX)
+        assert cov.translation_uncertain and not cov.degenerate
+        big = _plane(17, n=200)
+        m = planar_motion(big.x1, big.x2, _dlt(big.x1, big.x2))
+        assert not planar_covariance(big.x1, big.x2, m, sigma=0.5 / F_PX).translation_uncertain
+
+
 class TestTransferSigma:
     def test_recovers_the_noise_level(self):
         sc = _plane(13, n=600, sigma_px=0.5, R=rotation_matrix((0, 1, 0), 2.0), T=(0.4, 0.0, 0.0),
@@ -193,6 +203,13 @@ class TestRotationMotion:
         cov = rotation_covariance(sc.x1, sc.x2, base, sigma=s)
         np.testing.assert_allclose(mc, np.sqrt(np.diag(cov.cov_omega)), rtol=0.15)
         assert cov.cov_T is None and np.isnan(cov.translation_direction_std_deg)
+
+    def test_one_ray_leaves_the_rotation_undetermined(self):
+        sc = make_pixel_scene(np.random.default_rng(18), "rotation", n=1, sigma_px=0.0)
+        x1, x2 = np.repeat(sc.x1, 5, axis=0), np.repeat(sc.x2, 5, axis=0)
+        m = rotation_motion(x1, x2, sc.R, refine=False)
+        cov = rotation_covariance(x1, x2, m, sigma=1e-3)
+        assert cov.degenerate and np.isfinite(cov.cov_omega).all()
 
     def test_noise_model_is_required(self):
         sc = make_pixel_scene(np.random.default_rng(16), "rotation", n=50, sigma_px=0.0)

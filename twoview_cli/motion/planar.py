@@ -23,7 +23,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import EstimationError, InputError
-from .covariance import _noise_blocks
+from .covariance import DEGENERACY_THRESHOLD, _noise_blocks
 from .homography import (coordinate_gradients, levenberg_marquardt, sandwich_covariance,
                          transfer_jacobian, transfer_residuals)
 from .linalg import check_correspondences, homogeneous, rotation_axis, rotation_exp, rotation_log, skew
@@ -101,6 +101,17 @@ class HomographyCovariance:
         if self.cov_T is None:
             return float("nan")
         return float(np.degrees(np.sqrt(np.trace(self.cov_T))))
+
+    @property
+    def degenerate(self):
+        """True when J^T J is numerically singular: the parameters are not determined."""
+        return not self.condition <= 1e14
+
+    @property
+    def translation_uncertain(self):
+        """True when T-hat's estimated error exceeds covariance.DEGENERACY_THRESHOLD (0.1 rad,
+        the general configuration's rule): R may still be well determined (a short baseline)."""
+        return bool(self.cov_T is not None and np.sqrt(np.trace(self.cov_T)) > DEGENERACY_THRESHOLD)
 
     @property
     def normal_std_deg(self):

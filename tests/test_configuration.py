@@ -11,7 +11,7 @@ import pytest
 from planar_scenes import F_PX, make_pixel_scene, render_plane_pair
 
 from twoview_cli.camera import read_calibration
-from twoview_cli.configuration import ConfigurationOptions, classify
+from twoview_cli.configuration import ConfigurationOptions, classify, describe
 from twoview_cli.correspondences import essential_inliers
 from twoview_cli.errors import InputError
 from twoview_cli.metrics import rotation_error_deg
@@ -111,6 +111,7 @@ class TestClassifyEvidence:
         d = json.loads(json.dumps(ev.to_dict()))
         assert d["configuration"] == "planar" and d["options"]["max_h_inlier_ratio"] == 0.94
         assert np.array(d["H"]).shape == (3, 3)
+        assert describe(ev).startswith("planar (") and "> 0.94" in describe(ev)
 
     def test_too_few_inliers_is_degenerate(self):
         sc = make_pixel_scene(np.random.default_rng(109), "general", n=10, sigma_px=0.5)

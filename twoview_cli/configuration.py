@@ -119,6 +119,20 @@ class ConfigurationEvidence:
                 "options": asdict(self.options)}
 
 
+def describe(evidence: ConfigurationEvidence) -> str:
+    """One line for the text report: the verdict and the numbers it rests on."""
+    e, o = evidence, evidence.options
+    cmp_ratio = ">" if e.h_e_ratio > o.max_h_inlier_ratio else "<="
+    text = (f"{e.configuration} (H inliers among E's {e.n_H_inliers}/{e.n_E_inliers} = "
+            f"{e.h_e_ratio:.3f} {cmp_ratio} {o.max_h_inlier_ratio}")
+    if e.configuration in ("planar", "pure_rotation"):
+        cmp_par = ">=" if e.homography_parallax_px >= o.min_parallax_px else "<"
+        text += f"; homography parallax {e.homography_parallax_px:.2f} px {cmp_par} {o.min_parallax_px}"
+    if e.configuration == "degenerate":
+        text += f"; fewer than {o.min_num_inliers} inliers"
+    return text + f"; rotation-compensated flow {e.median_parallax_px:.1f} px)"
+
+
 def homography_distances(x1_n, x2_n, H):
     """Per-point distance (N,) of the correspondences (N, 2) to the homography H (3, 3), focal
     units: ``sqrt((|r_fwd|^2 + |r_bwd|^2) / 4)`` of the symmetric transfer residuals, which

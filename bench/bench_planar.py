@@ -94,11 +94,31 @@ def bench_renders(tmp):
               f"{et:6.3f} | {rotation_error_deg(r.motion.R, R):9.4f} | {dt:4.2f}")
 
 
-def bench_chessboard_renders(tmp, seed=0):
+def _board_and_room(tex, K, R, T, n, rng):
+    """Image 2 of a chessboard view whose bright board region (blurred grey > 90) is a plane
+    at distance 1 (normal n) and the rest a fronto-parallel background plane at distance 3."""
+    g = cv2.GaussianBlur(cv2.cvtColor(tex, cv2.COLOR_BGR2GRAY), (31, 31), 0)
+    board = (g > 90).astype(np.uint8)
+    h, w = board.shape
+    Hb = K @ (R + np.outer(T, n)) @ np.linalg.inv(K)
+    Hg = K @ (R + np.outer(T, (0.0, 0.0, 1.0)) / 3.0) @ np.linalg.inv(K)
+    mb = cv2.warpPerspective(board, Hb, (w, h), flags=cv2.INTER_NEAREST)[..., None]
+    im2 = np.where(mb > 0, cv2.warpPerspective(tex, Hb, (w, h), flags=cv2.INTER_CUBIC),
+                   cv2.warpPerspective(tex, Hg, (w, h), flags=cv2.INTER_CUBIC))
+    out = []
+    for im in (tex, im2):
+        noisy = np.clip(im + rng.normal(0, 2.0, im.shape), 0, 255).astype(np.uint8)
+        out.append(cv2.imdecode(cv2.imencode(".jpg", noisy, [cv2.IMWRITE_JPEG_QUALITY, 90])[1],
+                                cv2.IMREAD_COLOR))
+    return out
+
+
+def bench_chessboard_renders(tmp, seed=0, room=False):
     """Each of the 25 bundled chessboard views (calib/chessboard/, 640 x 512) as the texture of
     a plane 1 unit away, seen again after a random stereo-like motion (0.5-3 deg, baseline
     0.05-0.15 mostly sideways, normal tilted ~0.3): the closest stand-in for planar stereo
-    pairs.  Prints a summary: verdicts, median and worst rotation error, within 3 std."""
+    pairs.  room=True: only the board is on that plane, the rest on a background plane at 3.
+    Prints a summary: verdicts, median and worst rotation error, within 3 std."""
     from twoview_cli.camera import Calibration
     c = read_calibration(ROOT / "calib/chessboard.yaml")
     cal = Calibration(c.K, np.zeros(5), c.width, c.height)     # rendered without distortion
@@ -109,7 +129,10 @@ def bench_chessboard_renders(tmp, seed=0):
         R = rotation_matrix(rng.normal(size=3), rng.uniform(0.5, 3.0))
         T = np.array([rng.uniform(0.05, 0.15), *rng.normal(scale=0.02, size=2)])
         n = np.array([*rng.normal(scale=0.3, size=2), 1.0])
-        im1, im2 = render_plane_pair(tex, cal.K, R, T, n, 1.0, 2.0, 90, seed=len(errs))
+        if room:
+            im1, im2 = _board_and_room(tex, cal.K, R, T, n / np.linalg.norm(n), rng)
+        else:
+            im1, im2 = render_plane_pair(tex, cal.K, R, T, n, 1.0, 2.0, 90, seed=len(errs))
         cv2.imwrite(str(Path(tmp) / "c1.png"), im1)
         cv2.imwrite(str(Path(tmp) / "c2.png"), im2)
         r = run_pair(Path(tmp) / "c1.png", Path(tmp) / "c2.png", cal,
@@ -117,16 +140,14 @@ def bench_chessboard_renders(tmp, seed=0):
         ev, mot, cov = solve(r)
         verdicts.append(ev.configuration)
         lin.append(rotation_error_deg(r.motion.R, R))
-        if mot is None:
-            errs.append(lin[-1])
-            continue
-        errs.append(rotation_error_deg(mot.R, R))
-        within3 += errs[-1] <= 3 * cov.rotation_std_deg
-    print(f"\nchessboard textures, {len(errs)} pairs: verdicts "
-          f"{ {v: verdicts.count(v) for v in set(verdicts)} }; rotation error median "
+        errs.append(lin[-1] if mot is None else rotation_error_deg(mot.R, R))
+        within3 += errs[-1] <= 3 * (r.cov if mot is None else cov).rotation_std_deg
+    print(f"\nchessboard textures{' + room' if room else ''}, {len(errs)} pairs: verdicts "
+          f"{ {v: verdicts.count(v) for v in sorted(set(verdicts))} }; rotation error median "
           f"{np.median(errs):.4f} deg, max {np.max(errs):.4f} deg, > 1 deg: "
-          f"{int(np.sum(np.array(errs) > 1))}; within 3 std: {within3}; the paper's linear "
-          f"solution on the same samples: median {np.median(lin):.2f} deg")
+          f"{int(np.sum(np.array(errs) > 1))}; within 3 std: {within3}; the general path "
+          f"(Weng + Sampson) on the same samples: median {np.median(lin):.3f} deg, "
+          f"> 1 deg: {int(np.sum(np.array(lin) > 1))}")
 
 
 def bench_fountain():
@@ -152,5 +173,6 @@ if __name__ == "__main__":
     with tempfile.TemporaryDirectory() as tmp:
         bench_renders(tmp)
         bench_chessboard_renders(tmp)
+        bench_chessboard_renders(tmp, room=True)
     if "--no-fountain" not in sys.argv:
         bench_fountain()

@@ -40,8 +40,8 @@ class PlanarMotion:
     residuals (N, 4): transfer residuals (forward, backward), focal units;
     image_error: their RMS per coordinate, focal units.
     n_front: points in front of both cameras for the chosen decomposition.
-    ambiguous: a second decomposition also had every point in front; alternative_R,
-    alternative_T, alternative_normal: that one (None when not ambiguous).
+    ambiguous: a second decomposition also had (within 1 %) as many points in front;
+    alternative_R, alternative_T, alternative_normal: that one (None when not ambiguous).
     refined, iterations: whether Levenberg-Marquardt ran, and its iterations.
     """
 
@@ -127,9 +127,9 @@ def _depths(X1, H, m):
 
 
 def decompose_homography(H, x1_n):
-    """Candidate (R, T-hat, m) of a calibrated homography H (3, 3), sorted best first by the
-    number of points x1_n (N, 2) in front of both cameras, then by how squarely the plane
-    faces camera 1.  -> list of (n_front, R, T, m)."""
+    """Candidate (R, T-hat, m) of a calibrated homography H (3, 3), best first: those with
+    (within 1 %) the most points x1_n (N, 2) in front of both cameras, among them the one
+    whose plane faces camera 1 most squarely.  -> list of (n_front, R, T, m)."""
     import cv2
     X1 = homogeneous(x1_n)
     H = H / np.linalg.svd(H, compute_uv=False)[1]
@@ -146,7 +146,8 @@ def decompose_homography(H, x1_n):
         s = X1 @ m
         z2 = X1 @ (R + np.outer(T, m))[2]
         out.append((int(np.sum((s > 0) & (z2 > 0))), R, T, m))
-    out.sort(key=lambda c: (-c[0], -c[3][2] / np.linalg.norm(c[3])))
+    top = max((c[0] for c in out), default=0)
+    out.sort(key=lambda c: (c[0] < 0.99 * top, -c[3][2] / np.linalg.norm(c[3])))
     return out
 
 
@@ -184,7 +185,8 @@ def planar_motion(x1_n, x2_n, H, refine=True, max_iter=50) -> PlanarMotion:
         raise EstimationError("no decomposition of the homography puts the plane in front of "
                               "both cameras; the points are not a plane seen from two views")
     best = cands[0]
-    alt = next((c for c in cands[1:] if c[0] == best[0] == len(x1)), None)
+    top = max(c[0] for c in cands)
+    alt = next((c for c in cands[1:] if c[0] >= 0.99 * top), None)
     params, it = (best[1], best[2], best[3]), 0
     if refine:
         params, it, _ = levenberg_marquardt(X1, X2, params, _h_of, _dh_of, _retract, max_iter)

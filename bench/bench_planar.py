@@ -24,10 +24,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))   # the scene and image generators the tests use
 
 from twoview_cli.camera import read_calibration
-from twoview_cli.configuration import classify
 from twoview_cli.metrics import rotation_error_deg, translation_error_deg
-from twoview_cli.motion.planar import planar_covariance, planar_motion, transfer_sigma
-from twoview_cli.motion.pure_rotation import rotation_covariance, rotation_motion
 from twoview_cli.pipeline import run_pair
 from twoview_cli.run_options import RunOptions
 from twoview_cli.synthetic import rotation_matrix
@@ -45,28 +42,11 @@ CASES = [
 ]
 
 
-def used_samples(result):
-    """The samples E was fitted to, calibrated: (x1_n, x2_n) (M, 2), and the mean focal."""
-    u = result.used
-    f = 0.25 * (sum(result.calib1.focal_px) + sum(result.calib2.focal_px))
-    return result.calib1.undistort(result.x1_px[u]), result.calib2.undistort(result.x2_px[u]), f
-
-
-def solve(result, options=RunOptions()):
-    """The verdict and the homography motion of one pipeline result.  -> (evidence, motion,
-    covariance) (motion, covariance None for ``general``/``degenerate``)."""
-    x1, x2, f = used_samples(result)
-    ev = classify(x1, x2, np.ones(len(x1), bool), options.ransac_threshold_px / f, f, options.seed)
-    m = ev.homography_inliers
-    if ev.configuration == "planar":
-        mot = planar_motion(x1[m], x2[m], ev.H)
-        cov = planar_covariance(x1[m], x2[m], mot, sigma=transfer_sigma(mot.residuals, 8))
-    elif ev.configuration == "pure_rotation":
-        mot = rotation_motion(x1[m], x2[m], ev.H)
-        cov = rotation_covariance(x1[m], x2[m], mot, sigma=transfer_sigma(mot.residuals, 3))
-    else:
-        return ev, None, None
-    return ev, mot, cov
+def solve(result):
+    """The verdict, the reported motion and its covariance, and the paper's linear estimate of
+    one pipeline result (run_pair decides the configuration itself).
+    -> (evidence, motion, covariance, linear motion or the motion itself)."""
+    return result.configuration, result.motion, result.errors, result.linear or result.motion
 
 
 def bench_renders(tmp):
@@ -83,15 +63,15 @@ def bench_renders(tmp):
         cv2.imwrite(str(p2), im2)
         t0 = time.perf_counter()
         r = run_pair(p1, p2, cal, options=RunOptions(crosscheck=False, sigma=0.5))
-        ev, mot, cov = solve(r)
+        ev, mot, cov, linear = solve(r)
         dt = time.perf_counter() - t0
-        er = rotation_error_deg(mot.R, R) if mot is not None else float("nan")
+        er = rotation_error_deg(mot.R, R)
         rs = cov.rotation_std_deg if cov is not None else float("nan")
-        et = (translation_error_deg(mot.T, T) if getattr(mot, "T", None) is not None
+        et = (translation_error_deg(mot.T, T) if mot.T is not None
               and np.linalg.norm(T) > 0 else float("nan"))
         print(f"{name:>15} | {ev.configuration:>13} | {ev.n_E_inliers:>4} | {ev.n_H_inliers:>4} | "
               f"{ev.h_e_ratio:5.3f} | {ev.homography_parallax_px:8.2f} | {er:7.4f} | {rs:7.4f} | "
-              f"{et:6.3f} | {rotation_error_deg(r.motion.R, R):9.4f} | {dt:4.2f}")
+              f"{et:6.3f} | {rotation_error_deg(linear.R, R):9.4f} | {dt:4.2f}")
 
 
 def _board_and_room(tex, K, R, T, n, rng):
@@ -137,16 +117,16 @@ def bench_chessboard_renders(tmp, seed=0, room=False):
         cv2.imwrite(str(Path(tmp) / "c2.png"), im2)
         r = run_pair(Path(tmp) / "c1.png", Path(tmp) / "c2.png", cal,
                      options=RunOptions(crosscheck=False, sigma=0.5))
-        ev, mot, cov = solve(r)
+        ev, mot, cov, linear = solve(r)
         verdicts.append(ev.configuration)
-        lin.append(rotation_error_deg(r.motion.R, R))
-        errs.append(lin[-1] if mot is None else rotation_error_deg(mot.R, R))
-        within3 += errs[-1] <= 3 * (r.cov if mot is None else cov).rotation_std_deg
+        lin.append(rotation_error_deg(linear.R, R))
+        errs.append(rotation_error_deg(mot.R, R))
+        within3 += errs[-1] <= 3 * cov.rotation_std_deg
     print(f"\nchessboard textures{' + room' if room else ''}, {len(errs)} pairs: verdicts "
           f"{ {v: verdicts.count(v) for v in sorted(set(verdicts))} }; rotation error median "
           f"{np.median(errs):.4f} deg, max {np.max(errs):.4f} deg, > 1 deg: "
           f"{int(np.sum(np.array(errs) > 1))}; within 3 std: {within3}; the general path "
-          f"(Weng + Sampson) on the same samples: median {np.median(lin):.3f} deg, "
+          f"(the paper's linear estimate on E's inliers): median {np.median(lin):.3f} deg, "
           f"> 1 deg: {int(np.sum(np.array(lin) > 1))}")
 
 
@@ -164,7 +144,7 @@ def bench_fountain():
     print(f"\n{'fountain pair':>19} | {'verdict':>8} | {'n_E':>4} | {'n_H':>4} | {'ratio':>5} | {'par px':>6}")
     for a, b in pairs:
         r = run_pair(data / "images" / a, data / "images" / b, cal, options=RunOptions(crosscheck=False))
-        ev, _, _ = solve(r)
+        ev = r.configuration
         print(f"{a + ' ' + b:>19} | {ev.configuration:>8} | {ev.n_E_inliers:>4} | {ev.n_H_inliers:>4} | "
               f"{ev.h_e_ratio:5.3f} | {ev.median_parallax_px:6.2f}")
 

@@ -111,7 +111,7 @@ class TestClassifyEvidence:
         d = json.loads(json.dumps(ev.to_dict()))
         assert d["configuration"] == "planar" and d["options"]["max_h_inlier_ratio"] == 0.94
         assert np.array(d["H"]).shape == (3, 3)
-        assert describe(ev).startswith("planar (") and "> 0.94" in describe(ev)
+        assert describe(ev.to_dict()).startswith("planar (") and "> 0.94" in describe(ev.to_dict())
 
     def test_too_few_inliers_is_degenerate(self):
         sc = make_pixel_scene(np.random.default_rng(109), "general", n=10, sigma_px=0.5)
@@ -131,6 +131,43 @@ class TestClassifyEvidence:
             classify(sc.x1_obs, sc.x2_obs, np.ones(30, bool), 0.0, F_PX)
         with pytest.raises(InputError):
             ConfigurationOptions(max_h_inlier_ratio=1.5)
+
+
+class TestPipelineConfiguration:
+    """End to end: run_pair decides the configuration itself and reports the right motion."""
+
+    def test_real_fountain_pair_is_general(self):
+        cal = read_calibration(ROOT / "calib/fountain-P11.yaml")
+        r = run_pair(ROOT / "samples/fountain-P11/0004.jpg", ROOT / "samples/fountain-P11/0005.jpg",
+                     cal, options=RunOptions(crosscheck=False))
+        assert r.configuration.configuration == "general" and r.configuration.h_e_ratio < 0.8
+        assert r.motion.algorithm == "weng+sampson" and r.linear_determined
+
+    @pytest.mark.parametrize("T, kind", [((0.25, 0.03, 0.05), "planar"), ((0, 0, 0), "pure_rotation")])
+    def test_rendered_plane_is_recovered(self, tmp_path, T, kind):
+        cal = read_calibration(ROOT / "calib/fountain-P11.yaml")
+        tex = cv2.imread(str(ROOT / "samples/fountain-P11/0004.jpg"), cv2.IMREAD_COLOR)
+        cal = cal.scaled_to(tex.shape[1], tex.shape[0])
+        R = rotation_matrix((0.2, 1.0, 0.1), 3.0)
+        im1, im2 = render_plane_pair(tex, cal.K, R, np.asarray(T, float), (0.1, -0.2, 1.0), 3.0,
+                                     noise=2.0, quality=90)
+        cv2.imwrite(str(tmp_path / "1.png"), im1)
+        cv2.imwrite(str(tmp_path / "2.png"), im2)
+        r = run_pair(tmp_path / "1.png", tmp_path / "2.png", cal, options=RunOptions(crosscheck=False))
+        assert r.configuration.configuration == kind
+        assert rotation_error_deg(r.motion.R, R) < 0.05
+        assert not r.linear_determined and not r.degenerate       # a valid result: exit 0
+        assert rotation_error_deg(r.motion.R, R) < 3 * r.errors.rotation_std_deg + 0.01
+        if kind == "planar":
+            assert r.motion.T is not None and r.motion.points1 is not None
+        else:
+            assert r.motion.T is None and r.motion.depths is None
+
+    def test_forced_general(self, tmp_path):
+        cal = read_calibration(ROOT / "calib/fountain-P11.yaml")
+        r = run_pair(ROOT / "samples/fountain-P11/0004.jpg", ROOT / "samples/fountain-P11/0005.jpg",
+                     cal, options=RunOptions(crosscheck=False, configuration="general"))
+        assert r.configuration is None and r.motion.algorithm == "weng+sampson"
 
 
 class TestClassifyImages:

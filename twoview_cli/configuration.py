@@ -119,18 +119,21 @@ class ConfigurationEvidence:
                 "options": asdict(self.options)}
 
 
-def describe(evidence: ConfigurationEvidence) -> str:
-    """One line for the text report: the verdict and the numbers it rests on."""
-    e, o = evidence, evidence.options
-    cmp_ratio = ">" if e.h_e_ratio > o.max_h_inlier_ratio else "<="
-    text = (f"{e.configuration} (H inliers among E's {e.n_H_inliers}/{e.n_E_inliers} = "
-            f"{e.h_e_ratio:.3f} {cmp_ratio} {o.max_h_inlier_ratio}")
-    if e.configuration in ("planar", "pure_rotation"):
-        cmp_par = ">=" if e.homography_parallax_px >= o.min_parallax_px else "<"
-        text += f"; homography parallax {e.homography_parallax_px:.2f} px {cmp_par} {o.min_parallax_px}"
-    if e.configuration == "degenerate":
-        text += f"; fewer than {o.min_num_inliers} inliers"
-    return text + f"; rotation-compensated flow {e.median_parallax_px:.1f} px)"
+def describe(evidence: dict) -> str:
+    """One line for the text report from the evidence's ``to_dict()``: the verdict and the
+    numbers it rests on."""
+    e, o = evidence, evidence["options"]
+    ratio, par = e["h_e_ratio"], e["homography_parallax_px"]
+    cmp_ratio = ">" if ratio is not None and ratio > o["max_h_inlier_ratio"] else "<="
+    text = (f"{e['configuration']} (H inliers among E's {e['n_H_inliers']}/{e['n_E_inliers']} = "
+            + ("n/a" if ratio is None else f"{ratio:.3f}") + f" {cmp_ratio} {o['max_h_inlier_ratio']}")
+    if e["configuration"] in ("planar", "pure_rotation") and par is not None:
+        cmp_par = ">=" if par >= o["min_parallax_px"] else "<"
+        text += f"; homography parallax {par:.2f} px {cmp_par} {o['min_parallax_px']}"
+    if e["configuration"] == "degenerate":
+        text += f"; fewer than {o['min_num_inliers']} inliers"
+    flow = e["median_parallax_px"]
+    return text + ("" if flow is None else f"; rotation-compensated flow {flow:.1f} px") + ")"
 
 
 def homography_distances(x1_n, x2_n, H):

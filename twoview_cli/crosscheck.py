@@ -44,9 +44,11 @@ class CrossCheck:
 
 def compare_with_colmap(motion: MotionResult, errors: MotionCovariance | None, x1_n: np.ndarray,
                         x2_n: np.ndarray, cal1: Calibration, cal2: Calibration,
-                        threshold_px: float) -> CrossCheck:
+                        threshold_px: float, compare_translation: bool = True) -> CrossCheck:
     """pycolmap's relative pose on x1_n, x2_n (N, 2) against ``motion``: it disagrees when a
-    difference exceeds N_STD estimated std, or NO_ESTIMATE_LIMIT_DEG without an error estimate."""
+    difference exceeds N_STD estimated std, or NO_ESTIMATE_LIMIT_DEG without an error estimate.
+    compare_translation: False where COLMAP's essential-matrix T-hat means nothing (a planar
+    scene, a pure rotation): R alone is compared."""
     from .colmap import colmap_relative_pose
     if errors is not None:
         basis = f"{N_STD} estimated std"
@@ -63,7 +65,7 @@ def compare_with_colmap(motion: MotionResult, errors: MotionCovariance | None, x
                           limit_basis=basis, disagrees=True)
     R, t, n_in = got
     dr = rotation_error_deg(motion.R, R)
-    dt = translation_error_deg(motion.T, t) if motion.T is not None else None
+    dt = translation_error_deg(motion.T, t) if motion.T is not None and compare_translation else None
     return CrossCheck(tool="pycolmap", rotation_diff_deg=dr, translation_diff_deg=dt, inliers=n_in,
                       rotation_limit_deg=lim_r, translation_limit_deg=lim_t, limit_basis=basis,
                       disagrees=bool(dr > lim_r or (dt is not None and dt > lim_t)))

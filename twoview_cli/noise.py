@@ -10,6 +10,7 @@ sums smooth functions of the samples, correlation rho_L at lag L multiplies the 
 factor); the residuals of the pair itself give rho, so no ground truth is needed.
 """
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -72,24 +73,29 @@ def correlation_inflation(residuals: np.ndarray, used: np.ndarray, grid: tuple[i
     return max(1.0, 1.0 + 2.0 * total)
 
 
-def noise_model(motion: MotionResult, x1_n: np.ndarray, x2_n: np.ndarray, used: np.ndarray,
-                grid: tuple[int, int], cal1: Calibration, cal2: Calibration,
-                sigma: float | str, correlated: bool = True) -> NoiseModel:
-    """The given sigma (pixels), or "auto": estimated from the motion's residuals; with
-    ``correlated``, widened by the residuals' spatial correlation over the grid (x1_n, x2_n
-    (M, 2): the used samples, in grid order)."""
-    if sigma == "auto":
-        if motion.residuals is None:
-            raise EstimationError("the translation vanishes, so sigma cannot be estimated from "
-                                  "residuals; give --sigma PIXELS")
-        sigma_px = estimate_sigma_px(motion, np.mean(cal1.focal_px), np.mean(cal2.focal_px))
-        source = "auto: reprojection residuals of the corrected points, n - 5 degrees of freedom"
-    else:
-        sigma_px, source = float(sigma), "given"
-    inflation = 1.0
-    if correlated and motion.T is not None:
-        r = sampson_residuals(homogeneous(x1_n), homogeneous(x2_n), skew(motion.T) @ motion.R)
-        inflation = correlation_inflation(r, used, grid)
+def residual_sigma(motion: MotionResult, cal1: Calibration, cal2: Calibration) -> tuple[float, str]:
+    """sigma (pixels) from the reprojection residuals of a motion with T, and its description."""
+    if motion.residuals is None:
+        raise EstimationError("the translation vanishes, so sigma cannot be estimated from "
+                              "residuals; give --sigma PIXELS")
+    return (estimate_sigma_px(motion, np.mean(cal1.focal_px), np.mean(cal2.focal_px)),
+            "auto: reprojection residuals of the corrected points, n - 5 degrees of freedom")
+
+
+def sampson_inflation(motion: MotionResult, x1_n: np.ndarray, x2_n: np.ndarray,
+                      used: np.ndarray, grid: tuple[int, int]) -> float:
+    """correlation_inflation of the motion's signed Sampson residuals (1 without T)."""
+    if motion.T is None:
+        return 1.0
+    r = sampson_residuals(homogeneous(x1_n), homogeneous(x2_n), skew(motion.T) @ motion.R)
+    return correlation_inflation(r, used, grid)
+
+
+def noise_model(sigma: float | str, auto: Callable[[], tuple[float, str]], inflation: float,
+                cal1: Calibration, cal2: Calibration) -> NoiseModel:
+    """The given sigma (pixels), or for "auto" the residual-based ``auto()`` = (sigma_px,
+    description); the variance widened by ``inflation`` (correlation_inflation)."""
+    sigma_px, source = auto() if sigma == "auto" else (float(sigma), "given")
     (fx1, fy1), (fx2, fy2) = cal1.focal_px, cal2.focal_px
     v = inflation * sigma_px ** 2
     return NoiseModel(sigma_px=sigma_px, source=source, inflation=inflation,

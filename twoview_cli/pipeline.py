@@ -20,10 +20,11 @@ from .camera import Calibration, load_image
 from .correspondences import Correspondences, essential_inliers, find_correspondences
 from .crosscheck import CrossCheck, compare_with_colmap
 from .errors import EstimationError, InputError
-from .motion import ESTIMATORS, LinearSolution, MotionResult
-from .motion.covariance import MotionCovariance, motion_covariance
-from .motion.refine import refine_motion, refined_covariance
-from .noise import NoiseModel, noise_model
+from .configuration import ConfigurationEvidence
+from .estimation import Estimate, Inliers, estimate
+from .motion import LinearSolution, MotionResult
+from .motion.covariance import MotionCovariance
+from .noise import NoiseModel
 from .run_options import RunOptions
 
 #: Longest side of the picture of image 1 kept for flow.png.
@@ -59,6 +60,8 @@ class PairResult:
     noise: NoiseModel
     degenerate: bool
     rotation_method: str
+    configuration: ConfigurationEvidence | None
+    linear_determined: bool
     linear: MotionResult | None
     linear_errors: MotionCovariance | None
     linear_solution: LinearSolution | None
@@ -113,26 +116,23 @@ def check_grid(grid: tuple[int, int], width: int, height: int) -> None:
 
 
 def reject_outliers(corr: Correspondences, cal1: Calibration, cal2: Calibration,
-                    options: RunOptions):
-    """Undistort the flow-consistent samples and keep MAGSAC's essential-matrix inliers.
+                    options: RunOptions) -> tuple[Inliers, dict]:
+    """Undistort the flow-consistent samples and find MAGSAC's essential-matrix inliers.
 
-    -> (used (N,) bool over all samples, x1_n (M, 2), x2_n (M, 2) of the used ones, counts).
-    Raises EstimationError when fewer than 8 survive.
+    -> (Inliers, counts).  Raises EstimationError when fewer than 8 survive.
     """
     idx = np.flatnonzero(corr.keep)
     x1_n = cal1.undistort(corr.x1_px[idx])
     x2_n = cal2.undistort(corr.x2_px[idx])
     inl = essential_inliers(x1_n, x2_n, options.ransac_threshold_px / mean_focal(cal1, cal2),
                             options.seed)
-    used = np.zeros(len(corr.x1_px), bool)
-    used[idx[inl]] = True
     counts = {"sampled": int(len(corr.x1_px)),
               "rejected": {**corr.rejected, "robust_outlier": int(len(idx) - inl.sum())},
-              "used": int(used.sum())}
+              "used": int(inl.sum())}
     if counts["used"] < 8:
         raise EstimationError(f"only {counts['used']} usable correspondences (need 8): "
                               f"{counts['rejected']}; the images may not overlap")
-    return used, x1_n[inl], x2_n[inl], counts
+    return Inliers(idx=idx, x1_n=x1_n, x2_n=x2_n, essential=inl), counts
 
 
 def mean_focal(cal1: Calibration, cal2: Calibration) -> float:
@@ -140,9 +140,15 @@ def mean_focal(cal1: Calibration, cal2: Calibration) -> float:
     return 0.25 * (sum(cal1.focal_px) + sum(cal2.focal_px))
 
 
-def warnings_for(motion: MotionResult, degenerate: bool, internals: Any) -> list[str]:
+def warnings_for(motion: MotionResult, degenerate: bool, est: Estimate) -> list[str]:
     """One line for each thing the user must know about this estimate (each said once)."""
-    out = []
+    out, internals = [], est.internals
+    if est.configuration is not None and est.configuration.configuration in ("planar", "pure_rotation"):
+        out.append(f"{est.configuration.configuration.replace('_', ' ')} scene: the motion comes from "
+                   "the homography; the paper's linear estimate is not determined here")
+    if "planar_ambiguous" in motion.flags:
+        out.append("two decompositions of the plane's homography fit equally well: R and T-hat "
+                   "may be the other one (the report gives both)")
     if degenerate:
         out.append("degenerate or nearly degenerate configuration: the estimates are unreliable")
     if "negative_depths" in motion.flags:
@@ -176,47 +182,42 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
                                     preset=options.preset, max_side=options.max_side,
                                     fb_threshold_px=options.fb_threshold_px)
     with stage("rejection"):
-        used, x1u, x2u, counts = reject_outliers(corr, cal1, cal2, options)
+        inl, counts = reject_outliers(corr, cal1, cal2, options)
 
-    estimator = ESTIMATORS[options.algorithm]
-    alpha = options.alpha_px / mean_focal(cal1, cal2)
+    f_mean = mean_focal(cal1, cal2)
     with stage("motion"):
-        motion, internals = estimator.solve(x1u, x2u, alpha, options.rotation_method)
-    linear = None
-    if options.refine and estimator.refinable and motion.T is not None:
-        with stage("refine"):
-            linear, motion = motion, refine_motion(x1u, x2u, motion, alpha=alpha)
-
-    with stage("covariance"):
-        noise = noise_model(motion, x1u, x2u, used, options.grid, cal1, cal2, options.sigma,
-                            options.correlated_noise)
-        errors = linear_errors = None
-        solution = internals if isinstance(internals, LinearSolution) else None
-        if solution is not None:           # Section III exists for Weng et al.'s solution only
-            linear_errors = motion_covariance(x1u, x2u, solution, cov1=noise.cov1_n, cov2=noise.cov2_n)
-            errors = linear_errors if linear is None else \
-                refined_covariance(x1u, x2u, motion, cov1=noise.cov1_n, cov2=noise.cov2_n)
-        degenerate = bool(any(c is not None and c.degenerate for c in (errors, linear_errors))
-                          or "rank_deficient" in motion.flags)
-        warnings = warnings_for(motion, degenerate, internals)
+        est = estimate(inl, len(corr.x1_px), cal1, cal2, options, options.alpha_px / f_mean,
+                       options.ransac_threshold_px / f_mean, f_mean)
+    motion, errors = est.motion, est.errors
+    counts["used"] = int(est.used.sum())
+    if est.configuration is not None and est.configuration.configuration != "general":
+        counts["rejected"]["off_homography"] = int(inl.essential.sum() - counts["used"]) \
+            if est.configuration.configuration != "degenerate" else 0
+    degenerate = bool(any(c is not None and c.degenerate for c in (errors, est.linear_errors))
+                      or "rank_deficient" in motion.flags and est.linear_determined
+                      or est.configuration is not None and est.configuration.configuration == "degenerate")
+    warnings = warnings_for(motion, degenerate, est)
 
     cross = None
     if options.crosscheck:
         with stage("crosscheck"):
+            x1u, x2u = inl.x1_n[inl.essential], inl.x2_n[inl.essential]
             cross = compare_with_colmap(motion, errors, x1u, x2u, cal1, cal2,
-                                        options.ransac_threshold_px)
+                                        options.ransac_threshold_px,
+                                        compare_translation=est.linear_determined)
             if cross.disagrees:
                 warnings.append(cross.warning())
 
+    used = est.used
     xy = np.clip(np.round(corr.x1_px[used]).astype(int), 0, [g1.shape[1] - 1, g1.shape[0] - 1])
     overlay, scale = thumbnail(rgb1, OVERLAY_SIDE)
     return PairResult(
         image1=str(image1), image2=str(image2), calib1=cal1, calib2=cal2, options=options,
         x1_px=corr.x1_px, x2_px=corr.x2_px, used=used, counts=counts, motion=motion,
-        errors=errors, noise=noise, degenerate=degenerate,
-        rotation_method=estimator.rotation or options.rotation_method,
-        linear=linear, linear_errors=linear_errors if linear is not None else None,
-        linear_solution=solution, internals=internals, crosscheck=cross,
+        errors=errors, noise=est.noise, degenerate=degenerate,
+        rotation_method=est.rotation_method, configuration=est.configuration,
+        linear=est.linear, linear_errors=est.linear_errors, linear_determined=est.linear_determined,
+        linear_solution=est.linear_solution, internals=est.internals, crosscheck=cross,
         colours=rgb1[xy[:, 1], xy[:, 0]], overlay=overlay, overlay_scale=scale,
         timing_s=stage.timing_s, warnings=tuple(warnings))
 

@@ -6,6 +6,7 @@ from importlib import metadata
 
 import numpy as np
 
+from .configuration import describe as describe_evidence
 from .metrics import rotation_error_deg, translation_error_deg
 from .motion import LTSolution
 from .pipeline import PairResult
@@ -32,13 +33,15 @@ def _list(a):
 
 def _linear(result: PairResult) -> dict | None:
     """The Section II solution and its Section III errors when the motion is its refinement."""
-    lin, c = result.linear, result.linear_errors
+    lin, c, m = result.linear, result.linear_errors, result.motion
     if lin is None:
         return None
+    both_t = lin.T is not None and m.T is not None
     return {"R": _list(lin.R), "translation_direction": _list(lin.T),
+            "determined": result.linear_determined,
             "rotation_angle_deg": lin.rotation_angle_deg,
-            "rotation_diff_to_refined_deg": rotation_error_deg(lin.R, result.motion.R),
-            "translation_diff_to_refined_deg": translation_error_deg(lin.T, result.motion.T),
+            "rotation_diff_to_refined_deg": rotation_error_deg(lin.R, m.R),
+            "translation_diff_to_refined_deg": translation_error_deg(lin.T, m.T) if both_t else None,
             "rotation_std_deg": None if c is None else c.rotation_std_deg,
             "translation_direction_std_deg": None if c is None else c.translation_direction_std_deg,
             "degenerate": None if c is None else c.degenerate}
@@ -57,15 +60,17 @@ def build_report(result: PairResult) -> dict:
            "eigenvalue_ratio": None,
            "degenerate": result.degenerate}
     if c is not None:
-        err.update(E_rel=c.E_rel, T_rel=c.T_rel, R_rel=c.R_rel,
+        has_t = m.T is not None
+        err.update(E_rel=c.E_rel if has_t else None, T_rel=c.T_rel if has_t else None, R_rel=c.R_rel,
                    rotation_angle_std_deg=c.rotation_angle_std_deg,
                    rotation_std_deg=c.rotation_std_deg,
-                   translation_direction_std_deg=c.translation_direction_std_deg,
+                   translation_direction_std_deg=c.translation_direction_std_deg if has_t else None,
                    rotation_vector_covariance=_list(c.cov_rotvec),
                    rotation_covariance_rad2=_list(c.cov_omega),
-                   translation_direction_covariance=_list(c.cov_T),
-                   rotation_translation_covariance=_list(c.cov_omega_T),
-                   eigenvalue_ratio=result.linear_solution.eigenvalue_ratio)
+                   translation_direction_covariance=_list(c.cov_T) if has_t else None,
+                   rotation_translation_covariance=_list(c.cov_omega_T) if has_t else None,
+                   eigenvalue_ratio=None if result.linear_solution is None
+                   else result.linear_solution.eigenvalue_ratio)
     return {
         "schema": SCHEMA,
         "images": [result.image1, result.image2],
@@ -73,6 +78,7 @@ def build_report(result: PairResult) -> dict:
         "options": result.options.to_dict(),
         "versions": versions(),
         "correspondences": result.counts,
+        "configuration": None if result.configuration is None else result.configuration.to_dict(),
         "motion": {
             "convention": "x2 = R @ x1 + T (camera 1 to camera 2)",
             "algorithm": m.algorithm, "rotation_method": result.rotation_method,
@@ -109,6 +115,8 @@ def format_text(report: dict) -> str:
              f"algorithm: {m['algorithm']} (rotation {m['rotation_method']})   x2 = R x1 + T", ""]
     rej = ", ".join(f"{k.replace('_', '-')} {v}" for k, v in c["rejected"].items())
     lines.append(f"correspondences    {c['sampled']} sampled, {c['used']} used (rejected: {rej})")
+    if report["configuration"] is not None:
+        lines.append(f"configuration      {describe_evidence(report['configuration'])}")
     t = m["translation_direction"]
     lines.append("translation        " + (_vec(t) if t is not None else "T ~ 0 (vanishes)"))
     if m["W"] is not None:
@@ -125,13 +133,18 @@ def format_text(report: dict) -> str:
     if e["R_rel"] is not None:
         lines.append(f"estimated error R  {e['R_rel']:.2e} relative, {e['rotation_std_deg']:.4f} deg"
                      f" (angle std {e['rotation_angle_std_deg']:.4f} deg)")
-        lines.append(f"estimated error T  {e['T_rel']:.2e} relative, "
-                     f"{e['translation_direction_std_deg']:.4f} deg")
-        lines.append(f"estimated error E  {e['E_rel']:.2e} relative   (lambda1/lambda2 {e['eigenvalue_ratio']:.3f})")
+        if e["T_rel"] is not None:
+            lines.append(f"estimated error T  {e['T_rel']:.2e} relative, "
+                         f"{e['translation_direction_std_deg']:.4f} deg")
+            lines.append(f"estimated error E  {e['E_rel']:.2e} relative"
+                         + (f"   (lambda1/lambda2 {e['eigenvalue_ratio']:.3f})" if e["eigenvalue_ratio"] is not None else ""))
     else:
         lines.append("estimated errors   not available for this algorithm (Weng et al. only)")
     lin = m["linear"]
-    if lin is not None:
+    if lin is not None and not lin["determined"]:
+        lines.append(f"linear (Sec. II)   not determined by this configuration (differs by "
+                     f"{lin['rotation_diff_to_refined_deg']:.4f} deg in R)")
+    elif lin is not None:
         lines.append(f"linear (Sec. II)   differs from the refined by {lin['rotation_diff_to_refined_deg']:.4f} deg "
                      f"(R), {lin['translation_diff_to_refined_deg']:.4f} deg (T); its Sec. III std "
                      f"{lin['rotation_std_deg']:.4f} / {lin['translation_direction_std_deg']:.4f} deg")

@@ -27,6 +27,9 @@ class RunOptions:
     crosscheck: bool = True
     seed: int = 0
     correlated_noise: bool = True
+    configuration: str = "auto"
+    max_h_inlier_ratio: float = 0.94
+    min_parallax_px: float = 1.0
 
     def to_dict(self) -> dict:
         """The options as recorded in reports and batch completion markers (JSON types)."""

@@ -1,0 +1,143 @@
+"""The estimation stage of a pair: the scene's configuration decides the path.
+
+general: the paper's algorithm (or a baseline), the Sampson refinement, their covariances.
+planar / pure_rotation: the homography solvers (motion/planar.py, motion/pure_rotation.py)
+give the reported motion; the paper's linear estimate stays in the report, marked as not
+determined by this configuration.  degenerate: the general path, flagged (exit 3).
+"""
+
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from .camera import Calibration
+from .errors import EstimationError
+from .configuration import ConfigurationEvidence, ConfigurationOptions, classify
+from .motion import ESTIMATORS, LinearSolution, MotionResult
+from .motion.covariance import MotionCovariance, motion_covariance
+from .motion.from_homography import (motion_from_planar, motion_from_rotation, planar_errors,
+                                     rotation_errors)
+from .motion.planar import planar_covariance, planar_motion, transfer_sigma
+from .motion.pure_rotation import rotation_covariance, rotation_motion
+from .motion.refine import refine_motion, refined_covariance
+from .noise import NoiseModel, noise_model, residual_sigma, sampson_inflation
+from .run_options import RunOptions
+
+#: Parameters of the homography fits, for the degrees of freedom of their sigma.
+PLANAR_PARAMS, ROTATION_PARAMS = 8, 3
+
+
+@dataclass(frozen=True)
+class Inliers:
+    """The flow-consistent samples, undistorted: idx (K,) their indices among all samples,
+    x1_n, x2_n (K, 2), essential (K,) bool MAGSAC's essential-matrix inliers."""
+
+    idx: np.ndarray
+    x1_n: np.ndarray
+    x2_n: np.ndarray
+    essential: np.ndarray
+
+
+@dataclass(frozen=True)
+class Estimate:
+    """What the estimation stage gives the pair's result (see PairResult)."""
+
+    motion: MotionResult
+    errors: MotionCovariance | None
+    noise: NoiseModel
+    used: np.ndarray
+    rotation_method: str
+    linear: MotionResult | None
+    linear_errors: MotionCovariance | None
+    linear_solution: LinearSolution | None
+    linear_determined: bool
+    internals: Any
+    configuration: ConfigurationEvidence | None
+
+
+def decide_configuration(inl: Inliers, threshold_n: float, focal_px: float,
+                         options: RunOptions) -> ConfigurationEvidence | None:
+    """The verdict from the evidence (configuration.classify), or None with
+    ``--configuration general`` (the paper's algorithm whatever the scene)."""
+    if options.configuration == "general":
+        return None
+    copts = ConfigurationOptions(max_h_inlier_ratio=options.max_h_inlier_ratio,
+                                 min_parallax_px=options.min_parallax_px)
+    return classify(inl.x1_n, inl.x2_n, inl.essential, threshold_n, focal_px, options.seed, copts)
+
+
+def _linear(x1, x2, options: RunOptions, alpha: float):
+    est = ESTIMATORS[options.algorithm]
+    motion, internals = est.solve(x1, x2, alpha, options.rotation_method)
+    return est, motion, internals
+
+
+def estimate_general(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,
+                     options: RunOptions, alpha: float,
+                     evidence: ConfigurationEvidence | None) -> Estimate:
+    """The paper's path on the essential-matrix inliers: Section II (or a baseline), the
+    Sampson refinement, Section III and the refined covariance."""
+    x1, x2 = inl.x1_n[inl.essential], inl.x2_n[inl.essential]
+    used = np.zeros(n_samples, bool)
+    used[inl.idx[inl.essential]] = True
+    est, motion, internals = _linear(x1, x2, options, alpha)
+    linear = None
+    if options.refine and est.refinable and motion.T is not None:
+        linear, motion = motion, refine_motion(x1, x2, motion, alpha=alpha)
+    inflation = sampson_inflation(motion, x1, x2, used, options.grid) if options.correlated_noise else 1.0
+    noise = noise_model(options.sigma, lambda: residual_sigma(motion, cal1, cal2), inflation, cal1, cal2)
+    errors = linear_errors = None
+    solution = internals if isinstance(internals, LinearSolution) else None
+    if solution is not None:                # Section III exists for Weng et al.'s solution only
+        linear_errors = motion_covariance(x1, x2, solution, cov1=noise.cov1_n, cov2=noise.cov2_n)
+        errors = linear_errors if linear is None else \
+            refined_covariance(x1, x2, motion, cov1=noise.cov1_n, cov2=noise.cov2_n)
+    return Estimate(motion=motion, errors=errors, noise=noise, used=used,
+                    rotation_method=est.rotation or options.rotation_method, linear=linear,
+                    linear_errors=linear_errors if linear is not None else None,
+                    linear_solution=solution, linear_determined=True, internals=internals,
+                    configuration=evidence)
+
+
+def estimate_homography(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,
+                        options: RunOptions, alpha: float, focal_px: float,
+                        evidence: ConfigurationEvidence) -> Estimate:
+    """A planar scene or a pure rotation: the homography's inliers, its solver and covariance;
+    sigma (auto) from the symmetric transfer residuals.  The paper's linear estimate on E's
+    inliers is kept as ``linear``, not determined by this configuration."""
+    m = evidence.homography_inliers
+    x1, x2 = inl.x1_n[m], inl.x2_n[m]
+    used = np.zeros(n_samples, bool)
+    used[inl.idx[m]] = True
+    planar = evidence.configuration == "planar"
+    if planar:
+        pm = planar_motion(x1, x2, evidence.H)
+        motion, params = motion_from_planar(x1, x2, pm), PLANAR_PARAMS
+    else:
+        pm = rotation_motion(x1, x2, evidence.H)
+        motion, params = motion_from_rotation(pm), ROTATION_PARAMS
+    noise = noise_model(options.sigma, lambda: (transfer_sigma(pm.residuals, params) * focal_px,
+                        "auto: symmetric transfer residuals of the homography"), 1.0, cal1, cal2)
+    if planar:
+        errors = planar_errors(motion, planar_covariance(x1, x2, pm, cov1=noise.cov1_n, cov2=noise.cov2_n))
+    else:
+        errors = rotation_errors(motion, rotation_covariance(x1, x2, pm, cov1=noise.cov1_n, cov2=noise.cov2_n))
+    e1, e2 = inl.x1_n[inl.essential], inl.x2_n[inl.essential]
+    est, linear, internals = _linear(e1, e2, options, alpha)
+    return Estimate(motion=motion, errors=errors, noise=noise, used=used,
+                    rotation_method="homography", linear=linear, linear_errors=None,
+                    linear_solution=internals if isinstance(internals, LinearSolution) else None,
+                    linear_determined=False, internals=internals, configuration=evidence)
+
+
+def estimate(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,
+             options: RunOptions, alpha: float, threshold_n: float, focal_px: float) -> Estimate:
+    """The configuration's verdict, then its path (module docstring)."""
+    evidence = decide_configuration(inl, threshold_n, focal_px, options)
+    if evidence is not None and evidence.configuration in ("planar", "pure_rotation"):
+        try:
+            return estimate_homography(inl, n_samples, cal1, cal2, options, alpha, focal_px, evidence)
+        except EstimationError:     # no decomposition in front of both cameras: not a plane
+            evidence = replace(evidence, configuration="general")
+    return estimate_general(inl, n_samples, cal1, cal2, options, alpha, evidence)

@@ -189,8 +189,8 @@ class TestCalibrationFiles:
     def test_json_missing_key(self, tmp_path):
         from twoview_cli.errors import CalibrationError
         p = tmp_path / "c.json"
-        p.write_text(json.dumps({"image_width": 640, "image_height": 480, "camera_matrix": [[1, 0, 0], [0, 1, 0], [0, 0, 1]]}))
-        with pytest.raises(CalibrationError, match="distortion_coefficients"):
+        p.write_text(json.dumps({"image_width": 640, "image_height": 480, "distortion_coefficients": [0] * 5}))
+        with pytest.raises(CalibrationError, match="camera_matrix"):
             read_calibration(p)
 
     def test_uniform_resize_scales_K(self):

@@ -6,12 +6,17 @@ import tempfile
 from contextlib import contextmanager
 from pathlib import Path
 
-from .errors import OutputError
+from .errors import OutputError, TwoviewError
 
 
 @contextmanager
 def atomic_path(path):
-    """Yield a temporary path beside ``path`` (same suffix); rename it onto ``path`` on success."""
+    """Yield a temporary path beside ``path`` (same suffix); rename it onto ``path`` on success.
+
+    The body writes the temporary file.  An OSError out of the body or the rename becomes an
+    OutputError, and so does a temporary file left empty (a writer that failed silently, such
+    as a full disk); in every failure the temporary file is removed and ``path`` is untouched.
+    """
     path = Path(path)
     try:
         path.parent.mkdir(parents=True, exist_ok=True)
@@ -24,13 +29,26 @@ def atomic_path(path):
         raise OutputError(f"cannot write {path}: {e.strerror or e}; choose a writable location") from e
     try:
         yield Path(tmp)
+        if os.path.getsize(tmp) == 0:
+            raise OutputError(f"cannot write {path}: nothing was written (is the disk full?)")
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as e:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(e, OSError) and not isinstance(e, TwoviewError):
+            raise OutputError(f"cannot write {path}: {e.strerror or e}") from e
         raise
 
 
-def write_bytes_atomic(path, data):
+def write_synced(path, data) -> None:
+    """Write ``data`` (bytes or str) to ``path`` and flush it to the disk (not atomic: use it
+    on the temporary path of :func:`atomic_path`)."""
+    with open(path, "wb") as f:
+        f.write(data.encode() if isinstance(data, str) else data)
+        f.flush()
+        os.fsync(f.fileno())
+
+
+def write_bytes_atomic(path, data) -> None:
     """Write ``data`` (bytes or str) to ``path`` atomically."""
     with atomic_path(path) as tmp:
-        Path(tmp).write_bytes(data.encode() if isinstance(data, str) else data)
+        write_synced(tmp, data)

@@ -73,8 +73,8 @@ def run_pair(image1, image2, calib1, calib2=None, options=RunOptions(), progress
     t = {}
     t0 = time.perf_counter()
     say("load")
-    g1, c1 = load_image(image1)
-    g2, _ = load_image(image2)
+    g1, c1 = load_image(image1, options.max_pixels)
+    g2, _ = load_image(image2, options.max_pixels)
     if calib2 is None and g1.shape != g2.shape:
         raise InputError(f"{image1} is {g1.shape[1]}x{g1.shape[0]} but {image2} is "
                          f"{g2.shape[1]}x{g2.shape[0]}; give --calib2 for the second camera")

@@ -26,6 +26,7 @@ class RunOptions:
     refine: bool = True
     crosscheck: bool = True
     seed: int = 0
+    max_pixels: int = 100_000_000      # images declaring more pixels are refused unread
 
     def to_dict(self) -> dict:
         """The options as recorded in reports and batch completion markers (JSON types)."""

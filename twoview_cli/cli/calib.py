@@ -1,25 +1,43 @@
 """``twoview calib IMAGES... --board 6x9 -o calib/NAME.yaml``."""
 
+from pathlib import Path
+
 import click
 
-from .options import LengthParam, SizeParam
+from .options import LengthParam, SizeParam, check_writable_dir, max_pixels_option
+
+SUFFIXES = (".yaml", ".yml", ".xml", ".json")
+
+
+def _output(ctx, param, value):
+    if Path(value).suffix.lower() not in SUFFIXES:
+        raise click.BadParameter(f"{value!r} must end in {', '.join(SUFFIXES)} (OpenCV YAML or "
+                                 "XML, or JSON)", ctx, param)
+    return value
 
 
 @click.command()
 @click.argument("images", nargs=-1, required=True, type=click.Path(dir_okay=False))
-@click.option("--board", type=SizeParam(), default="6x9", show_default=True,
-              help="Inner corners of the chessboard, COLSxROWS.")
+@click.option("--board", type=SizeParam(min_side=3, max_side=1000, max_total=250_000,
+                                        what="chessboard (inner corners)"),
+              default="6x9", show_default=True,
+              help="Inner corners of the chessboard, COLSxROWS (OpenCV needs at least 3x3).")
 @click.option("--square", type=LengthParam(), default="1", show_default=True,
               help="Square side (e.g. 25mm); sets the unit of the board poses only.")
-@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False),
-              help="Calibration file to write (OpenCV FileStorage YAML).")
+@click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), callback=_output,
+              help="Calibration file to write: OpenCV FileStorage YAML (.yaml, .yml), XML (.xml) "
+                   "or JSON (.json), all readable by `twoview run --calib`.")
 @click.option("--debug-dir", "--debug", "debug_dir", type=click.Path(file_okay=False), default=None,
               help="Write images with the detected corners here.")
-def calib(images, board, square, output, debug_dir):
+@max_pixels_option()
+def calib(images, board, square, output, debug_dir, max_pixels):
     """Calibrate a camera from chessboard images (cv2.calibrateCameraExtended)."""
     from ..camera import calibrate_chessboard, write_calibration
 
-    r = calibrate_chessboard(images, board, square, debug_dir)
+    check_writable_dir(Path(output).parent, "folder")
+    if debug_dir is not None:
+        check_writable_dir(debug_dir, "debug folder")
+    r = calibrate_chessboard(images, board, square, debug_dir, max_pixels)
     for p in r.skipped:
         click.echo(f"skipped (board not found): {p}", err=True)
     click.echo(f"views used          {len(r.per_view_errors)} of {len(images)}")

@@ -1,32 +1,111 @@
 """``twoview`` command group: verbosity, --debug, and the mapping of errors to exit codes.
 
-Exit codes: 0 success; 2 usage or input error (bad option, missing/corrupt image, malformed
-calibration, unwritable output); 3 estimation impossible or degenerate (the report is still
-written when there is one); 4 (batch) some pairs failed.
+Every error is one line on stderr, ``twoview: error: ...`` (usage errors too, with a pointer
+to ``--help``); ``--debug`` shows the traceback of library errors instead.  Exit codes: 0
+success; 1 internal error (a bug: rerun with --debug and report it); 2 usage or input error
+(bad option, missing/corrupt image, malformed calibration, unwritable output); 3 estimation
+impossible or degenerate (the report is still written when there is one); 4 (batch) some
+pairs failed; 130 interrupted (Ctrl-C).
 """
 
 import logging
+import os
 import sys
 
 import click
 
 from .. import __version__
 
+EXIT_INTERNAL = 1
 EXIT_DEGENERATE = 3
+EXIT_INTERRUPTED = 130
+_CV_LOG_LEVELS = ("SILENT", "WARNING", "INFO", "DEBUG")     # OPENCV_LOG_LEVEL per -v
+
+
+def one_line(text) -> str:
+    """Collapse a message onto one line."""
+    return " ".join(str(text).split())
+
+
+def _error(message):
+    click.echo(f"twoview: error: {one_line(message)}", err=True)
+
+
+def _interrupted():
+    click.echo("\ntwoview: interrupted", err=True)
 
 
 class TwoviewGroup(click.Group):
-    """Runs subcommands, turning TwoviewError into one line on stderr and its exit code."""
+    """Runs subcommands, turning every error into one line on stderr and its exit code."""
 
     def invoke(self, ctx):
         from ..errors import TwoviewError
+        debug = bool(ctx.obj and ctx.obj.get("debug"))
         try:
             return super().invoke(ctx)
+        except (click.exceptions.Exit, click.ClickException, click.Abort):
+            raise
         except TwoviewError as e:
-            if ctx.obj and ctx.obj.get("debug"):
+            if debug:
                 raise
-            click.echo(f"twoview: error: {e}", err=True)
+            _error(e)
             ctx.exit(e.exit_code)
+        except KeyboardInterrupt:
+            _interrupted()
+            ctx.exit(EXIT_INTERRUPTED)
+        except Exception as e:
+            if debug:
+                raise
+            _error(f"internal error: {type(e).__name__}: {e} (rerun with --debug for the "
+                   "traceback, and please report it)")
+            ctx.exit(EXIT_INTERNAL)
+
+    def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
+        """click's main, with usage errors as one line (``twoview: error: ...``) and Ctrl-C as
+        exit code 130 wherever it lands."""
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode, **extra)
+        try:
+            rv = super().main(args, prog_name, complete_var, False, **extra)
+        except click.ClickException as e:
+            hint = ""
+            if isinstance(e, click.UsageError) and e.ctx is not None:
+                hint = f" (see '{e.ctx.command_path} --help')"
+            _error(e.format_message() + hint)
+            sys.exit(e.exit_code)
+        except (click.Abort, KeyboardInterrupt):
+            _interrupted()
+            sys.exit(EXIT_INTERRUPTED)
+        sys.exit(rv if isinstance(rv, int) and not isinstance(rv, bool) else 0)
+
+
+class _EchoHandler(logging.Handler):
+    """Log records as ``twoview: message`` (``twoview: warning: ...`` from WARNING up) on the
+    current stderr."""
+
+    def emit(self, record):
+        try:
+            msg = one_line(record.getMessage())
+            level = "" if record.levelno < logging.WARNING else f"{record.levelname.lower()}: "
+            click.echo(f"twoview: {level}{msg}", err=True)
+        except Exception:
+            self.handleError(record)
+
+
+def configure_logging(verbose: int) -> None:
+    """Logging on stderr (WARNING, -v INFO, -vv DEBUG) and OpenCV's own log to match
+    (silent by default: its messages duplicate ours)."""
+    root = logging.getLogger()
+    for h in [h for h in root.handlers if isinstance(h, _EchoHandler)]:
+        root.removeHandler(h)
+    root.addHandler(_EchoHandler())
+    root.setLevel(max(logging.DEBUG, logging.WARNING - 10 * verbose))
+    level = _CV_LOG_LEVELS[min(verbose, len(_CV_LOG_LEVELS) - 1)]
+    os.environ["OPENCV_LOG_LEVEL"] = level
+    if "cv2" in sys.modules:
+        cv_logging = getattr(getattr(sys.modules["cv2"], "utils", None), "logging", None)
+        if cv_logging is not None:
+            cv_logging.setLogLevel(getattr(cv_logging, f"LOG_LEVEL_{level}"))
 
 
 @click.group(cls=TwoviewGroup, context_settings={"help_option_names": ["-h", "--help"]})
@@ -41,8 +120,7 @@ def cli(ctx, verbose, debug):
     """
     ctx.ensure_object(dict)
     ctx.obj["debug"] = debug
-    logging.basicConfig(level=logging.WARNING - 10 * verbose, stream=sys.stderr,
-                        format="twoview: %(message)s")
+    configure_logging(verbose)
 
 
 def _register():

@@ -1,22 +1,71 @@
-"""Shared option parsing."""
+"""Shared option parsing: every value is checked here (finite, in range, sizes that fit), so a
+bad option is a usage error (exit 2, one line) before any work starts."""
 
+import math
+import os
 import re
+from pathlib import Path
 
 import click
 
+from ..images import DEFAULT_MAX_PIXELS, MIN_SIDE
+
+MAX_GRID_SIDE = 1000           # samples per grid side
+MAX_GRID_SAMPLES = 250_000     # samples in all
+MAX_PIXELS_RANGE = (MIN_SIDE * MIN_SIDE, 10 ** 12)
+MAX_SIDE_RANGE = (MIN_SIDE, 1_000_000)
+SEED_MAX = 2 ** 31 - 1         # OpenCV's RNG seeds are int32
+
+
+class FiniteFloat(click.ParamType):
+    """A finite float in [min, max] (open ends with min_open / max_open): unlike
+    click.FloatRange, NaN and infinity are refused."""
+
+    name = "NUMBER"
+
+    def __init__(self, min=None, max=None, min_open=False, max_open=False):
+        self.min, self.max, self.min_open, self.max_open = min, max, min_open, max_open
+
+    def _range(self):
+        lo = "" if self.min is None else f"{self.min:g} {'<' if self.min_open else '<='} "
+        hi = "" if self.max is None else f" {'<' if self.max_open else '<='} {self.max:g}"
+        return f"{lo}x{hi}"
+
+    def convert(self, value, param, ctx):
+        try:
+            v = float(value)
+        except (TypeError, ValueError):
+            self.fail(f"{value!r} is not a number", param, ctx)
+        if not math.isfinite(v):
+            self.fail(f"{value!r} is not a finite number", param, ctx)
+        if self.min is not None and (v < self.min or (self.min_open and v == self.min)) or \
+                self.max is not None and (v > self.max or (self.max_open and v == self.max)):
+            self.fail(f"{value!r} is not in the range {self._range()}", param, ctx)
+        return v
+
 
 class SizeParam(click.ParamType):
-    """``COLSxROWS`` such as ``13x13`` -> (cols, rows)."""
+    """``COLSxROWS`` such as ``13x13`` -> (cols, rows), each side in [min_side, max_side] and
+    at most max_total in all."""
 
     name = "COLSxROWS"
+
+    def __init__(self, min_side=1, max_side=MAX_GRID_SIDE, max_total=MAX_GRID_SAMPLES, what="grid"):
+        self.min_side, self.max_side, self.max_total, self.what = min_side, max_side, max_total, what
 
     def convert(self, value, param, ctx):
         if isinstance(value, tuple):
             return value
-        m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", str(value))
-        if not m or int(m.group(1)) < 1 or int(m.group(2)) < 1:
+        m = re.fullmatch(r"\s*(\d{1,9})\s*[xX]\s*(\d{1,9})\s*", str(value))
+        if not m:
             self.fail(f"{value!r} is not of the form COLSxROWS (e.g. 13x13)", param, ctx)
-        return int(m.group(1)), int(m.group(2))
+        c, r = int(m.group(1)), int(m.group(2))
+        if not (self.min_side <= c <= self.max_side and self.min_side <= r <= self.max_side):
+            self.fail(f"a {self.what} needs {self.min_side} to {self.max_side} per side, got "
+                      f"{c}x{r}", param, ctx)
+        if c * r > self.max_total:
+            self.fail(f"a {self.what} of {c}x{r} = {c * r} is more than {self.max_total}", param, ctx)
+        return c, r
 
 
 class LengthParam(click.ParamType):
@@ -25,31 +74,58 @@ class LengthParam(click.ParamType):
     name = "LENGTH"
 
     def convert(self, value, param, ctx):
+        if isinstance(value, float):
+            return value
         m = re.fullmatch(r"\s*([0-9]*\.?[0-9]+(?:[eE][-+]?\d+)?)\s*(mm|cm|m)?\s*", str(value))
-        if not m or float(m.group(1)) <= 0:
-            self.fail(f"{value!r} is not a positive length (e.g. 25mm)", param, ctx)
-        return float(m.group(1))
+        v = float(m.group(1)) if m else math.nan
+        if not (math.isfinite(v) and 0 < v <= 1e9):
+            self.fail(f"{value!r} is not a positive, finite length (e.g. 25mm)", param, ctx)
+        return v
 
 
-class SigmaParam(click.ParamType):
-    """``auto`` or a positive number of pixels."""
+class SigmaParam(FiniteFloat):
+    """``auto`` or a positive, finite number of pixels (at most 1000)."""
 
     name = "auto|PIXELS"
+
+    def __init__(self):
+        super().__init__(min=0, max=1000, min_open=True)
 
     def convert(self, value, param, ctx):
         if str(value).lower() == "auto":
             return "auto"
-        try:
-            v = float(value)
-        except ValueError:
-            self.fail(f"{value!r} is neither 'auto' nor a number of pixels", param, ctx)
-        if not v > 0 or v != v or v == float("inf"):
-            self.fail("sigma must be a positive, finite number of pixels", param, ctx)
-        return v
+        return super().convert(value, param, ctx)
+
+
+def check_writable_dir(path, what="output directory") -> None:
+    """Fail early (OutputError, exit 2) when ``path`` cannot become a folder: it or its nearest
+    existing ancestor is a file, or that ancestor is not writable."""
+    from ..errors import OutputError
+    p = Path(path)
+    if p.exists():
+        if not p.is_dir():
+            raise OutputError(f"cannot create {what} {p}: it is a file")
+        if not os.access(p, os.W_OK | os.X_OK):
+            raise OutputError(f"cannot write into {what} {p}: permission denied")
+        return
+    anc = p.absolute().parent
+    while not anc.exists():
+        anc = anc.parent
+    if not anc.is_dir():
+        raise OutputError(f"cannot create {what} {p}: {anc} is a file")
+    if not os.access(anc, os.W_OK | os.X_OK):
+        raise OutputError(f"cannot create {what} {p}: {anc} is not writable")
+
+
+def max_pixels_option():
+    return click.option("--max-pixels", type=click.IntRange(*MAX_PIXELS_RANGE),
+                        default=DEFAULT_MAX_PIXELS, show_default=True,
+                        help="Refuse images whose header declares more pixels (before decoding).")
 
 
 def run_options(f):
     """The options shared by ``run`` and ``batch``."""
+    px = FiniteFloat(min=0, max=1000, min_open=True)
     opts = [
         click.option("--calib2", type=click.Path(dir_okay=False), default=None,
                      help="Calibration of the second camera (default: --calib)."),
@@ -58,28 +134,31 @@ def run_options(f):
         click.option("--preset", type=click.Choice(["ultrafast", "fast", "medium"]), default="medium",
                      show_default=True, help="DIS preset."),
         click.option("--grid", type=SizeParam(), default="40x30", show_default=True,
-                     help="Sample grid; 13x13 reproduces the paper."),
-        click.option("--max-side", type=click.IntRange(min=64), default=None,
+                     help=f"Sample grid; 13x13 reproduces the paper (at most {MAX_GRID_SIDE} per "
+                          f"side, {MAX_GRID_SAMPLES} in all)."),
+        click.option("--max-side", type=click.IntRange(*MAX_SIDE_RANGE), default=None,
                      help="Compute flow with the longest side reduced to this many pixels."),
-        click.option("--fb-threshold", type=click.FloatRange(min=0, min_open=True), default=1.0,
-                     show_default=True, help="Forward-backward consistency threshold (px)."),
-        click.option("--ransac-threshold", type=click.FloatRange(min=0, min_open=True), default=1.0,
-                     show_default=True, help="MAGSAC++ and cross-check inlier threshold (px)."),
+        click.option("--fb-threshold", type=px, default=1.0, show_default=True,
+                     help="Forward-backward consistency threshold (px, 0 < x <= 1000)."),
+        click.option("--ransac-threshold", type=px, default=1.0, show_default=True,
+                     help="MAGSAC++ and cross-check inlier threshold (px, 0 < x <= 1000)."),
         click.option("--algorithm", type=click.Choice(["weng", "tsai-huang", "lt"]), default="weng",
                      show_default=True, help="Motion algorithm (error estimates: weng only)."),
         click.option("--rotation-method", type=click.Choice(["w", "e"]), default="w", show_default=True,
                      help="R from (2.18) ||R - W|| (w) or (2.16) (e)."),
         click.option("--sigma", type=SigmaParam(), default="auto", show_default=True,
-                     help="Image noise std in pixels, or auto (from the residuals)."),
-        click.option("--alpha", "alpha_px", type=click.FloatRange(min=0), default=1.0, show_default=True,
-                     help="Threshold of the T ~ 0 test, in pixels."),
+                     help="Image noise std in pixels (0 < x <= 1000), or auto (from the residuals)."),
+        click.option("--alpha", "alpha_px", type=FiniteFloat(min=0, max=1000), default=1.0,
+                     show_default=True, help="Threshold of the T ~ 0 test, in pixels (0 to 1000)."),
         click.option("--refine/--no-refine", default=True, show_default=True,
                      help="Refine the linear (Sec. II) solution by Levenberg-Marquardt on the Sampson "
                           "distances; errors are then estimated for the refined motion.  "
                           "--no-refine reports the paper's linear algorithm alone."),
         click.option("--crosscheck/--no-crosscheck", default=True, show_default=True,
                      help="Compare with pycolmap's relative pose."),
-        click.option("--seed", type=int, default=0, show_default=True, help="RANSAC seed."),
+        click.option("--seed", type=click.IntRange(0, SEED_MAX), default=0, show_default=True,
+                     help=f"RANSAC seed (0 to {SEED_MAX})."),
+        max_pixels_option(),
     ]
     for o in reversed(opts):
         f = o(f)
@@ -93,4 +172,6 @@ def build_run_options(kw):
                       max_side=kw.pop("max_side"), fb_threshold_px=kw.pop("fb_threshold"),
                       ransac_threshold_px=kw.pop("ransac_threshold"), algorithm=kw.pop("algorithm"),
                       rotation_method=kw.pop("rotation_method"), sigma=kw.pop("sigma"),
-                      alpha_px=kw.pop("alpha_px"), refine=kw.pop("refine"), crosscheck=kw.pop("crosscheck"), seed=kw.pop("seed"))
+                      alpha_px=kw.pop("alpha_px"), refine=kw.pop("refine"),
+                      crosscheck=kw.pop("crosscheck"), seed=kw.pop("seed"),
+                      max_pixels=kw.pop("max_pixels"))

@@ -4,7 +4,7 @@ import logging
 
 import click
 
-from .options import build_run_options, run_options
+from .options import build_run_options, check_writable_dir, run_options
 
 log = logging.getLogger("twoview")
 
@@ -35,11 +35,19 @@ def run(ctx, image1, image2, calib, out, as_json, **kw):
     options = build_run_options(kw)
     cal1 = read_calibration(calib)
     cal2 = read_calibration(calib2) if calib2 else None
+    shown = set()
+    for w in (*cal1.warnings, *(cal2.warnings if cal2 else ())):
+        if w not in shown:
+            log.warning(w)
+            shown.add(w)
+    out = out or default_out_dir(image1, image2)
+    check_writable_dir(out)
     result = run_pair(image1, image2, cal1, cal2, options, progress=lambda s: log.info("%s ...", s))
     report = build_report(result)
-    write_outputs(result, out or default_out_dir(image1, image2), report)
+    write_outputs(result, out, report)
     click.echo(to_json(report) if as_json else format_text(report), nl=not as_json)
     for w in result.warnings:
-        log.warning(w)
+        if w not in shown:
+            log.warning(w)
     if result.degenerate:
         ctx.exit(3)

@@ -1,0 +1,97 @@
+"""Chessboard calibration: detection, sub-pixel refinement, ``cv2.calibrateCameraExtended``."""
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .calibration import Calibration
+from .errors import InputError, OutputError
+from .fileio import atomic_path
+from .images import DEFAULT_MAX_PIXELS, load_image
+
+BOARD_SIDES = (3, 1000)       # findChessboardCorners needs more than 2 inner corners per side
+
+
+@dataclass(frozen=True)
+class ChessboardCalibration:
+    """Result of :func:`calibrate_chessboard`."""
+
+    calibration: Calibration
+    rms_px: float
+    per_view_errors: dict          # image path -> RMS reprojection error (px)
+    skipped: list                  # image paths where the board was not found
+    std_intrinsics: dict           # fx, fy, cx, cy, k1.. -> standard deviation
+
+
+def _write_corners(debug_dir, p, vis):
+    import cv2
+    d = Path(debug_dir)
+    try:
+        d.mkdir(parents=True, exist_ok=True)
+    except OSError as e:
+        raise OutputError(f"cannot create the debug folder {d}: {e.strerror or e}") from e
+    target = d / (Path(p).stem + "_corners.png")
+    with atomic_path(target) as tmp:
+        if not cv2.imwrite(str(tmp), vis):
+            raise OutputError(f"cannot write {target}: OpenCV could not write the PNG")
+
+
+def calibrate_chessboard(paths, board: tuple = (6, 9), square: float = 1.0, debug_dir=None,
+                         max_pixels: int = DEFAULT_MAX_PIXELS) -> ChessboardCalibration:
+    """Chessboard calibration.
+
+    paths: image files; board: inner corners (cols, rows), each 3 to 1000; square: side length
+    (any unit, finite and positive).  Views without a detected board are skipped and listed.
+    Raises InputError for a bad board or square, when fewer than three views have a board, the
+    images differ in size or OpenCV's calibration fails; OutputError when debug_dir (corner
+    images) cannot be written.
+    """
+    import cv2
+    lo, hi = BOARD_SIDES
+    if len(board) != 2 or not all(isinstance(b, (int, np.integer)) and lo <= b <= hi for b in board):
+        raise InputError(f"the board must have {lo} to {hi} inner corners per side, got {board}")
+    if not (np.isfinite(square) and square > 0):
+        raise InputError(f"the square size must be finite and positive, got {square}")
+    board = (int(board[0]), int(board[1]))
+    obj = np.zeros((board[0] * board[1], 3), np.float32)
+    obj[:, :2] = np.mgrid[0:board[0], 0:board[1]].T.reshape(-1, 2) * square
+    objpts, imgpts, used, skipped, size = [], [], [], [], None
+    crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 1e-3)
+    for p in paths:
+        grey, colour = load_image(p, max_pixels)
+        if size is None:
+            size = grey.shape[::-1]
+        elif grey.shape[::-1] != size:
+            raise InputError(f"{p} is {grey.shape[1]}x{grey.shape[0]}, the others {size[0]}x{size[1]}")
+        ok, corners = cv2.findChessboardCorners(grey, board, cv2.CALIB_CB_ADAPTIVE_THRESH
+                                                + cv2.CALIB_CB_NORMALIZE_IMAGE)
+        if not ok:
+            skipped.append(str(p))
+            continue
+        corners = cv2.cornerSubPix(grey, corners, (11, 11), (-1, -1), crit)
+        objpts.append(obj)
+        imgpts.append(corners)
+        used.append(str(p))
+        if debug_dir is not None:
+            vis = cv2.drawChessboardCorners(colour[:, :, ::-1].copy(), board, corners, ok)
+            _write_corners(debug_dir, p, vis)
+    if len(used) < 3:
+        raise InputError(f"the {board[0]}x{board[1]} board was found in {len(used)} image(s); "
+                         "at least 3 are needed (check --board)")
+    try:
+        rms, K, dist, _, _, std_in, _, per_view = cv2.calibrateCameraExtended(
+            objpts, imgpts, size, None, None)
+    except cv2.error as e:
+        raise InputError(f"OpenCV's calibration failed on the {len(used)} views: "
+                         f"{' '.join(str(e).split())[:200]}") from e
+    names = ["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"]
+    std = {k: float(v) for k, v in zip(names, std_in.ravel())}
+    per_view = {p: float(e) for p, e in zip(used, per_view.ravel())}
+    extra = {"avg_reprojection_error": float(rms),
+             "per_view_reprojection_errors": [per_view[p] for p in used],
+             "board_width": int(board[0]), "board_height": int(board[1]),
+             "square_size": float(square), "nr_of_frames": len(used)}
+    calib = Calibration(K=K, dist=dist.ravel(), width=int(size[0]), height=int(size[1]),
+                        extra=extra, source="the chessboard calibration")
+    return ChessboardCalibration(calib, float(rms), per_view, skipped, std)

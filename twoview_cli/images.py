@@ -1,0 +1,106 @@
+"""Reading images: verified completely before use, refused when too large or too small.
+
+Pillow reads the header (size, mode) first, so an image declaring more pixels than the limit
+(a decompression bomb) is refused before any decoding; then it decodes the whole file with
+``LOAD_TRUNCATED_IMAGES`` off, so a truncated or corrupt file is an ImageError, never a
+partial decode.  Pillow's libjpeg-turbo decode is bit-identical to OpenCV's.
+"""
+
+import threading
+import warnings
+from pathlib import Path
+
+from .errors import ImageError
+
+DEFAULT_MAX_PIXELS = 100_000_000
+MIN_SIDE = 64            # DIS flow fails (or crashes) on images with a side below ~32 px
+FORMATS = ("JPEG", "PNG", "TIFF", "BMP", "PPM", "WEBP")    # what Pillow may open
+_GREY16 = ("I;16", "I;16L", "I;16B", "I;16N")
+_LOCK = threading.Lock()
+
+
+def _open(path, max_pixels):
+    """Header, then a full decode -> PIL image (loaded).  Raises ImageError."""
+    from PIL import Image, ImageFile, UnidentifiedImageError
+    with _LOCK, warnings.catch_warnings():
+        warnings.simplefilter("ignore")           # Pillow warns on odd EXIF or huge images
+        limit, Image.MAX_IMAGE_PIXELS = Image.MAX_IMAGE_PIXELS, None   # our limit applies
+        ImageFile.LOAD_TRUNCATED_IMAGES = False
+        try:
+            im = Image.open(path, formats=FORMATS)
+        except UnidentifiedImageError as e:
+            raise ImageError(f"image {path} cannot be decoded: not a JPEG, PNG, TIFF, BMP, "
+                             "PNM or WebP file, or its header is corrupt") from e
+        except Exception as e:      # a plugin parsing random bytes may raise anything
+            raise ImageError(f"image {path} cannot be decoded ({_one_line(e)})") from e
+        finally:
+            Image.MAX_IMAGE_PIXELS = limit
+        w, h = im.size
+        if w * h > max_pixels:
+            im.close()
+            raise ImageError(f"image {path} declares {w}x{h} = {w * h / 1e6:.1f} MP, more than "
+                             f"the limit of {max_pixels / 1e6:.1f} MP (raise it with --max-pixels)")
+        if min(w, h) < MIN_SIDE:
+            im.close()
+            raise ImageError(f"image {path} is {w}x{h}; the optical flow needs at least "
+                             f"{MIN_SIDE} px per side")
+        try:
+            im.load()
+        except Exception as e:     # truncated or corrupt data; any decoder error
+            im.close()
+            raise ImageError(f"image {path} is truncated or corrupt ({_one_line(e)})") from e
+    return im
+
+
+def _one_line(e):
+    return " ".join(str(e).split())[:200] or type(e).__name__
+
+
+def _arrays(im, path):
+    """PIL image -> (grey uint8 (H, W), colour RGB uint8 (H, W, 3))."""
+    import cv2
+    import numpy as np
+    mode = im.mode
+    if mode in _GREY16 or mode == "I":
+        a = np.asarray(im)
+        if mode == "I" and (a.min() < 0 or a.max() > 65535):
+            raise ImageError(f"image {path} has 32-bit pixels outside the 16-bit range")
+        grey = np.round(a.astype(np.float64) / 257.0).astype(np.uint8)
+    elif mode in ("L", "1", "LA", "La"):
+        grey = np.asarray(im.convert("L"))
+    elif mode in ("F", "I;16S"):
+        raise ImageError(f"image {path} has unsupported pixel type {mode} (floating point "
+                         "or signed); give an 8- or 16-bit image")
+    else:
+        colour = np.ascontiguousarray(np.asarray(im.convert("RGB")))
+        return cv2.cvtColor(colour, cv2.COLOR_RGB2GRAY), colour
+    grey = np.ascontiguousarray(grey)
+    return grey, np.repeat(grey[:, :, None], 3, axis=2)
+
+
+def load_image(path, max_pixels: int = DEFAULT_MAX_PIXELS) -> tuple:
+    """Read an image (8/16-bit; grey, grey+alpha, palette, RGB, RGBA, CMYK; JPEG, PNG, TIFF,
+    BMP, PNM, WebP).  -> (grey uint8 (H, W), colour RGB uint8 (H, W, 3)); 16-bit values are
+    scaled by 1/257, alpha is dropped, the first frame of a multi-frame file is used.
+
+    Raises ImageError when the file is missing, not an image, truncated or corrupt, declares
+    more than ``max_pixels`` pixels (checked on the header, before decoding) or has a side
+    shorter than MIN_SIDE.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ImageError(f"image {path} does not exist" if not path.exists()
+                         else f"image {path} is not a regular file")
+    if path.stat().st_size == 0:
+        raise ImageError(f"image {path} cannot be decoded: the file is empty")
+    im = _open(path, max_pixels)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return _arrays(im, path)
+    except (ValueError, OSError) as e:
+        if isinstance(e, ImageError):
+            raise
+        raise ImageError(f"image {path} cannot be converted ({_one_line(e)})") from e
+    finally:
+        im.close()

@@ -10,7 +10,9 @@ pairs failed; 130 interrupted (Ctrl-C).
 
 import logging
 import os
+import signal
 import sys
+import threading
 
 import click
 
@@ -20,6 +22,24 @@ EXIT_INTERNAL = 1
 EXIT_DEGENERATE = 3
 EXIT_INTERRUPTED = 130
 _CV_LOG_LEVELS = ("SILENT", "WARNING", "INFO", "DEBUG")     # OPENCV_LOG_LEVEL per -v
+
+
+_sigint = threading.Event()     # a Ctrl-C arrived: whatever error follows, exit 130
+
+
+def _on_sigint(signum, frame):
+    _sigint.set()
+    raise KeyboardInterrupt
+
+
+def _exit_interrupted(signum=None, frame=None):
+    """After the command: a Ctrl-C during interpreter shutdown still exits 130."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except Exception:
+            pass
+    os._exit(EXIT_INTERRUPTED)
 
 
 def one_line(text) -> str:
@@ -40,33 +60,46 @@ class TwoviewGroup(click.Group):
 
     def invoke(self, ctx):
         from ..errors import TwoviewError
-        debug = bool(ctx.obj and ctx.obj.get("debug"))
+
+        def debug():       # set by the group's callback, which runs inside super().invoke
+            return bool(ctx.obj and ctx.obj.get("debug"))
         try:
             return super().invoke(ctx)
         except (click.exceptions.Exit, click.ClickException, click.Abort):
             raise
-        except TwoviewError as e:
-            if debug:
-                raise
-            _error(e)
-            ctx.exit(e.exit_code)
         except KeyboardInterrupt:
             _interrupted()
             ctx.exit(EXIT_INTERRUPTED)
         except Exception as e:
-            if debug:
+            if _sigint.is_set():        # e.g. an import cut short by Ctrl-C: ImportError
+                _interrupted()
+                ctx.exit(EXIT_INTERRUPTED)
+            if not isinstance(e, TwoviewError):
+                if debug():
+                    raise
+                _error(f"internal error: {type(e).__name__}: {e} (rerun with --debug for the "
+                       "traceback, and please report it)")
+                ctx.exit(EXIT_INTERNAL)
+            if debug():
                 raise
-            _error(f"internal error: {type(e).__name__}: {e} (rerun with --debug for the "
-                   "traceback, and please report it)")
-            ctx.exit(EXIT_INTERNAL)
+            _error(e)
+            ctx.exit(e.exit_code)
 
     def main(self, args=None, prog_name=None, complete_var=None, standalone_mode=True, **extra):
         """click's main, with usage errors as one line (``twoview: error: ...``) and Ctrl-C as
         exit code 130 wherever it lands."""
         if not standalone_mode:
             return super().main(args, prog_name, complete_var, standalone_mode, **extra)
+        _sigint.clear()
+        ours = (threading.current_thread() is threading.main_thread()
+                and signal.getsignal(signal.SIGINT) is signal.default_int_handler)
+        if ours:
+            signal.signal(signal.SIGINT, _on_sigint)
         try:
             rv = super().main(args, prog_name, complete_var, False, **extra)
+        except click.exceptions.NoArgsIsHelpError as e:     # bare `twoview`: the help
+            click.echo(e.format_message(), err=True)
+            sys.exit(e.exit_code)
         except click.ClickException as e:
             hint = ""
             if isinstance(e, click.UsageError) and e.ctx is not None:
@@ -76,6 +109,9 @@ class TwoviewGroup(click.Group):
         except (click.Abort, KeyboardInterrupt):
             _interrupted()
             sys.exit(EXIT_INTERRUPTED)
+        finally:
+            if ours:
+                signal.signal(signal.SIGINT, signal.default_int_handler)
         sys.exit(rv if isinstance(rv, int) and not isinstance(rv, bool) else 0)
 
 
@@ -138,4 +174,10 @@ _register()
 
 
 def main():
-    cli(prog_name="twoview")
+    """The ``twoview`` console script."""
+    try:
+        cli(prog_name="twoview")
+    finally:
+        signal.signal(signal.SIGINT, _exit_interrupted)
+        if _sigint.is_set():     # skip a shutdown that an interrupted import may have broken
+            _exit_interrupted()

@@ -6,8 +6,12 @@ Pillow reads the header (size, mode) first, so an image declaring more pixels th
 partial decode.  Pillow's libjpeg-turbo decode is bit-identical to OpenCV's.
 """
 
+import os
+import sys
+import tempfile
 import threading
 import warnings
+from contextlib import contextmanager
 from pathlib import Path
 
 from .errors import ImageError
@@ -17,6 +21,30 @@ MIN_SIDE = 64            # DIS flow fails (or crashes) on images with a side bel
 FORMATS = ("JPEG", "PNG", "TIFF", "BMP", "PPM", "WEBP")    # what Pillow may open
 _GREY16 = ("I;16", "I;16L", "I;16B", "I;16N")
 _LOCK = threading.Lock()
+
+
+@contextmanager
+def _c_stderr(active):
+    """Collect what C code writes on file descriptor 2 (libtiff reports decoding errors there
+    instead of to Pillow) -> a list that receives the text when the block ends."""
+    text = []
+    if not active:
+        yield text
+        return
+    try:
+        sys.stderr.flush()
+    except (OSError, ValueError):
+        pass
+    saved = os.dup(2)
+    with tempfile.TemporaryFile() as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield text
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            text.append(tmp.read(4096).decode(errors="replace"))
 
 
 def _open(path, max_pixels):
@@ -45,10 +73,15 @@ def _open(path, max_pixels):
             raise ImageError(f"image {path} is {w}x{h}; the optical flow needs at least "
                              f"{MIN_SIDE} px per side")
         try:
-            im.load()
+            with _c_stderr(im.format == "TIFF") as said:
+                im.load()
         except Exception as e:     # truncated or corrupt data; any decoder error
             im.close()
             raise ImageError(f"image {path} is truncated or corrupt ({_one_line(e)})") from e
+        errors = [ln for ln in "".join(said).splitlines() if ln.strip() and "Warning" not in ln]
+        if errors:
+            im.close()
+            raise ImageError(f"image {path} is corrupt ({_one_line(errors[0])})")
     return im
 
 

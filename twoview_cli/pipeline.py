@@ -90,14 +90,14 @@ class _Stages:
 
 
 def load_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
-              calib2: Calibration | None):
+              calib2: Calibration | None, max_pixels: int):
     """Read both images and fit each calibration to its image size.
 
     -> (grey1 (H1, W1) uint8, grey2 (H2, W2) uint8, rgb1 (H1, W1, 3) uint8, cal1, cal2).
     Raises InputError for sizes that do not fit, EstimationError for identical images.
     """
-    g1, rgb1 = load_image(image1)
-    g2, _ = load_image(image2)
+    g1, rgb1 = load_image(image1, max_pixels)
+    g2, _ = load_image(image2, max_pixels)
     if calib2 is None and g1.shape != g2.shape:
         raise InputError(f"{image1} is {g1.shape[1]}x{g1.shape[0]} but {image2} is "
                          f"{g2.shape[1]}x{g2.shape[0]}; give --calib2 for the second camera")
@@ -175,7 +175,7 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
     """
     stage = _Stages(progress)
     with stage("load"):
-        g1, g2, rgb1, cal1, cal2 = load_pair(image1, image2, calib1, calib2)
+        g1, g2, rgb1, cal1, cal2 = load_pair(image1, image2, calib1, calib2, options.max_pixels)
         check_grid(options.grid, g1.shape[1], g1.shape[0])
     with stage("flow"):
         corr = find_correspondences(g1, g2, grid=options.grid, method=options.flow,

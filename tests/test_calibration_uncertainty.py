@@ -42,3 +42,25 @@ class TestUndistortJacobian:
         assert d1.shape == d2.shape == (10, 2, 4) and np.allclose(np.diag(cov), [4, 4, 1, 1])
         d1, d2, cov = calibration_inputs(cal, cal, np.ones(4), np.ones(4), x, x)
         assert d1.shape == (10, 2, 8) and not d1[:, :, 4:].any() and not d2[:, :, :4].any()
+
+
+class TestPipelineShares:
+    def test_calib_std_adds_its_share(self):
+        from pathlib import Path
+
+        from twoview_cli.camera import read_calibration
+        from twoview_cli.pipeline import run_pair
+        from twoview_cli.report import build_report
+        from twoview_cli.run_options import RunOptions
+        root = Path(__file__).resolve().parents[1]
+        cal = read_calibration(root / "calib/fountain-P11.yaml")
+        imgs = root / "samples/fountain-P11/0004.jpg", root / "samples/fountain-P11/0005.jpg"
+        r = run_pair(*imgs, cal, options=RunOptions(crosscheck=False, calib_std=(2.0, 2.0, 2.0, 2.0)))
+        n, c, t = r.noise_errors, r.calibration_errors, r.errors
+        assert c is not None and c.rotation_std_deg > 0
+        assert abs(t.rotation_std_deg ** 2 - n.rotation_std_deg ** 2 - c.rotation_std_deg ** 2) < 1e-12
+        shares = build_report(r)["estimated_errors"]["shares"]
+        assert shares["calibration"]["rotation_std_deg"] == c.rotation_std_deg
+        plain = run_pair(*imgs, cal, options=RunOptions(crosscheck=False))
+        assert plain.calibration_errors is None
+        assert plain.errors.rotation_std_deg == n.rotation_std_deg

@@ -55,7 +55,10 @@ def distortion_text(dist):
 class Calibration:
     """Pinhole camera with OpenCV distortion.  K (3, 3); dist (k,) in OpenCV order, k in
     (0, 4, 5, 8, 12, 14); size in px.  ``source`` names where it came from (for messages);
-    ``warnings`` are lines the caller should show (e.g. a missing distortion key).
+    ``warnings`` are lines the caller should show (e.g. a missing distortion key).  ``std``:
+    standard deviations of the intrinsics (fx, fy, cx, cy, then the distortion coefficients,
+    any leading part of them; ``intrinsics_std`` in the files, as cv2.calibrateCameraExtended
+    gives them), or None when unknown.
 
     Raises CalibrationError on construction when any part is invalid."""
 
@@ -66,6 +69,7 @@ class Calibration:
     extra: dict = field(default_factory=dict, compare=False)
     source: str = field(default="", compare=False)
     warnings: tuple = field(default=(), compare=False)
+    std: np.ndarray | None = field(default=None, compare=False)
 
     def __post_init__(self):
         where = self.source or "calibration"
@@ -85,6 +89,12 @@ class Calibration:
                                    "OpenCV accepts 4, 5, 8, 12 or 14")
         for name, value in (("K", K), ("dist", dist), ("width", w), ("height", h)):
             object.__setattr__(self, name, value)
+        if self.std is not None:
+            std = _float_array(self.std, "intrinsics_std", where).ravel()
+            if std.size > 4 + dist.size or np.any(std < 0):
+                raise CalibrationError(f"{where}: intrinsics_std must hold at most {4 + dist.size} "
+                                       "non-negative values (fx, fy, cx, cy, then the distortion)")
+            object.__setattr__(self, "std", std)
         self._check_intrinsics(where)
         if np.any(dist != 0):
             self._check_distortion(where)
@@ -159,7 +169,10 @@ class Calibration:
         # pixel centres: x' + 0.5 = s (x + 0.5)
         K[0, 2] += 0.5 * (sx - 1)
         K[1, 2] += 0.5 * (sy - 1)
-        return replace(self, K=K, width=int(width), height=int(height))
+        std = None
+        if self.std is not None:                 # fx, cx scale with sx; fy, cy with sy
+            std = self.std * np.r_[[sx, sy, sx, sy], np.ones(max(self.std.size - 4, 0))][: self.std.size]
+        return replace(self, K=K, width=int(width), height=int(height), std=std)
 
     def undistort(self, x_px: np.ndarray) -> np.ndarray:
         """Pixel coordinates (N, 2) -> calibrated coordinates ``_n`` (N, 2) (K^-1, undistorted).
@@ -201,5 +214,7 @@ class Calibration:
         """The calibration's keys (as in the files) with JSON types."""
         d = {"image_width": self.width, "image_height": self.height,
              "camera_matrix": self.K.tolist(), "distortion_coefficients": self.dist.tolist()}
+        if self.std is not None:
+            d["intrinsics_std"] = self.std.tolist()
         d.update(self.extra)
         return d

@@ -20,6 +20,7 @@ KEYS = {  # canonical key -> accepted spellings (OpenCV's calibration sample, th
     "distortion_coefficients": ("distortion_coefficients", "Distortion_Coefficients", "dist"),
     "image_width": ("image_width", "image_Width", "width"),
     "image_height": ("image_height", "image_Height", "height"),
+    "intrinsics_std": ("intrinsics_std",),
 }
 MAX_FILE_BYTES = 16 * 2 ** 20      # a calibration is a few kB; refuse to parse anything huge
 MAX_DEPTH = 6                      # nesting of the values read (a matrix needs 3)
@@ -98,8 +99,10 @@ def calibration_from_values(values: dict, path) -> Calibration:
         warnings = (f"{path}: no distortion_coefficients; assuming no lens distortion",)
     else:
         d = _matrix(d, "distortion_coefficients", path)
+    std = _pick(values, "intrinsics_std")
     return Calibration(K=_matrix(K, "camera_matrix", path), dist=d, width=w, height=h,
-                       source=str(path), warnings=warnings)
+                       source=str(path), warnings=warnings,
+                       std=None if std is None else _matrix(std, "intrinsics_std", path))
 
 
 def _cv_reason(e):
@@ -214,6 +217,8 @@ def _write_filestorage(tmp, calib):
         fs.write("image_height", int(calib.height))
         fs.write("camera_matrix", np.asarray(calib.K, dtype=np.float64))
         fs.write("distortion_coefficients", np.asarray(calib.dist, dtype=np.float64).reshape(-1, 1))
+        if calib.std is not None:
+            fs.write("intrinsics_std", np.asarray(calib.std, dtype=np.float64).reshape(-1, 1))
         for key, value in calib.extra.items():
             fs.write(key, np.asarray(value, dtype=np.float64).reshape(-1, 1)
                      if isinstance(value, (list, tuple, np.ndarray)) else _json_value(value))

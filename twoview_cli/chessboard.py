@@ -93,5 +93,6 @@ def calibrate_chessboard(paths, board: tuple = (6, 9), square: float = 1.0, debu
              "board_width": int(board[0]), "board_height": int(board[1]),
              "square_size": float(square), "nr_of_frames": len(used)}
     calib = Calibration(K=K, dist=dist.ravel(), width=int(size[0]), height=int(size[1]),
-                        extra=extra, source="the chessboard calibration")
+                        extra=extra, source="the chessboard calibration",
+                        std=std_in.ravel()[:4 + dist.size])
     return ChessboardCalibration(calib, float(rms), per_view, skipped, std)

@@ -11,6 +11,7 @@ from typing import Any
 
 import numpy as np
 
+from .calibration_uncertainty import calibration_inputs
 from .camera import Calibration
 from .errors import EstimationError
 from .configuration import ConfigurationEvidence, ConfigurationOptions, classify
@@ -20,7 +21,7 @@ from .motion.from_homography import (motion_from_planar, motion_from_rotation, p
                                      rotation_errors)
 from .motion.planar import planar_covariance, planar_motion, transfer_sigma
 from .motion.pure_rotation import rotation_covariance, rotation_motion
-from .motion.refine import refine_motion, refined_covariance
+from .motion.refine import calibration_covariance, refine_motion, refined_covariance
 from .noise import NoiseModel, noise_model, residual_sigma, sampson_inflation
 from .run_options import RunOptions
 
@@ -30,13 +31,31 @@ PLANAR_PARAMS, ROTATION_PARAMS = 8, 3
 
 @dataclass(frozen=True)
 class Inliers:
-    """The flow-consistent samples, undistorted: idx (K,) their indices among all samples,
-    x1_n, x2_n (K, 2), essential (K,) bool MAGSAC's essential-matrix inliers."""
+    """The flow-consistent samples: idx (K,) their indices among all samples, x1_px, x2_px
+    (K, 2) in pixels, x1_n, x2_n (K, 2) undistorted, essential (K,) bool MAGSAC's
+    essential-matrix inliers."""
 
     idx: np.ndarray
+    x1_px: np.ndarray
+    x2_px: np.ndarray
     x1_n: np.ndarray
     x2_n: np.ndarray
     essential: np.ndarray
+
+
+@dataclass(frozen=True)
+class IntrinsicsStd:
+    """Standard deviations of the intrinsics (calibration_uncertainty.py) of camera 1 and 2
+    (None: unknown); shared: both images were taken with the one calibrated camera, so one
+    set of intrinsics moves both."""
+
+    std1: np.ndarray | None
+    std2: np.ndarray | None
+    shared: bool
+
+    @property
+    def known(self) -> bool:
+        return self.std1 is not None and (self.shared or self.std2 is not None)
 
 
 @dataclass(frozen=True)
@@ -45,6 +64,8 @@ class Estimate:
 
     motion: MotionResult
     errors: MotionCovariance | None
+    noise_errors: MotionCovariance | None
+    calibration_errors: MotionCovariance | None
     noise: NoiseModel
     used: np.ndarray
     rotation_method: str
@@ -73,11 +94,22 @@ def _linear(x1, x2, options: RunOptions, alpha: float):
     return est, motion, internals
 
 
+def calibration_share(inl: Inliers, motion: MotionResult, cal1: Calibration, cal2: Calibration,
+                      intrinsics: IntrinsicsStd) -> MotionCovariance:
+    """The intrinsics' uncertainty in the refined motion (motion.refine.calibration_covariance)."""
+    e = inl.essential
+    d1, d2, cov_k = calibration_inputs(cal1, cal2, intrinsics.std1,
+                                       None if intrinsics.shared else intrinsics.std2,
+                                       inl.x1_px[e], inl.x2_px[e])
+    return calibration_covariance(inl.x1_n[e], inl.x2_n[e], motion, d1, d2, cov_k)
+
+
 def estimate_general(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,
-                     options: RunOptions, alpha: float,
-                     evidence: ConfigurationEvidence | None) -> Estimate:
+                     options: RunOptions, alpha: float, evidence: ConfigurationEvidence | None,
+                     intrinsics: IntrinsicsStd) -> Estimate:
     """The paper's path on the essential-matrix inliers: Section II (or a baseline), the
-    Sampson refinement, Section III and the refined covariance."""
+    Sampson refinement, Section III and the refined covariance; with known intrinsics' std,
+    their share is added to the refined covariance."""
     x1, x2 = inl.x1_n[inl.essential], inl.x2_n[inl.essential]
     used = np.zeros(n_samples, bool)
     used[inl.idx[inl.essential]] = True
@@ -87,13 +119,18 @@ def estimate_general(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Cali
         linear, motion = motion, refine_motion(x1, x2, motion, alpha=alpha)
     inflation = sampson_inflation(motion, x1, x2, used, options.grid) if options.correlated_noise else 1.0
     noise = noise_model(options.sigma, lambda: residual_sigma(motion, cal1, cal2), inflation, cal1, cal2)
-    errors = linear_errors = None
+    errors = linear_errors = calib = None
     solution = internals if isinstance(internals, LinearSolution) else None
     if solution is not None:                # Section III exists for Weng et al.'s solution only
         linear_errors = motion_covariance(x1, x2, solution, cov1=noise.cov1_n, cov2=noise.cov2_n)
         errors = linear_errors if linear is None else \
             refined_covariance(x1, x2, motion, cov1=noise.cov1_n, cov2=noise.cov2_n)
-    return Estimate(motion=motion, errors=errors, noise=noise, used=used,
+    noise_errors = errors
+    if linear is not None and errors is not None and intrinsics.known:
+        calib = calibration_share(inl, motion, cal1, cal2, intrinsics)
+        errors = errors.plus(calib)
+    return Estimate(motion=motion, errors=errors, noise_errors=noise_errors,
+                    calibration_errors=calib, noise=noise, used=used,
                     rotation_method=est.rotation or options.rotation_method, linear=linear,
                     linear_errors=linear_errors if linear is not None else None,
                     linear_solution=solution, linear_determined=True, internals=internals,
@@ -125,14 +162,15 @@ def estimate_homography(inl: Inliers, n_samples: int, cal1: Calibration, cal2: C
         errors = rotation_errors(motion, rotation_covariance(x1, x2, pm, cov1=noise.cov1_n, cov2=noise.cov2_n))
     e1, e2 = inl.x1_n[inl.essential], inl.x2_n[inl.essential]
     est, linear, internals = _linear(e1, e2, options, alpha)
-    return Estimate(motion=motion, errors=errors, noise=noise, used=used,
-                    rotation_method="homography", linear=linear, linear_errors=None,
+    return Estimate(motion=motion, errors=errors, noise_errors=errors, calibration_errors=None,
+                    noise=noise, used=used, rotation_method="homography", linear=linear, linear_errors=None,
                     linear_solution=internals if isinstance(internals, LinearSolution) else None,
                     linear_determined=False, internals=internals, configuration=evidence)
 
 
 def estimate(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,
-             options: RunOptions, alpha: float, threshold_n: float, focal_px: float) -> Estimate:
+             options: RunOptions, alpha: float, threshold_n: float, focal_px: float,
+             intrinsics: IntrinsicsStd) -> Estimate:
     """The configuration's verdict, then its path (module docstring)."""
     evidence = decide_configuration(inl, threshold_n, focal_px, options)
     if evidence is not None and evidence.configuration in ("planar", "pure_rotation"):
@@ -140,4 +178,4 @@ def estimate(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,
             return estimate_homography(inl, n_samples, cal1, cal2, options, alpha, focal_px, evidence)
         except EstimationError:     # no decomposition in front of both cameras: not a plane
             evidence = replace(evidence, configuration="general")
-    return estimate_general(inl, n_samples, cal1, cal2, options, alpha, evidence)
+    return estimate_general(inl, n_samples, cal1, cal2, options, alpha, evidence, intrinsics)

@@ -21,7 +21,7 @@ from .correspondences import Correspondences, essential_inliers, find_correspond
 from .crosscheck import CrossCheck, compare_with_colmap
 from .errors import EstimationError, InputError
 from .configuration import ConfigurationEvidence
-from .estimation import Estimate, Inliers, estimate
+from .estimation import Estimate, Inliers, IntrinsicsStd, estimate
 from .motion import LinearSolution, MotionResult
 from .motion.covariance import MotionCovariance
 from .noise import NoiseModel
@@ -38,7 +38,8 @@ class PairResult:
     x1_px, x2_px (N, 2): every sample, pixels of each image; used (N,): the inliers the motion
     was computed from.  counts: {"sampled", "rejected": {reason: count}, "used"}.
     motion: the reported estimate (the Sampson refinement by default); errors: its covariance,
-    None without an error estimate.  linear / linear_errors: the Section II solution and its
+    None without an error estimate; noise_errors / calibration_errors: its shares from the
+    image noise and from the intrinsics' uncertainty (None when unknown).  linear / linear_errors: the Section II solution and its
     Section III covariance when ``motion`` is its refinement (else None); linear_solution: the
     Section II internals when the algorithm is Weng et al.'s; internals: the estimator's own
     (LTSolution for L-T).  rotation_method: how R was obtained, as reported.
@@ -57,6 +58,8 @@ class PairResult:
     counts: dict[str, Any]
     motion: MotionResult
     errors: MotionCovariance | None
+    noise_errors: MotionCovariance | None
+    calibration_errors: MotionCovariance | None
     noise: NoiseModel
     degenerate: bool
     rotation_method: str
@@ -132,7 +135,17 @@ def reject_outliers(corr: Correspondences, cal1: Calibration, cal2: Calibration,
     if counts["used"] < 8:
         raise EstimationError(f"only {counts['used']} usable correspondences (need 8): "
                               f"{counts['rejected']}; the images may not overlap")
-    return Inliers(idx=idx, x1_n=x1_n, x2_n=x2_n, essential=inl), counts
+    return Inliers(idx=idx, x1_px=corr.x1_px[idx], x2_px=corr.x2_px[idx], x1_n=x1_n, x2_n=x2_n,
+                   essential=inl), counts
+
+
+def intrinsics_std(cal1: Calibration, cal2: Calibration, shared: bool,
+                   options: RunOptions) -> IntrinsicsStd:
+    """Each camera's intrinsics std: from its calibration file, else ``--calib-std``."""
+    given = None if options.calib_std is None else np.asarray(options.calib_std, float)
+    def std(cal):
+        return cal.std if cal.std is not None else given
+    return IntrinsicsStd(std1=std(cal1), std2=std(cal2), shared=shared)
 
 
 def mean_focal(cal1: Calibration, cal2: Calibration) -> float:
@@ -187,7 +200,8 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
     f_mean = mean_focal(cal1, cal2)
     with stage("motion"):
         est = estimate(inl, len(corr.x1_px), cal1, cal2, options, options.alpha_px / f_mean,
-                       options.ransac_threshold_px / f_mean, f_mean)
+                       options.ransac_threshold_px / f_mean, f_mean,
+                       intrinsics_std(cal1, cal2, calib2 is None, options))
     motion, errors = est.motion, est.errors
     counts["used"] = int(est.used.sum())
     if est.configuration is not None and est.configuration.configuration != "general":
@@ -214,7 +228,8 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
     return PairResult(
         image1=str(image1), image2=str(image2), calib1=cal1, calib2=cal2, options=options,
         x1_px=corr.x1_px, x2_px=corr.x2_px, used=used, counts=counts, motion=motion,
-        errors=errors, noise=est.noise, degenerate=degenerate,
+        errors=errors, noise_errors=est.noise_errors, calibration_errors=est.calibration_errors,
+        noise=est.noise, degenerate=degenerate,
         rotation_method=est.rotation_method, configuration=est.configuration,
         linear=est.linear, linear_errors=est.linear_errors, linear_determined=est.linear_determined,
         linear_solution=est.linear_solution, internals=est.internals, crosscheck=cross,

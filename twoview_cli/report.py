@@ -47,12 +47,27 @@ def _linear(result: PairResult) -> dict | None:
             "degenerate": None if c is None else c.degenerate}
 
 
+def _share(c, has_t: bool) -> dict | None:
+    return None if c is None else {
+        "rotation_std_deg": c.rotation_std_deg,
+        "translation_direction_std_deg": c.translation_direction_std_deg if has_t else None}
+
+
+def _shares(result: PairResult) -> dict:
+    """The estimated errors' parts: image noise and the calibration's uncertainty (None when
+    the intrinsics' std are unknown); they add in quadrature to the totals."""
+    has_t = result.motion.T is not None
+    return {"image_noise": _share(result.noise_errors, has_t),
+            "calibration": _share(result.calibration_errors, has_t)}
+
+
 def build_report(result: PairResult) -> dict:
     """The report dict of one pair (see README for the schema)."""
     m, c = result.motion, result.errors
     f = 0.5 * (np.mean(result.calib1.focal_px) + np.mean(result.calib2.focal_px))
     err = {"sigma_px": result.noise.sigma_px, "sigma_source": result.noise.source,
            "correlation_inflation": result.noise.inflation,
+        "shares": _shares(result),
            "E_rel": None, "T_rel": None, "R_rel": None, "rotation_angle_std_deg": None,
            "rotation_std_deg": None, "translation_direction_std_deg": None,
            "rotation_vector_covariance": None, "rotation_covariance_rad2": None,
@@ -138,6 +153,13 @@ def format_text(report: dict) -> str:
                          f"{e['translation_direction_std_deg']:.4f} deg")
             lines.append(f"estimated error E  {e['E_rel']:.2e} relative"
                          + (f"   (lambda1/lambda2 {e['eigenvalue_ratio']:.3f})" if e["eigenvalue_ratio"] is not None else ""))
+        sh = e["shares"]
+        if sh["calibration"] is not None:
+            parts = [(k.replace("_", " "), v) for k, v in sh.items()]
+            lines.append("error shares       " + "; ".join(
+                f"{k} R {v['rotation_std_deg']:.4f} deg" + (
+                    f", T {v['translation_direction_std_deg']:.4f} deg"
+                    if v["translation_direction_std_deg"] is not None else "") for k, v in parts))
     else:
         lines.append("estimated errors   not available for this algorithm (Weng et al. only)")
     lin = m["linear"]

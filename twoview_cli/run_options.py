@@ -30,10 +30,12 @@ class RunOptions:
     configuration: str = "auto"
     max_h_inlier_ratio: float = 0.94
     min_parallax_px: float = 1.0
+    calib_std: tuple[float, ...] | None = None
     max_pixels: int = 100_000_000      # images declaring more pixels are refused unread
 
     def to_dict(self) -> dict:
         """The options as recorded in reports and batch completion markers (JSON types)."""
         d = asdict(self)
         d["grid"] = list(self.grid)
+        d["calib_std"] = None if self.calib_std is None else list(self.calib_std)
         return d

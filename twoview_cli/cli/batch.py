@@ -72,6 +72,8 @@ def batch(ctx: click.Context, dirs: tuple[str, ...], calib: str | None, out: str
         os.environ.setdefault("DASK_DISTRIBUTED__LOGGING__DISTRIBUTED", "warning")
     gt = load_ground_truth(ground_truth) if ground_truth else None
     plan = plan_batch(dirs, calib, out, pairs, closure)
+    for w in dict.fromkeys(w for j in plan for w in j.calib.warnings):
+        log.warning(w)
     failures = 0
     bar = None if quiet else click.progressbar(length=len(plan), label="pairs", file=sys.stderr,
                                                show_eta=True, show_pos=True)

@@ -17,6 +17,24 @@ MAX_SIDE_RANGE = (MIN_SIDE, 1_000_000)
 SEED_MAX = 2 ** 31 - 1         # OpenCV's RNG seeds are int32
 
 
+class StdList(click.ParamType):
+    """``FX,FY,CX,CY[,K1,...]``: standard deviations of the intrinsics (finite, >= 0)."""
+
+    name = "FX,FY,CX,CY[,K1,...]"
+
+    def convert(self, value, param, ctx):
+        if isinstance(value, tuple):
+            return value
+        try:
+            v = tuple(float(x) for x in str(value).split(","))
+        except ValueError:
+            self.fail(f"{value!r} is not a comma-separated list of numbers", param, ctx)
+        if not 1 <= len(v) <= 18 or not all(math.isfinite(x) and x >= 0 for x in v):
+            self.fail("give 1 to 18 finite, non-negative standard deviations (fx, fy, cx, cy, "
+                      "then the distortion coefficients in OpenCV's order)", param, ctx)
+        return v
+
+
 class FiniteFloat(click.ParamType):
     """A finite float in [min, max] (open ends with min_open / max_open): unlike
     click.FloatRange, NaN and infinity are refused."""
@@ -162,6 +180,10 @@ def run_options(f):
         click.option("--correlated-noise/--independent-noise", default=True, show_default=True,
                      help="Widen the noise covariance by the measured spatial correlation of the "
                           "residuals over the grid (reported as correlation_inflation)."),
+        click.option("--calib-std", type=StdList(), default=None,
+                     help="Standard deviations of the intrinsics (px for fx, fy, cx, cy), for "
+                          "calibration files without intrinsics_std: their share is added to the "
+                          "estimated errors."),
         click.option("--configuration", type=click.Choice(["auto", "general"]), default="auto",
                      show_default=True,
                      help="auto: decide general / planar / pure rotation from the evidence (a "
@@ -190,4 +212,4 @@ def build_run_options(kw):
                       max_pixels=kw.pop("max_pixels"), correlated_noise=kw.pop("correlated_noise"),
                       configuration=kw.pop("configuration"),
                       max_h_inlier_ratio=kw.pop("max_h_inlier_ratio"),
-                      min_parallax_px=kw.pop("min_parallax_px"))
+                      min_parallax_px=kw.pop("min_parallax_px"), calib_std=kw.pop("calib_std"))

@@ -14,7 +14,6 @@ from twoview_cli import batch as B
 from twoview_cli.camera import read_calibration
 from twoview_cli.cli.main import cli
 from twoview_cli.errors import InputError
-from twoview_cli.run_options import RunOptions
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLES = ROOT / "samples" / "fountain-P11"

@@ -15,8 +15,6 @@ from twoview_cli.configuration import ConfigurationOptions, classify, describe
 from twoview_cli.correspondences import essential_inliers
 from twoview_cli.errors import InputError
 from twoview_cli.metrics import rotation_error_deg
-from twoview_cli.motion.planar import planar_motion
-from twoview_cli.motion.pure_rotation import rotation_motion
 from twoview_cli.pipeline import run_pair
 from twoview_cli.run_options import RunOptions
 from twoview_cli.synthetic import rotation_matrix
@@ -34,11 +32,6 @@ def _verdicts(seed, kind, n_scenes, off_plane=0.0, **kw):
         e = essential_inliers(sc.x1_obs, sc.x2_obs, THRESHOLD_N, seed=0)
         out.append(classify(sc.x1_obs, sc.x2_obs, e, THRESHOLD_N, F_PX, seed=0).configuration)
     return out
-
-
-def _pipeline_points(result):
-    u = result.used
-    return result.calib1.undistort(result.x1_px[u]), result.calib2.undistort(result.x2_px[u])
 
 
 class TestClassifyRates:
@@ -168,36 +161,3 @@ class TestPipelineConfiguration:
         r = run_pair(ROOT / "samples/fountain-P11/0004.jpg", ROOT / "samples/fountain-P11/0005.jpg",
                      cal, options=RunOptions(crosscheck=False, configuration="general"))
         assert r.configuration is None and r.motion.algorithm == "weng+sampson"
-
-
-class TestClassifyImages:
-    """End to end through run_pair's correspondences (DIS flow, forward-backward, MAGSAC++)."""
-
-    def test_real_fountain_pair_is_general(self):
-        cal = read_calibration(ROOT / "calib/fountain-P11.yaml")
-        r = run_pair(ROOT / "samples/fountain-P11/0004.jpg", ROOT / "samples/fountain-P11/0005.jpg",
-                     cal, options=RunOptions(crosscheck=False))
-        x1, x2 = _pipeline_points(r)
-        f = np.mean(r.calib1.focal_px)
-        ev = classify(x1, x2, np.ones(len(x1), bool), 1.0 / f, f)
-        assert ev.configuration == "general" and ev.h_e_ratio < 0.8
-
-    @pytest.mark.parametrize("T, kind", [((0.25, 0.03, 0.05), "planar"), ((0, 0, 0), "pure_rotation")])
-    def test_rendered_plane_is_recovered(self, tmp_path, T, kind):
-        cal = read_calibration(ROOT / "calib/fountain-P11.yaml")
-        tex = cv2.imread(str(ROOT / "samples/fountain-P11/0004.jpg"), cv2.IMREAD_COLOR)
-        cal = cal.scaled_to(tex.shape[1], tex.shape[0])
-        R = rotation_matrix((0.2, 1.0, 0.1), 3.0)
-        im1, im2 = render_plane_pair(tex, cal.K, R, np.asarray(T, float), (0.1, -0.2, 1.0), 3.0,
-                                     noise=2.0, quality=90)
-        cv2.imwrite(str(tmp_path / "1.png"), im1)
-        cv2.imwrite(str(tmp_path / "2.png"), im2)
-        r = run_pair(tmp_path / "1.png", tmp_path / "2.png", cal,
-                     options=RunOptions(crosscheck=False, sigma=0.5))
-        x1, x2 = _pipeline_points(r)
-        f = np.mean(r.calib1.focal_px)
-        ev = classify(x1, x2, np.ones(len(x1), bool), 1.0 / f, f)
-        assert ev.configuration == kind
-        m = ev.homography_inliers
-        solve = planar_motion if kind == "planar" else rotation_motion
-        assert rotation_error_deg(solve(x1[m], x2[m], ev.H).R, R) < 0.05

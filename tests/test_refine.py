@@ -3,7 +3,6 @@
 import numpy as np
 import pytest
 
-from twoview_cli.errors import InputError
 from twoview_cli.motion import estimate_motion, estimate_motion_lt
 from twoview_cli.motion.linalg import homogeneous, skew
 from twoview_cli.motion.refine import (_retract, coordinate_gradients, refine_motion,

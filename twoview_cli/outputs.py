@@ -83,6 +83,7 @@ def write_outputs(result: PairResult, out_dir: str | Path, report: dict,
     report["point_cloud"] = None if pc is None else {
         "points": len(pc.points), "outliers_removed": pc.outliers if cloud.remove_outliers else None,
         "normals": pc.normals is not None, "camera_centres": 2, "options": cloud.to_dict()}
+    report["colmap"] = None
     rec = _colmap(result, report, pc, idx) if colmap else None
     data = to_json(report)            # serialise first: a bad value fails before any file exists
     created = not out_dir.exists()

@@ -53,13 +53,6 @@ def colmap_relative_pose(x1_n: np.ndarray, x2_n: np.ndarray, K1: np.ndarray, siz
 
 # ---------------------------------------------------------------- COLMAP model export
 
-def start_pycolmap_import() -> None:
-    """Begin importing pycolmap on a background thread (see preload); the cross-check and the
-    model export then find it imported."""
-    from . import preload
-    preload.start("pycolmap")
-
-
 def colmap_camera_from_calibration(cal: Calibration, camera_id: int):
     """The COLMAP camera of a calibration, for the original (distorted) image.
 

@@ -25,11 +25,13 @@ def _load(name: str) -> None:
 
 
 def start(name: str) -> None:
-    """Begin importing module ``name`` on a daemon thread (once; no-op if already imported)."""
+    """Begin importing module ``name`` on a thread (once; no-op if already imported).  Not a
+    daemon: a C++ extension half-imported when the interpreter finalises aborts the process,
+    so exit waits for the import instead."""
     with _lock:
         if name in sys.modules or name in _threads:
             return
-        t = threading.Thread(target=_load, args=(name,), name=f"twoview-import-{name}", daemon=True)
+        t = threading.Thread(target=_load, args=(name,), name=f"twoview-import-{name}")
         _threads[name] = t
         t.start()
 

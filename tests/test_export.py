@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from twoview_cli import preload
-from twoview_cli.errors import OutputError
+from twoview_cli.errors import InputError, OutputError
 from twoview_cli.export import (CLASSES, OKABE_ITO, Cloud, CloudOptions, ply_bytes, prepare_cloud,
                                 thin_arrows, write_flow_overlay, write_ply)
 
@@ -148,3 +148,10 @@ class TestFlowOverlay:
         for k in ("used", "robust_outlier", "forward_backward", "out_of_image"):
             assert OKABE_ITO[CLASSES[k][1]] in colours, k
         assert (255, 0, 0) not in colours and (0, 255, 0) not in colours
+
+    def test_unknown_class_is_refused(self, tmp_path):
+        x = np.array([[10.0, 10.0], [20.0, 20.0]])
+        with pytest.raises(InputError, match="forward_back"):
+            write_flow_overlay(tmp_path / "f.png", np.zeros((40, 40, 3), np.uint8), 1.0, x, x + 1,
+                               np.array(["used", "forward_back"]), {}, "t")
+        assert not (tmp_path / "f.png").exists()

@@ -13,7 +13,7 @@ from pathlib import Path
 import numpy as np
 
 from . import preload
-from .errors import OutputError
+from .errors import InputError, OutputError
 from .fileio import write_bytes_atomic
 
 #: Okabe & Ito's colour-blind-safe palette, RGB.
@@ -26,6 +26,8 @@ CLASSES = {"out_of_image": ("rejected: target outside image 2", "yellow"),
            "robust_outlier": ("rejected: robust outlier", "orange"),
            "rejected": ("rejected: forward-backward or robust", "orange"),
            "used": ("used", "sky_blue")}
+#: A numpy dtype that holds every class name.
+CLASS_DTYPE = f"<U{max(map(len, CLASSES))}"
 
 
 def start_open3d_import() -> None:
@@ -184,6 +186,10 @@ def write_flow_overlay(path: str | Path, picture_rgb: np.ndarray, scale: float, 
     {reason: n}} (PairResult.counts).  Returns the number of arrows drawn.
     """
     import cv2
+    classes = np.asarray(classes)
+    unknown = set(np.unique(classes).tolist()) - set(CLASSES)
+    if unknown:
+        raise InputError(f"unknown sample classes {sorted(unknown)}; expected {sorted(CLASSES)}")
     img = np.ascontiguousarray((0.55 * picture_rgb[:, :, ::-1]).astype(np.uint8))
     a, b = np.asarray(x1_px, float) * scale, np.asarray(x2_px, float) * scale
     bgr = {k: OKABE_ITO[c][::-1] for k, (_, c) in CLASSES.items()}

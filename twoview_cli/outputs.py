@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .errors import OutputError
-from .export import CloudOptions, prepare_cloud, write_flow_overlay, write_ply
+from .export import CLASS_DTYPE, CloudOptions, prepare_cloud, write_flow_overlay, write_ply
 from .pipeline import PairResult
 from .report import to_json
 
@@ -41,12 +41,12 @@ def sample_classes(result: PairResult) -> np.ndarray:
     otherwise "rejected" (either of the two)."""
     reason = getattr(result, "reason", None)
     if reason is not None:
-        return np.where(result.used, "used", np.asarray(reason, str))
+        return np.where(result.used, "used", np.asarray(reason, str)).astype(CLASS_DTYPE)
     x2, w, h = result.x2_px, result.calib2.width, result.calib2.height
     with np.errstate(invalid="ignore"):
         inside = (np.isfinite(x2).all(1) & (x2[:, 0] >= -0.5) & (x2[:, 0] <= w - 0.5)
                   & (x2[:, 1] >= -0.5) & (x2[:, 1] <= h - 0.5))
-    return np.where(result.used, "used", np.where(inside, "rejected", "out_of_image"))
+    return np.where(result.used, "used", np.where(inside, "rejected", "out_of_image")).astype(CLASS_DTYPE)
 
 
 def _exported_points(result: PairResult, cloud: CloudOptions):

@@ -13,7 +13,7 @@ import pytest
 from twoview_cli.camera import Calibration, read_calibration
 from twoview_cli.colmap import (build_reconstruction, colmap_camera_from_calibration,
                                 colmap_image_names, write_reconstruction)
-from twoview_cli.errors import InputError
+from twoview_cli.errors import InputError, OutputError
 from twoview_cli.motion.linalg import rotation_exp
 from twoview_cli.outputs import write_outputs
 from twoview_cli.pipeline import run_pair
@@ -162,14 +162,17 @@ class TestWriteOutputsColmap:
         gone = {tuple(np.round(m.points1[i], 12)) for i in behind}
         assert not gone & {tuple(np.round(p.xyz, 12)) for p in rec.points3D.values()}
 
-    def test_stale_model_removed_and_failure_leaves_folder(self, pair45, tmp_path):
+    def test_stale_model_removed_and_failure_leaves_folder(self, pair45, tmp_path, monkeypatch):
+        import twoview_cli.outputs as outputs_module
         write_outputs(pair45, tmp_path, build_report(pair45), colmap=True)
         before = (tmp_path / "report.json").read_bytes()
-        skewed = pair45.calib1.K.copy()
-        skewed[0, 1] = 1.0
-        bad = replace(pair45, calib1=replace(pair45.calib1, K=skewed))
-        with pytest.raises(InputError):
-            write_outputs(bad, tmp_path, build_report(bad), colmap=True)
+
+        def disk_full(*args, **kwargs):
+            raise OSError(28, "No space left on device")
+        with monkeypatch.context() as m:
+            m.setattr(outputs_module, "write_ply", disk_full)
+            with pytest.raises(OutputError):
+                write_outputs(pair45, tmp_path, build_report(pair45), colmap=True)
         assert (tmp_path / "report.json").read_bytes() == before
         assert (tmp_path / "colmap" / "sparse" / "0" / "points3D.bin").is_file()
         write_outputs(pair45, tmp_path, build_report(pair45))          # without --colmap

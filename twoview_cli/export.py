@@ -24,7 +24,7 @@ OKABE_ITO = {"sky_blue": (86, 180, 233), "orange": (230, 159, 0), "reddish_purpl
 CLASSES = {"out_of_image": ("rejected: target outside image 2", "yellow"),
            "forward_backward": ("rejected: forward-backward", "reddish_purple"),
            "robust_outlier": ("rejected: robust outlier", "orange"),
-           "rejected": ("rejected: forward-backward or robust", "orange"),
+           "off_homography": ("rejected: off the plane's homography", "vermillion"),
            "used": ("used", "sky_blue")}
 #: A numpy dtype that holds every class name.
 CLASS_DTYPE = f"<U{max(map(len, CLASSES))}"

@@ -35,18 +35,9 @@ def default_out_dir(image1: str | Path, image2: str | Path) -> Path:
 
 
 def sample_classes(result: PairResult) -> np.ndarray:
-    """The class of every sample for flow.png, (N,) str: "used"; "out_of_image" (x2 not finite
-    or outside image 2, the flow stage's rule); the flow-consistent others "forward_backward" or
-    "robust_outlier" when the pipeline records per-sample reasons (``PairResult.reason``),
-    otherwise "rejected" (either of the two)."""
-    reason = getattr(result, "reason", None)
-    if reason is not None:
-        return np.where(result.used, "used", np.asarray(reason, str)).astype(CLASS_DTYPE)
-    x2, w, h = result.x2_px, result.calib2.width, result.calib2.height
-    with np.errstate(invalid="ignore"):
-        inside = (np.isfinite(x2).all(1) & (x2[:, 0] >= -0.5) & (x2[:, 0] <= w - 0.5)
-                  & (x2[:, 1] >= -0.5) & (x2[:, 1] <= h - 0.5))
-    return np.where(result.used, "used", np.where(inside, "rejected", "out_of_image")).astype(CLASS_DTYPE)
+    """The class of every sample for flow.png, (N,) str: "used", else the pipeline's reason
+    (PairResult.reason: "out_of_image", "forward_backward", "robust_outlier", "off_homography")."""
+    return np.where(result.used, "used", result.reason).astype(CLASS_DTYPE)
 
 
 def _exported_points(result: PairResult, cloud: CloudOptions):
@@ -61,8 +52,8 @@ def _exported_points(result: PairResult, cloud: CloudOptions):
 
 
 def write_outputs(result: PairResult, out_dir: str | Path, report: dict,
-                  record_dir: str | Path | None = None, cloud: CloudOptions = CloudOptions(),
-                  colmap: bool = False) -> dict[str, Path]:
+                  record_dir: str | Path | None = None, cloud: CloudOptions | None = None,
+                  colmap: bool | None = None) -> dict[str, Path]:
     """Write report.json, points.ply (when there are points), flow.png and, with ``colmap``, a
     COLMAP model (colmap/sparse/0/, binary and text) into out_dir as a set (see the module
     docstring).  -> {report key: path}.  ``report["outputs"]``, ``report["point_cloud"]`` and,
@@ -70,11 +61,14 @@ def write_outputs(result: PairResult, out_dir: str | Path, report: dict,
 
     record_dir: the folder the report names as the files' location (default out_dir; batch
     writes into a staging folder that is renamed to record_dir when complete).  cloud: outlier
-    removal and normals (Open3D); the COLMAP model holds the same points as the PLY.
+    removal and normals (Open3D); the COLMAP model holds the same points as the PLY.  Both
+    default to the run's options (RunOptions.remove_outliers, normals, colmap).
     Raises OutputError when the folder cannot be written (or Open3D is needed and missing),
     InputError when the calibration has no COLMAP camera model.
     """
-    out_dir, m = Path(out_dir), result.motion
+    out_dir, m, o = Path(out_dir), result.motion, result.options
+    cloud = CloudOptions(remove_outliers=o.remove_outliers, normals=o.normals) if cloud is None else cloud
+    colmap = o.colmap if colmap is None else colmap
     pc, idx = _exported_points(result, cloud)
     names = {k: v for k, v in OUTPUT_FILES.items()
              if (k != "points" or pc is not None) and (k != "colmap_model" or colmap)}

@@ -36,7 +36,8 @@ class PairResult:
     """Everything one pair produced.
 
     x1_px, x2_px (N, 2): every sample, pixels of each image; used (N,): the inliers the motion
-    was computed from.  counts: {"sampled", "rejected": {reason: count}, "used"}.
+    was computed from; reason (N,) str: why each other sample was rejected ("" when used):
+    "out_of_image", "forward_backward", "robust_outlier" or "off_homography".  counts: {"sampled", "rejected": {reason: count}, "used"}.
     motion: the reported estimate (the Sampson refinement by default); errors: its covariance,
     None without an error estimate; noise_errors / calibration_errors: its shares from the
     image noise and from the intrinsics' uncertainty (None when unknown).  linear / linear_errors: the Section II solution and its
@@ -55,6 +56,7 @@ class PairResult:
     x1_px: np.ndarray
     x2_px: np.ndarray
     used: np.ndarray
+    reason: np.ndarray
     counts: dict[str, Any]
     motion: MotionResult
     errors: MotionCovariance | None
@@ -137,6 +139,16 @@ def reject_outliers(corr: Correspondences, cal1: Calibration, cal2: Calibration,
                               f"{counts['rejected']}; the images may not overlap")
     return Inliers(idx=idx, x1_px=corr.x1_px[idx], x2_px=corr.x2_px[idx], x1_n=x1_n, x2_n=x2_n,
                    essential=inl), counts
+
+
+def sample_reasons(corr: Correspondences, inl: Inliers, used: np.ndarray) -> np.ndarray:
+    """(N,) str: why each sample is not used (see PairResult.reason); "" for the used ones.
+    A sample outside image 2 has no forward-backward error (corr.fb_error_px is NaN)."""
+    reason = np.where(np.isfinite(corr.fb_error_px), "forward_backward", "out_of_image").astype("<U16")
+    reason[inl.idx] = "off_homography"
+    reason[inl.idx[~inl.essential]] = "robust_outlier"
+    reason[used] = ""
+    return reason
 
 
 def intrinsics_std(cal1: Calibration, cal2: Calibration, shared: bool,
@@ -223,11 +235,12 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
                 warnings.append(cross.warning())
 
     used = est.used
+    reason = sample_reasons(corr, inl, used)
     xy = np.clip(np.round(corr.x1_px[used]).astype(int), 0, [g1.shape[1] - 1, g1.shape[0] - 1])
     overlay, scale = thumbnail(rgb1, OVERLAY_SIDE)
     return PairResult(
         image1=str(image1), image2=str(image2), calib1=cal1, calib2=cal2, options=options,
-        x1_px=corr.x1_px, x2_px=corr.x2_px, used=used, counts=counts, motion=motion,
+        x1_px=corr.x1_px, x2_px=corr.x2_px, used=used, reason=reason, counts=counts, motion=motion,
         errors=errors, noise_errors=est.noise_errors, calibration_errors=est.calibration_errors,
         noise=est.noise, degenerate=degenerate,
         rotation_method=est.rotation_method, configuration=est.configuration,

@@ -31,6 +31,9 @@ class RunOptions:
     max_h_inlier_ratio: float = 0.94
     min_parallax_px: float = 1.0
     calib_std: tuple[float, ...] | None = None
+    colmap: bool = False
+    remove_outliers: bool = False
+    normals: bool = False
     max_pixels: int = 100_000_000      # images declaring more pixels are refused unread
 
     def to_dict(self) -> dict:

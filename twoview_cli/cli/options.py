@@ -180,6 +180,16 @@ def run_options(f):
         click.option("--correlated-noise/--independent-noise", default=True, show_default=True,
                      help="Widen the noise covariance by the measured spatial correlation of the "
                           "residuals over the grid (reported as correlation_inflation)."),
+        click.option("--colmap", is_flag=True,
+                     help="Also write a COLMAP model (two cameras, images, 3-D points and their "
+                          "observations; binary and text) to OUT/colmap/sparse/0 for COLMAP, "
+                          "OpenMVS or nerfstudio; the images' folder is report colmap.image_path."),
+        click.option("--remove-outliers", is_flag=True,
+                     help="Drop flyaway points from points.ply and the COLMAP model (Open3D "
+                          "statistical outlier removal); the report gives the count."),
+        click.option("--normals", is_flag=True,
+                     help="Estimate normals (Open3D) and write them to points.ply for shading in "
+                          "MeshLab and CloudCompare."),
         click.option("--calib-std", type=StdList(), default=None,
                      help="Standard deviations of the intrinsics (px for fx, fy, cx, cy), for "
                           "calibration files without intrinsics_std: their share is added to the "
@@ -212,4 +222,6 @@ def build_run_options(kw):
                       max_pixels=kw.pop("max_pixels"), correlated_noise=kw.pop("correlated_noise"),
                       configuration=kw.pop("configuration"),
                       max_h_inlier_ratio=kw.pop("max_h_inlier_ratio"),
-                      min_parallax_px=kw.pop("min_parallax_px"), calib_std=kw.pop("calib_std"))
+                      min_parallax_px=kw.pop("min_parallax_px"), calib_std=kw.pop("calib_std"),
+                      colmap=kw.pop("colmap"), remove_outliers=kw.pop("remove_outliers"),
+                      normals=kw.pop("normals"))

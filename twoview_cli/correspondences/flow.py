@@ -1,17 +1,26 @@
-"""Dense optical flow (OpenCV DIS or Farneback) sampled on a grid, with forward-backward and
-out-of-image rejection.  Flow arrays are (H, W, 2) with [..., 0] = dx, in pixels."""
+"""Dense optical flow (OpenCV DIS or Farneback) on a guided (pre-aligned) pair, sampled once per
+grid cell, with forward-backward and out-of-image rejection and a per-point noise shape.
+Flow arrays are (H, W, 2) with [..., 0] = dx, in pixels."""
 
-from dataclasses import dataclass
+import time
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ..errors import InputError
+from .guidance import (GUIDANCE_MODES, Guidance, apply_homography, guidance_homography,
+                       scale_matrix, size_homography, warp_to_image1)
+from .noise import covariance_shapes
+from .sampling import SAMPLING_MODES, grid_points, textured_points
+from .subpixel import lk_track
 
 DIS_PRESETS = {"ultrafast": 0, "fast": 1, "medium": 2}
+SUBPIXEL_MODES = ("none", "lk")
+FB_MODES = ("lk", "dense")
 
 
 def compute_flow(grey1, grey2, method="dis", preset="medium"):
-    """Flow from grey1 to grey2 (uint8 (H, W)) -> (H, W, 2) float32."""
+    """Flow from grey1 to grey2 (uint8 (H, W), same size) -> (H, W, 2) float32."""
     import cv2
     if method == "dis":
         if preset not in DIS_PRESETS:
@@ -23,22 +32,10 @@ def compute_flow(grey1, grey2, method="dis", preset="medium"):
     raise InputError(f"flow method must be 'dis' or 'farneback', got {method!r}")
 
 
-def grid_points(width, height, grid):
-    """Pixel centres of a (gx, gy) grid spread evenly over the image, (gx*gy, 2) float64.
-
-    The grid is inset by half a cell, so samples are cell centres (the paper's 13x13 on 512).
-    """
-    gx, gy = grid
-    xs = (np.arange(gx) + 0.5) * width / gx - 0.5
-    ys = (np.arange(gy) + 0.5) * height / gy - 0.5
-    X, Y = np.meshgrid(xs, ys)
-    return np.column_stack([X.ravel(), Y.ravel()])
-
-
 def sample(flow, pts):
     """Bilinear sample of flow (H, W, 2) at pixel positions pts (N, 2) -> (N, 2); NaN outside."""
     import cv2
-    m = pts.astype(np.float32).reshape(-1, 1, 2)
+    m = np.nan_to_num(pts, nan=-1e6).astype(np.float32).reshape(-1, 1, 2)
     out = cv2.remap(flow, m[..., 0], m[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
                     borderValue=(np.nan, np.nan))
     return out.reshape(-1, 2).astype(np.float64)
@@ -46,10 +43,13 @@ def sample(flow, pts):
 
 @dataclass(frozen=True)
 class Correspondences:
-    """Sampled correspondences in full-resolution pixel coordinates.
+    """Sampled correspondences, each image in its own full-resolution pixels.
 
     x1_px, x2_px (N, 2): all samples (x2 NaN where undefined); keep (N,) bool: passed the flow
-    tests; rejected: reason -> count; fb_error_px (N,): forward-backward error.
+    tests; rejected: reason -> count; fb_error_px (N,): forward-backward error (image-1 px).
+    cov1_px, cov2_px (N, 2, 2): unit-sigma covariance shapes of x1 and x2 (noise.py): the
+    covariance in pixels is sigma_px**2 * cov, one sigma_px per pair.  guidance: the Guidance
+    used (H maps image-1 to image-2 pixels).  timing_s: seconds per sub-stage.
     """
 
     x1_px: np.ndarray
@@ -57,37 +57,105 @@ class Correspondences:
     keep: np.ndarray
     rejected: dict
     fb_error_px: np.ndarray
+    cov1_px: "np.ndarray | None" = None
+    cov2_px: "np.ndarray | None" = None
+    guidance: "Guidance | None" = None
+    timing_s: dict = field(default_factory=dict)
 
 
-def find_correspondences(grey1, grey2, grid=(32, 32), method="dis", preset="medium",
-                         max_side=None, fb_threshold_px=1.0):
-    """Dense flow both ways, sampled on a grid; reject forward-backward inconsistent samples
-    (> fb_threshold_px) and targets outside image 2.  Flow may run at reduced resolution
-    (longest side max_side); coordinates are returned at full resolution.  -> Correspondences.
-    """
+def _check(name, value, allowed):
+    if value not in allowed:
+        raise InputError(f"{name} must be one of {list(allowed)}, got {value!r}")
+
+
+def _reduce(grey, s):
     import cv2
+    h, w = grey.shape
+    return cv2.resize(grey, (max(1, round(w * s)), max(1, round(h * s))),
+                      interpolation=cv2.INTER_AREA)
+
+
+def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32, 32),
+                         method: str = "dis", preset: str = "medium", max_side=None,
+                         fb_threshold_px: float = 1.0, guidance: str = "homography",
+                         sampling: str = "texture", subpixel: str = "none",
+                         fb_check: str = "lk", guidance_side: int = 768,
+                         noise_window: int = 21, seed: int = 0) -> Correspondences:
+    """Correspondences from image 1 (H1, W1) to image 2 (H2, W2), uint8 grey; sizes may differ.
+
+    1. guidance "homography": SIFT + MAGSAC++ homography H on images reduced to guidance_side
+       (guidance.py); image 2 is resampled on image 1's grid through H (through the size ratio
+       alone for "none", a no-op for equal sizes: today's plain flow).
+    2. samples: one per cell of grid (columns, rows): "texture" = largest min-eigenvalue of
+       the structure tensor in the cell's centre, "grid" = the paper's cell centres.
+    3. dense flow image 1 -> aligned image 2 at reduced resolution when max_side is given
+       (longest side), sampled bilinearly; subpixel "lk": LK at full resolution from there.
+    4. forward-backward at the samples: fb_check "lk" tracks each target back with sparse LK;
+       "dense" computes the backward dense flow (today's check, twice the flow time).
+       Rejected beyond fb_threshold_px, or when the target falls outside image 2.
+    5. x2 = H (x1 + flow), in image 2's pixels; noise shapes from structure tensors over
+       noise_window x noise_window (noise.py).  -> Correspondences.
+    """
+    _check("guidance", guidance, GUIDANCE_MODES)
+    _check("sampling", sampling, SAMPLING_MODES)
+    _check("subpixel", subpixel, SUBPIXEL_MODES)
+    _check("fb_check", fb_check, FB_MODES)
+    if grey1.ndim != 2 or grey2.ndim != 2:
+        raise InputError(f"grey images expected, got shapes {grey1.shape} and {grey2.shape}")
+    t = {}
+    t0 = time.perf_counter()
     h, w = grey1.shape
-    s = 1.0
-    if max_side and max(h, w) > max_side:
-        s = max_side / max(h, w)
-        size = (max(1, round(w * s)), max(1, round(h * s)))
-        g1 = cv2.resize(grey1, size, interpolation=cv2.INTER_AREA)
-        g2 = cv2.resize(grey2, size, interpolation=cv2.INTER_AREA)
-        s = size[0] / w
+    h2, w2 = grey2.shape
+    if guidance == "homography":
+        guide = guidance_homography(grey1, grey2, guidance_side, seed=seed)
     else:
-        g1, g2 = grey1, grey2
+        guide = Guidance(size_homography(grey1.shape, grey2.shape), "scale", 0, 0)
+    identity = np.allclose(guide.H, np.eye(3), atol=1e-12)
+    a2 = grey2 if identity else warp_to_image1(grey2, guide.H, grey1.shape)
+    t["guidance"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    s = 1.0
+    g1, g2 = grey1, a2
+    if max_side and max(h, w) > max_side:
+        g1 = _reduce(grey1, max_side / max(h, w))
+        g2 = _reduce(a2, max_side / max(h, w))
+    A = scale_matrix(g1.shape[1] / w, g1.shape[0] / h)    # full -> flow-resolution pixels
+    sx, sy = A[0, 0], A[1, 1]
+    if sampling == "grid":
+        x1 = grid_points(w, h, grid)
+    else:
+        x1 = apply_homography(np.linalg.inv(A), textured_points(g1, grid))
+    t["sampling"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    p1 = apply_homography(A, x1)
     fwd = compute_flow(g1, g2, method, preset)
-    bwd = compute_flow(g2, g1, method, preset)
-    x1 = grid_points(w, h, grid)
-    p1 = (x1 + 0.5) * s - 0.5                      # reduced-resolution pixel coordinates
     f = sample(fwd, p1)
-    p2 = p1 + f
-    b = sample(bwd, p2)
-    fb = np.linalg.norm(f + b, axis=1) / s
-    x2 = (p2 + 0.5) / s - 0.5
-    inside = (np.isfinite(x2).all(1) & (x2[:, 0] >= -0.5) & (x2[:, 0] <= w - 0.5)
-              & (x2[:, 1] >= -0.5) & (x2[:, 1] <= h - 0.5))
+    q = x1 + f / [sx, sy]                                  # target in the aligned frame
+    t["flow"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    if subpixel == "lk":
+        q = lk_track(grey1, a2, x1, q)
+    if fb_check == "dense":
+        b = sample(compute_flow(g2, g1, method, preset), apply_homography(A, q))
+        fb = np.linalg.norm(f / [sx, sy] + b / [sx, sy], axis=1)
+    else:
+        back = lk_track(a2, grey1, q, x1)
+        fb = np.linalg.norm(back - x1, axis=1)
+    t["forward_backward"] = time.perf_counter() - t0
+
+    t0 = time.perf_counter()
+    x2 = apply_homography(guide.H, q)
+    inside = (np.isfinite(x2).all(1) & (x2[:, 0] >= -0.5) & (x2[:, 0] <= w2 - 0.5)
+              & (x2[:, 1] >= -0.5) & (x2[:, 1] <= h2 - 0.5))
+    fb = np.where(np.isfinite(fb), fb, np.inf)
     consistent = inside & (fb <= fb_threshold_px)
     rejected = {"out_of_image": int((~inside).sum()),
                 "forward_backward": int((inside & ~consistent).sum())}
-    return Correspondences(x1, x2, consistent, rejected, np.where(inside, fb, np.nan))
+    x2 = np.where(inside[:, None], x2, np.nan)
+    cov1, cov2 = covariance_shapes(grey1, x1, grey2, x2, consistent, noise_window)
+    t["noise"] = time.perf_counter() - t0
+    return Correspondences(x1_px=x1, x2_px=x2, keep=consistent, rejected=rejected,
+                           fb_error_px=np.where(inside, fb, np.nan), cov1_px=cov1, cov2_px=cov2,
+                           guidance=guide, timing_s=t)

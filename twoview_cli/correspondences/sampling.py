@@ -1,0 +1,44 @@
+"""Where the flow is sampled: the paper's cell centres, or the most textured pixel of each cell
+(largest minimum eigenvalue of the structure tensor, cv2.cornerMinEigenVal)."""
+
+import numpy as np
+
+SAMPLING_MODES = ("texture", "grid")
+
+
+def grid_points(width: int, height: int, grid: tuple) -> np.ndarray:
+    """Pixel centres of a (gx, gy) grid spread evenly over the image, (gx*gy, 2) float64.
+
+    The grid is inset by half a cell, so samples are cell centres (the paper's 13x13 on 512).
+    """
+    gx, gy = grid
+    xs = (np.arange(gx) + 0.5) * width / gx - 0.5
+    ys = (np.arange(gy) + 0.5) * height / gy - 0.5
+    X, Y = np.meshgrid(xs, ys)
+    return np.column_stack([X.ravel(), Y.ravel()])
+
+
+def textured_points(grey: np.ndarray, grid: tuple, block: int = 7,
+                    inner: float = 0.5) -> np.ndarray:
+    """One sample per cell of a (gx, gy) grid at the pixel of largest min-eigenvalue of the
+    structure tensor (block x block window), searched in the central `inner` fraction of each
+    cell so neighbouring samples stay at least (1 - inner) cells apart (their flow errors stay
+    nearly independent, as Section III assumes).  grey (H, W) uint8 -> (gx*gy, 2) float64,
+    integer pixel positions, in the order of grid_points.
+    """
+    import cv2
+    h, w = grey.shape
+    gx, gy = grid
+    cw, ch = w / gx, h / gy
+    sw, sh = max(1, int(cw * inner)), max(1, int(ch * inner))
+    lam = cv2.cornerMinEigenVal(grey, block)
+    # integer top-left corner of each cell's search window, centred on the cell centre
+    x0 = np.clip(np.round((np.arange(gx) + 0.5) * cw - 0.5 * sw).astype(int), 0, w - sw)
+    y0 = np.clip(np.round((np.arange(gy) + 0.5) * ch - 0.5 * sh).astype(int), 0, h - sh)
+    iy = y0[:, None, None, None] + np.arange(sh)[None, None, :, None]      # (gy, 1, sh, 1)
+    ix = x0[None, :, None, None] + np.arange(sw)[None, None, None, :]      # (1, gx, 1, sw)
+    win = lam[iy, ix].reshape(gy, gx, sh * sw)
+    k = win.argmax(-1)
+    px = x0[None, :] + k % sw
+    py = y0[:, None] + k // sw
+    return np.column_stack([px.ravel(), py.ravel()]).astype(np.float64)

@@ -1,0 +1,26 @@
+"""Sparse Lucas-Kanade at the samples: sub-pixel refinement of the dense flow at full
+resolution, and the forward-backward check at the samples only (one LK track back instead of
+a second dense flow field)."""
+
+import numpy as np
+
+
+def lk_track(grey_a: np.ndarray, grey_b: np.ndarray, pa: np.ndarray, pb_init: np.ndarray,
+             win: int = 21, levels: int = 1, iters: int = 20) -> np.ndarray:
+    """Pyramidal LK (cv2.calcOpticalFlowPyrLK) from points pa (N, 2) in grey_a to grey_b,
+    starting at pb_init (N, 2).  -> (N, 2) float64, NaN where LK lost the point."""
+    import cv2
+    ok = np.isfinite(pa).all(1) & np.isfinite(pb_init).all(1)
+    out = np.full(pa.shape, np.nan)
+    if not ok.any():
+        return out
+    a = pa[ok].astype(np.float32).reshape(-1, 1, 2)
+    b = pb_init[ok].astype(np.float32).reshape(-1, 1, 2).copy()
+    crit = (cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, iters, 0.003)
+    nb, st, _ = cv2.calcOpticalFlowPyrLK(grey_a, grey_b, a, b, winSize=(win, win),
+                                         maxLevel=levels, criteria=crit,
+                                         flags=cv2.OPTFLOW_USE_INITIAL_FLOW)
+    res = nb.reshape(-1, 2).astype(np.float64)
+    res[st.ravel() == 0] = np.nan
+    out[ok] = res
+    return out

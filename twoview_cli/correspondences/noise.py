@@ -8,16 +8,17 @@ pair's pixel std estimated from the residuals."""
 
 import numpy as np
 
-_SCHARR = np.array([3.0, 10.0, 3.0]) / 32.0     # smoothing part of cv2's Scharr, /32 = d/dx
-
-
 def structure_tensors(grey: np.ndarray, pts: np.ndarray, win: int = 21) -> np.ndarray:
     """G (N, 2, 2) = sum over a win x win window centred on each point (N, 2) of the outer
-    product of Scharr gradients (grey levels per pixel; the gradients cv2.calcOpticalFlowPyrLK
-    uses).  Bilinear samples at sub-pixel centres; points outside replicate the border."""
+    product of central-difference gradients (grey levels per pixel).  Central differences,
+    not the Scharr derivatives LK iterates with: at convergence a match responds to a shift
+    through the bilinearly interpolated image, whose slope is the unsmoothed difference; with
+    Scharr gradients sigma^2 G^-1 over-predicted LK's spread by 10-20 %, with central
+    differences it matches within 3 % (Monte Carlo, tests/test_correspondences_noise.py).
+    Bilinear samples at sub-pixel centres; points outside replicate the border."""
     import cv2
     n = len(pts)
-    r = win // 2 + 1
+    r = win // 2 + 1                    # one extra ring for the differences
     o = np.arange(-r, r + 1, dtype=np.float32)
     mx = (pts[:, 0, None, None].astype(np.float32) + o[None, None, :]).repeat(len(o), 1)
     my = (pts[:, 1, None, None].astype(np.float32) + o[None, :, None]).repeat(len(o), 2)
@@ -26,8 +27,7 @@ def structure_tensors(grey: np.ndarray, pts: np.ndarray, win: int = 21) -> np.nd
                   borderMode=cv2.BORDER_REPLICATE).reshape(n, len(o), len(o))
     dx = P[:, :, 2:] - P[:, :, :-2]                                    # (n, m, m-2)
     dy = P[:, 2:, :] - P[:, :-2, :]                                    # (n, m-2, m)
-    gx = (_SCHARR[0] * dx[:, :-2, :] + _SCHARR[1] * dx[:, 1:-1, :] + _SCHARR[2] * dx[:, 2:, :])
-    gy = (_SCHARR[0] * dy[:, :, :-2] + _SCHARR[1] * dy[:, :, 1:-1] + _SCHARR[2] * dy[:, :, 2:])
+    gx, gy = 0.5 * dx[:, 1:-1, :], 0.5 * dy[:, :, 1:-1]
     gx, gy = gx.reshape(n, -1).astype(np.float64), gy.reshape(n, -1).astype(np.float64)
     G = np.empty((n, 2, 2))
     G[:, 0, 0] = np.einsum("ij,ij->i", gx, gx)

@@ -1,0 +1,181 @@
+"""Correspondence stage on synthetic warps of a real 1536 x 1024 fountain-P11 view (known
+flow), a 6000 x 4000 synthetic pair (time, peak memory), and the honesty of per-point noise
+(triplet closure on the real fountain-P11 sequence).
+
+Usage: python bench/bench_correspondences.py [DATA_DIR]   (default ../shared/data/fountain-P11)
+Sections: epe (end-point error per setting), dis (DIS parameters), noise (coverage of the
+whitened errors), large (6000 x 4000), closure (R02 vs R12 R01).  One run, not a test.
+"""
+
+import json
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+import twoview_cli.correspondences.flow as F
+from twoview_cli.correspondences.synthetic_warp import depth_pair, homography_pair
+
+DATA = Path(__file__).resolve().parents[1].parent / "shared/data/fountain-P11"
+K = np.array([[1379.74, 0, 760.095], [0, 1382.08, 503.155], [0, 0, 1.0]])
+SETTINGS = {
+    "today: no guidance, cell centres, dense FB": dict(guidance="none", sampling="grid",
+                                                       fb_check="dense"),
+    "guided, cell centres": dict(sampling="grid"),
+    "guided, textured (default)": dict(),
+    "guided, textured, + LK 21x21 at full size": dict(subpixel="lk"),
+    "guided, textured, dense FB": dict(fb_check="dense"),
+}
+
+
+def similarity(shape, angle_deg, scale, tx, ty, persp=(0.0, 0.0)):
+    h, w = shape
+    a = np.deg2rad(angle_deg)
+    S = np.array([[scale * np.cos(a), -scale * np.sin(a), tx],
+                  [scale * np.sin(a), scale * np.cos(a), ty], [persp[0], persp[1], 1.0]])
+    C = np.array([[1, 0, w / 2], [0, 1, h / 2], [0, 0, 1.0]])
+    return C @ S @ np.linalg.inv(C)
+
+
+def depth(x):
+    bump = np.exp(-((x[:, 0] - 700) ** 2 + (x[:, 1] - 500) ** 2) / (2 * 250 ** 2))
+    return 10 + 3 * bump + 0.002 * x[:, 0]
+
+
+def pairs(img):
+    rng = np.random.default_rng(0)
+    out = {}
+    for tag, kw in (("clean", {}), ("noise 2 + JPEG 90", dict(noise_std=2, jpeg_quality=90))):
+        out[f"homography small, {tag}"] = homography_pair(
+            img, similarity(img.shape, 2, 1.02, 25, -10, (1e-5, 0)), rng=rng, **kw)
+        out[f"homography large, {tag}"] = homography_pair(
+            img, similarity(img.shape, 8, 1.1, 60, -40, (2e-5, 1e-5)), rng=rng, **kw)
+        out[f"depth, {tag}"] = depth_pair(
+            img, K, Rotation.from_rotvec([0.02, -0.1, 0.03]).as_matrix(),
+            np.array([1.0, 0.1, 0.2]), depth, rng=rng, **kw)
+    return out
+
+
+def epe(pair, **kw):
+    c = F.find_correspondences(pair.image1, pair.image2, grid=(40, 30), **kw)
+    e = np.linalg.norm(c.x2_px - pair.to2(c.x1_px), axis=1)
+    return c, e
+
+
+def section_epe(ps):
+    print("\n## end-point error of the kept samples vs known flow (px), 40 x 30 samples")
+    print("| setting | pair | kept | median | p90 | max | s (corr. stages) |\n|---|---|---|---|---|---|---|")
+    for label, kw in SETTINGS.items():
+        for name, p in ps.items():
+            c, e = epe(p, **kw)
+            k = e[c.keep]
+            print(f"| {label} | {name} | {c.keep.sum()} | {np.median(k):.3f} | "
+                  f"{np.percentile(k, 90):.3f} | {k.max():.2f} | {sum(c.timing_s.values()):.3f} |")
+
+
+def section_dis(ps):
+    print("\n## DIS parameters (guided, textured), noisy pairs: median / p90 EPE px, flow s")
+    orig = F.compute_flow
+    variants = {"medium (finest scale 1, 5 var. iters, stride 3, patch 8)": {},
+                "finest scale 0": dict(setFinestScale=0),
+                "15 variational iterations": dict(setVariationalRefinementIterations=15),
+                "patch stride 2": dict(setPatchStride=2), "patch 12": dict(setPatchSize=12)}
+    for label, setters in variants.items():
+        def flow(a, b, method="dis", preset="medium", setters=setters):
+            dis = cv2.DISOpticalFlow_create(2)
+            for k, v in setters.items():
+                getattr(dis, k)(v)
+            return dis.calc(a, b, None)
+        F.compute_flow = flow
+        cells = []
+        for name, p in ps.items():
+            if "noise" in name:
+                c, e = epe(p)
+                cells.append(f"{np.median(e[c.keep]):.3f} / {np.percentile(e[c.keep], 90):.3f}"
+                             f" / {c.timing_s['flow']:.2f}")
+        print(f"| {label} | " + " | ".join(cells) + " |")
+    F.compute_flow = orig
+
+
+def section_noise(ps):
+    print("\n## noise shapes: whitened errors of the default setting, sigma fitted per pair")
+    print("| pair | model | within 68 % | 95 % | 99 % | rank corr. predicted var vs e² |\n|---|---|---|---|---|---|")
+    from scipy.stats import spearmanr
+    q = np.array([2.279, 5.991, 9.210])                     # chi2(2) quantiles
+    for name, p in ps.items():
+        if "noise" not in name:
+            continue
+        c, e = epe(p)
+        k = c.keep
+        d = (c.x2_px - p.to2(c.x1_px))[k]
+        for model, S in (("isotropic", np.broadcast_to(np.eye(2), (k.sum(), 2, 2))),
+                         ("structure tensor", c.cov1_px[k] + c.cov2_px[k])):
+            m = np.einsum("ni,nij,nj->n", d, np.linalg.inv(S), d)
+            z = m / (np.mean(m) / 2)                         # sigma^2 by maximum likelihood
+            cov = [np.mean(z <= qq) for qq in q]
+            rho = spearmanr(np.trace(S, axis1=1, axis2=2), np.sum(d ** 2, 1)).statistic
+            print(f"| {name} | {model} | {cov[0]:.2f} | {cov[1]:.2f} | {cov[2]:.2f} | "
+                  f"{rho if model != 'isotropic' else float('nan'):.2f} |")
+
+
+def large_child(p1, p2, Hpath, kw):
+    """Run in a fresh process: load, correspondences, EPE, time, peak RSS."""
+    import twoview_cli.correspondences as C
+    g1 = cv2.imread(p1, cv2.IMREAD_GRAYSCALE)
+    g2 = cv2.imread(p2, cv2.IMREAD_GRAYSCALE)
+    H = np.load(Hpath)
+    rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
+    t0 = time.perf_counter()
+    c = C.find_correspondences(g1, g2, grid=(40, 30), **kw)
+    wall = time.perf_counter() - t0
+    q = c.x1_px @ H[:, :2].T + H[:, 2]
+    e = np.linalg.norm(c.x2_px - q[:, :2] / q[:, 2:], axis=1)[c.keep]
+    print(json.dumps(dict(wall=wall, stages=c.timing_s, kept=int(c.keep.sum()),
+                          median=float(np.median(e)), p90=float(np.percentile(e, 90)),
+                          rss_before_mb=rss0,
+                          rss_peak_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)))
+
+
+def section_large(img):
+    print("\n## 6000 x 4000 (fountain 0005 upsampled, homography warp, noise 2 + JPEG 90)")
+    W, Hh = 6000, 4000
+    big = cv2.resize(img, (W, Hh), interpolation=cv2.INTER_CUBIC)
+    H = similarity((Hh, W), 5, 1.05, 200, -150, (1e-6, 5e-7))
+    b2 = cv2.warpPerspective(big, H, (W, Hh), flags=cv2.INTER_CUBIC, borderMode=cv2.BORDER_REFLECT)
+    rng = np.random.default_rng(1)
+    print("| setting | kept | median EPE px | p90 | stages s | wall s | peak RSS MB (after load) |\n|---|---|---|---|---|---|---|")
+    with tempfile.TemporaryDirectory() as tmp:
+        for i, a in enumerate((big, b2)):
+            a = np.clip(a + rng.normal(0, 2, a.shape), 0, 255).astype(np.uint8)
+            cv2.imwrite(f"{tmp}/{i}.jpg", a, [cv2.IMWRITE_JPEG_QUALITY, 90])
+        np.save(f"{tmp}/H.npy", H)
+        for kw in (dict(max_side=1536), dict(max_side=1536, subpixel="lk"), dict(max_side=2048), {}):
+            code = (f"import sys; sys.path.insert(0, {str(Path(__file__).parent)!r}); "
+                    f"import bench_correspondences as b; b.large_child({tmp!r} + '/0.jpg', "
+                    f"{tmp!r} + '/1.jpg', {tmp!r} + '/H.npy', {kw!r})")
+            r = json.loads(subprocess.run([sys.executable, "-c", code], capture_output=True,
+                                          text=True, check=True).stdout.strip().splitlines()[-1])
+            print(f"| {kw or 'full size'} | {r['kept']} | {r['median']:.3f} | {r['p90']:.3f} | "
+                  f"{sum(r['stages'].values()):.2f} | {r['wall']:.2f} | {r['rss_peak_mb']:.0f} "
+                  f"({r['rss_before_mb']:.0f}) |")
+
+
+def main(data=DATA):
+    img = cv2.imread(str(Path(data) / "images" / "0005.jpg"), cv2.IMREAD_GRAYSCALE)
+    ps = pairs(img)
+    section_epe(ps)
+    section_dis(ps)
+    section_noise(ps)
+    section_large(img)
+    from closure import section_closure
+    section_closure(Path(data))
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:])

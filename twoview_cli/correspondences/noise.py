@@ -48,8 +48,13 @@ def inverse_2x2(G: np.ndarray, ridge: float = 0.0) -> np.ndarray:
 
 
 def covariance_shapes(grey1: np.ndarray, x1_px: np.ndarray, grey2: np.ndarray,
-                      x2_px: np.ndarray, keep: np.ndarray, win: int = 21):
+                      x2_px: np.ndarray, keep: np.ndarray, win: int = 21,
+                      scale1: tuple = (1.0, 1.0), scale2: tuple = (1.0, 1.0)):
     """Unit-sigma covariance shapes (cov1, cov2), each (N, 2, 2), in each image's own pixels.
+
+    grey1, grey2 may be reduced copies of the images, x1_px, x2_px (N, 2) points in them, and
+    scale1, scale2 (sx, sy) the reduced / full pixel ratios: the shapes are returned in
+    full-size pixels (G^-1 of the reduced image times 1 / (s_i s_j)).
 
     cov_i = G_i^-1 / c with G_i the structure tensor at x_i in image i and one factor c per
     pair: the median over kept points of (tr G1^-1 + tr G2^-1) / 4, so that a typical shape has
@@ -63,6 +68,8 @@ def covariance_shapes(grey1: np.ndarray, x1_px: np.ndarray, grey2: np.ndarray,
     ridge = 1e-3 * np.median(np.concatenate([np.trace(G1[sel], axis1=1, axis2=2),
                                              np.trace(G2[sel], axis1=1, axis2=2)])) + 1e-12
     C1, C2 = inverse_2x2(G1, ridge), inverse_2x2(G2, ridge)
+    C1 = C1 / np.outer(scale1, scale1)
+    C2 = C2 / np.outer(scale2, scale2)
     c = np.median(np.trace(C1[sel], axis1=1, axis2=2) + np.trace(C2[sel], axis1=1, axis2=2)) / 4
     bad = ~np.isfinite(x2_px).all(1)
     C1[bad] = np.nan

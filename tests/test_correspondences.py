@@ -81,6 +81,16 @@ class TestFindCorrespondences:
         assert np.median(e) < 0.2 and np.percentile(e, 95) < 0.6
         assert c.cov2_px.shape == (len(c.x1_px), 2, 2)
 
+    def test_reduced_flow_resolution_returns_full_size_pixels(self, texture):
+        # a 1536 x 1024 pair matched at 768 px: errors stay sub-pixel in full-size pixels
+        big = cv2.resize(texture, (1536, 1024), interpolation=cv2.INTER_CUBIC)
+        H = similarity(big.shape, 4, 1.05, 30, -20, (1.5e-5, 5e-6))
+        pair = homography_pair(big, H, noise_std=2, rng=np.random.default_rng(8))
+        c, e = endpoint_errors(pair, max_side=768)       # measured: 0.05 / 0.15 px
+        assert c.keep.mean() > 0.8
+        assert np.median(e) < 0.1 and np.percentile(e, 95) < 0.4
+        assert c.x1_px[:, 0].max() > 1400 and c.x1_px[:, 1].max() > 900
+
     def test_guidance_follows_a_displacement_dis_loses(self, texture):
         # 20 degrees and 170 px: plain DIS keeps ~5 % of the samples, off by ~100 px
         H = similarity(texture.shape, 20, 1.0, 150, 75)

@@ -8,7 +8,6 @@ pair, failures, and the mean time per correspondence sub-stage.  One run, not a 
 
 import sys
 import time
-from functools import partial
 from pathlib import Path
 
 import cv2
@@ -27,6 +26,7 @@ CONFIGS = {
                                                         fb_check="dense"),
     "guided, cell centres, LK FB": dict(guidance="homography", sampling="grid"),
     "guided, textured, LK FB (default)": dict(),
+    "default, 60 x 45 grid": dict(grid=(60, 45)),
 }
 
 
@@ -65,7 +65,14 @@ def main(max_spacing=5, data=Path(__file__).resolve().parents[1].parent / "share
         return c
 
     for label, kw in CONFIGS.items():
-        corrmod.find_correspondences = partial(spy, **kw)
+        kw = dict(kw)
+        grid = kw.pop("grid", None)
+
+        def spy_grid(*a, _kw=kw, _grid=grid, **k):
+            if _grid is not None:
+                k["grid"] = _grid
+            return spy(*a, **_kw, **k)
+        corrmod.find_correspondences = spy_grid
         run_pair(data / "images" / names[0], data / "images" / names[1], cal,
                  options=RunOptions(crosscheck=False))                 # warm-up
         rows = []

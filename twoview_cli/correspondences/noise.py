@@ -18,13 +18,19 @@ def structure_tensors(grey: np.ndarray, pts: np.ndarray, win: int = 21) -> np.nd
     Bilinear samples at sub-pixel centres; points outside replicate the border."""
     import cv2
     n = len(pts)
+    if n == 0:
+        return np.zeros((0, 2, 2))
     r = win // 2 + 1                    # one extra ring for the differences
     o = np.arange(-r, r + 1, dtype=np.float32)
     mx = (pts[:, 0, None, None].astype(np.float32) + o[None, None, :]).repeat(len(o), 1)
     my = (pts[:, 1, None, None].astype(np.float32) + o[None, :, None]).repeat(len(o), 2)
-    P = cv2.remap(grey.astype(np.float32), mx.reshape(n * len(o), len(o)),
-                  my.reshape(n * len(o), len(o)), cv2.INTER_LINEAR,
-                  borderMode=cv2.BORDER_REPLICATE).reshape(n, len(o), len(o))
+    src = grey.astype(np.float32)
+    m = len(o)
+    step = max(1, 32000 // m)                # cv2.remap keeps maps under SHRT_MAX rows
+    P = np.concatenate([cv2.remap(src, mx[i:i + step].reshape(-1, m),
+                                  my[i:i + step].reshape(-1, m), cv2.INTER_LINEAR,
+                                  borderMode=cv2.BORDER_REPLICATE)
+                        for i in range(0, n, step)]).reshape(n, m, m)
     dx = P[:, :, 2:] - P[:, :, :-2]                                    # (n, m, m-2)
     dy = P[:, 2:, :] - P[:, :-2, :]                                    # (n, m-2, m)
     gx, gy = 0.5 * dx[:, 1:-1, :], 0.5 * dy[:, :, 1:-1]

@@ -60,6 +60,12 @@ class TestStructureTensors:
             want = [[np.sum(gx * gx), np.sum(gx * gy)], [np.sum(gx * gy), np.sum(gy * gy)]]
             np.testing.assert_allclose(g, want, rtol=1e-6)
 
+    def test_many_points_in_chunks(self, texture):
+        # cv2.remap limits a map to SHRT_MAX rows: 3,000 points are gathered in chunks
+        pts = np.random.default_rng(14).uniform(15, 490, (3000, 2))
+        G = structure_tensors(texture, pts)
+        np.testing.assert_array_equal(G[2000:2010], structure_tensors(texture, pts[2000:2010]))
+
     def test_inverse(self):
         rng = np.random.default_rng(12)
         A = rng.normal(size=(50, 2, 2))

@@ -86,7 +86,7 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
                          method: str = "dis", preset: str = "medium", max_side=None,
                          fb_threshold_px: float = 1.0, guidance: str = "homography",
                          sampling: str = "texture", subpixel: str = "none",
-                         fb_check: str = "lk", guidance_side: int = 768,
+                         fb_check: str = "lk", guidance_side: int = 640,
                          noise_window: int = 21, seed: int = 0) -> Correspondences:
     """Correspondences from image 1 (H1, W1) to image 2 (H2, W2), uint8 grey; sizes may differ.
 

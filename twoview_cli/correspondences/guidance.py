@@ -60,7 +60,7 @@ def _plausible(H, shape1, shape2):
     return bool((np.all(cross > 0) or np.all(cross < 0)) and 0.05 < ratio < 20)
 
 
-def guidance_homography(grey1: np.ndarray, grey2: np.ndarray, max_side: int = 768,
+def guidance_homography(grey1: np.ndarray, grey2: np.ndarray, max_side: int = 640,
                         ratio: float = 0.8, threshold_px: float = 6.0, min_inliers: int = 15,
                         seed: int = 0) -> Guidance:
     """Global homography image 1 -> image 2 from SIFT on images reduced to max_side.

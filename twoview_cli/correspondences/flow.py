@@ -90,13 +90,16 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
                          noise_window: int = 21, seed: int = 0) -> Correspondences:
     """Correspondences from image 1 (H1, W1) to image 2 (H2, W2), uint8 grey; sizes may differ.
 
+    0. with max_side, both images are first reduced by the same factor (longest side of
+       image 1 = max_side); everything below runs at that flow resolution and the results
+       are mapped back to full-size pixels.
     1. guidance "homography": SIFT + MAGSAC++ homography H on images reduced to guidance_side
        (guidance.py); image 2 is resampled on image 1's grid through H (through the size ratio
        alone for "none", a no-op for equal sizes: today's plain flow).
     2. samples: one per cell of grid (columns, rows): "texture" = largest min-eigenvalue of
        the structure tensor in the cell's centre, "grid" = the paper's cell centres.
-    3. dense flow image 1 -> aligned image 2 at reduced resolution when max_side is given
-       (longest side), sampled bilinearly; subpixel "lk": LK at full resolution from there.
+    3. dense flow image 1 -> aligned image 2, sampled bilinearly; subpixel "lk" re-tracks
+       each sample with LK at full size (measured no gain: bench/README.md; off by default).
     4. forward-backward at the samples: fb_check "lk" tracks each target back with sparse LK;
        "dense" computes the backward dense flow (today's check, twice the flow time).
        Rejected beyond fb_threshold_px, or when the target falls outside image 2.

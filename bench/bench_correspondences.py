@@ -4,7 +4,7 @@ flow), a 6000 x 4000 synthetic pair (time, peak memory), and the honesty of per-
 
 Usage: python bench/bench_correspondences.py [DATA_DIR]   (default ../shared/data/fountain-P11)
 Sections: epe (end-point error per setting), dis (DIS parameters), noise (coverage of the
-whitened errors), large (6000 x 4000), closure (R02 vs R12 R01).  One run, not a test.
+whitened errors), timing (best of 7 per stage), large (6000 x 4000), closure (R02 vs R12 R01).  One run, not a test.
 """
 
 import json
@@ -81,6 +81,7 @@ def section_epe(ps):
 
 def section_dis(ps):
     print("\n## DIS parameters (guided, textured), noisy pairs: median / p90 EPE px, flow s")
+    print("| DIS | H small | H large | depth |\n|---|---|---|---|")
     orig = F.compute_flow
     variants = {"medium (finest scale 1, 5 var. iters, stride 3, patch 8)": {},
                 "finest scale 0": dict(setFinestScale=0),
@@ -119,9 +120,9 @@ def section_noise(ps):
             m = np.einsum("ni,nij,nj->n", d, np.linalg.inv(S), d)
             z = m / (np.mean(m) / 2)                         # sigma^2 by maximum likelihood
             cov = [np.mean(z <= qq) for qq in q]
-            rho = spearmanr(np.trace(S, axis1=1, axis2=2), np.sum(d ** 2, 1)).statistic
-            print(f"| {name} | {model} | {cov[0]:.2f} | {cov[1]:.2f} | {cov[2]:.2f} | "
-                  f"{rho if model != 'isotropic' else float('nan'):.2f} |")
+            rho = (spearmanr(np.trace(S, axis1=1, axis2=2), np.sum(d ** 2, 1)).statistic
+                   if model != "isotropic" else float("nan"))      # constant for isotropic
+            print(f"| {name} | {model} | {cov[0]:.2f} | {cov[1]:.2f} | {cov[2]:.2f} | {rho:.2f} |")
 
 
 def large_child(p1, p2, Hpath, kw):
@@ -166,12 +167,30 @@ def section_large(img):
                   f"({r['rss_before_mb']:.0f}) |")
 
 
+def section_timing(data, repeats=7):
+    """Best of `repeats` per stage (the machine is shared: the minimum is the least disturbed)."""
+    print(f"\n## seconds per stage, 1536 x 1024 fountain pairs, best of {repeats}")
+    print("| pair | setting | guidance | sampling | flow | forward-backward | noise | sum |")
+    print("|---|---|---|---|---|---|---|---|")
+    for a, b in (("0000", "0001"), ("0003", "0006"), ("0005", "0010")):
+        g1, g2 = (cv2.imread(str(Path(data) / "images" / f"{n}.jpg"), cv2.IMREAD_GRAYSCALE)
+                  for n in (a, b))
+        for label in ("today: no guidance, cell centres, dense FB", "guided, textured (default)"):
+            ts = [F.find_correspondences(g1, g2, grid=(40, 30), **SETTINGS[label]).timing_s
+                  for _ in range(repeats)]
+            best = {k: min(t[k] for t in ts) for k in ts[0]}
+            print(f"| {a}-{b} | {label} | " + " | ".join(f"{best[k]:.3f}" for k in (
+                "guidance", "sampling", "flow", "forward_backward", "noise"))
+                  + f" | {min(sum(t.values()) for t in ts):.3f} |")
+
+
 def main(data=DATA):
     img = cv2.imread(str(Path(data) / "images" / "0005.jpg"), cv2.IMREAD_GRAYSCALE)
     ps = pairs(img)
     section_epe(ps)
     section_dis(ps)
     section_noise(ps)
+    section_timing(data)
     section_large(img)
     from closure import section_closure
     section_closure(Path(data))

@@ -22,7 +22,7 @@ from .motion.from_homography import (motion_from_planar, motion_from_rotation, p
 from .motion.planar import planar_covariance, planar_motion, transfer_sigma
 from .motion.pure_rotation import rotation_covariance, rotation_motion
 from .motion.refine import calibration_covariance, refine_motion, refined_covariance
-from .noise import NoiseModel, noise_model, residual_sigma, sampson_inflation
+from .noise import NoiseModel, noise_model, residual_sigma, sampson_inflation, structure_noise
 from .run_options import RunOptions
 
 #: Parameters of the homography fits, for the degrees of freedom of their sigma.
@@ -33,7 +33,8 @@ PLANAR_PARAMS, ROTATION_PARAMS = 8, 3
 class Inliers:
     """The flow-consistent samples: idx (K,) their indices among all samples, x1_px, x2_px
     (K, 2) in pixels, x1_n, x2_n (K, 2) undistorted, essential (K,) bool MAGSAC's
-    essential-matrix inliers."""
+    essential-matrix inliers; cov1_px, cov2_px (K, 2, 2): their unit-sigma noise shapes (None
+    when the correspondence stage gives none)."""
 
     idx: np.ndarray
     x1_px: np.ndarray
@@ -41,6 +42,8 @@ class Inliers:
     x1_n: np.ndarray
     x2_n: np.ndarray
     essential: np.ndarray
+    cov1_px: np.ndarray | None = None
+    cov2_px: np.ndarray | None = None
 
 
 @dataclass(frozen=True)
@@ -118,7 +121,13 @@ def estimate_general(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Cali
     if options.refine and est.refinable and motion.T is not None:
         linear, motion = motion, refine_motion(x1, x2, motion, alpha=alpha)
     inflation = sampson_inflation(motion, x1, x2, used, options.grid) if options.correlated_noise else 1.0
-    noise = noise_model(options.sigma, lambda: residual_sigma(motion, cal1, cal2), inflation, cal1, cal2)
+    if options.noise == "structure" and inl.cov1_px is not None:
+        e = inl.essential
+        noise = structure_noise(motion, x1, x2, inl.cov1_px[e], inl.cov2_px[e], cal1, cal2,
+                                options.sigma, inflation)
+    else:
+        noise = noise_model(options.sigma, lambda: residual_sigma(motion, cal1, cal2), inflation,
+                            cal1, cal2)
     errors = linear_errors = calib = None
     solution = internals if isinstance(internals, LinearSolution) else None
     if solution is not None:                # Section III exists for Weng et al.'s solution only

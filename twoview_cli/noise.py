@@ -101,3 +101,40 @@ def noise_model(sigma: float | str, auto: Callable[[], tuple[float, str]], infla
     return NoiseModel(sigma_px=sigma_px, source=source, inflation=inflation,
                       cov1_n=np.diag([v / fx1 ** 2, v / fy1 ** 2]),
                       cov2_n=np.diag([v / fx2 ** 2, v / fy2 ** 2]))
+
+
+def calibrated_shapes(cov_px: np.ndarray, cal: Calibration) -> np.ndarray:
+    """Unit-sigma pixel covariance shapes (N, 2, 2) in calibrated units, ``D C D`` with
+    D = diag(1/fx, 1/fy) (the undistortion's own Jacobian is left out: it differs from D by the
+    distortion, a few per cent at the corners for usual lenses)."""
+    d = np.array([1.0 / cal.focal_px[0], 1.0 / cal.focal_px[1]])
+    return cov_px * d[None, :, None] * d[None, None, :]
+
+
+def structure_noise(motion: MotionResult, x1_n: np.ndarray, x2_n: np.ndarray,
+                    cov1_px: np.ndarray, cov2_px: np.ndarray, cal1: Calibration,
+                    cal2: Calibration, sigma: float | str, inflation: float) -> NoiseModel:
+    """Per-point noise: sigma^2 times each correspondence's structure-tensor shape
+    (correspondences.noise; unit median), one sigma per pair.  For "auto", sigma^2 is the
+    weighted fit of the Sampson residuals r_i to their predicted variances s_i:
+    ``sigma^2 = sum r_i^2 / sum s_i * n / (n - 5)`` (5 motion parameters).  x1_n, x2_n (M, 2)
+    and the shapes (M, 2, 2): the used samples."""
+    from .motion.refine import coordinate_gradients, point_variances
+    c1, c2 = calibrated_shapes(cov1_px, cal1), calibrated_shapes(cov2_px, cal2)
+    if sigma == "auto":
+        if motion.T is None:
+            raise EstimationError("the translation vanishes, so sigma cannot be estimated from "
+                                  "residuals; give --sigma PIXELS")
+        X1, X2 = homogeneous(x1_n), homogeneous(x2_n)
+        E = skew(motion.T) @ motion.R
+        r = sampson_residuals(X1, X2, E)
+        s = point_variances(coordinate_gradients(X1, X2, E), c1, c2)
+        n = len(r)
+        sigma_px = float(np.sqrt(np.sum(r ** 2) / np.sum(s) * n / max(n - 5, 1)))
+        source = ("auto: Sampson residuals against their structure-tensor variances, "
+                  "n - 5 degrees of freedom")
+    else:
+        sigma_px, source = float(sigma), "given"
+    v = inflation * sigma_px ** 2
+    return NoiseModel(sigma_px=sigma_px, source=source, inflation=inflation, cov1_n=v * c1,
+                      cov2_n=v * c2)

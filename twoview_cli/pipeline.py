@@ -137,8 +137,9 @@ def reject_outliers(corr: Correspondences, cal1: Calibration, cal2: Calibration,
     if counts["used"] < 8:
         raise EstimationError(f"only {counts['used']} usable correspondences (need 8): "
                               f"{counts['rejected']}; the images may not overlap")
+    shapes = {} if corr.cov1_px is None else {"cov1_px": corr.cov1_px[idx], "cov2_px": corr.cov2_px[idx]}
     return Inliers(idx=idx, x1_px=corr.x1_px[idx], x2_px=corr.x2_px[idx], x1_n=x1_n, x2_n=x2_n,
-                   essential=inl), counts
+                   essential=inl, **shapes), counts
 
 
 def sample_reasons(corr: Correspondences, inl: Inliers, used: np.ndarray) -> np.ndarray:
@@ -205,7 +206,9 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
     with stage("flow"):
         corr = find_correspondences(g1, g2, grid=options.grid, method=options.flow,
                                     preset=options.preset, max_side=options.max_side,
-                                    fb_threshold_px=options.fb_threshold_px)
+                                    fb_threshold_px=options.fb_threshold_px,
+                                    guidance=options.guidance, sampling=options.sampling,
+                                    fb_check=options.fb_check, seed=options.seed)
     with stage("rejection"):
         inl, counts = reject_outliers(corr, cal1, cal2, options)
 

@@ -8,15 +8,22 @@ class RunOptions:
     """Every option of a run (recorded in the report).
 
     grid: samples (columns, rows).  The default 40 x 30 puts samples ~38 px apart at 1536 x
-    1024 (almost five DIS patches of 8 px), beyond the flow's error-correlation length, so the
-    independence assumed by Section III roughly holds: on fountain-P11 the actual error fell
-    within two estimated std in 10/10 pairs for R and T (bench/bench_fountain.py).
+    1024 (almost five DIS patches of 8 px); the correlation left between neighbours is
+    measured per pair (noise.correlation_inflation, ``correlated_noise``).
+    max_side, guidance, sampling, fb_check: the correspondence stage (correspondences/);
+    noise: "structure" (per-point covariances) or "isotropic"; configuration,
+    max_h_inlier_ratio, min_parallax_px: the scene's verdict (configuration.py); calib_std:
+    intrinsics' std for calibrations without them; colmap, remove_outliers, normals: exports.
     """
 
     flow: str = "dis"
     preset: str = "medium"
     grid: tuple = (40, 30)
-    max_side: "int | None" = None
+    max_side: "int | None" = 1536
+    guidance: str = "homography"
+    sampling: str = "texture"
+    fb_check: str = "lk"
+    noise: str = "structure"
     fb_threshold_px: float = 1.0
     ransac_threshold_px: float = 1.0
     algorithm: str = "weng"

@@ -154,8 +154,27 @@ def run_options(f):
         click.option("--grid", type=SizeParam(), default="40x30", show_default=True,
                      help=f"Sample grid; 13x13 reproduces the paper (at most {MAX_GRID_SIDE} per "
                           f"side, {MAX_GRID_SAMPLES} in all)."),
-        click.option("--max-side", type=click.IntRange(*MAX_SIDE_RANGE), default=None,
-                     help="Compute flow with the longest side reduced to this many pixels."),
+        click.option("--max-side", type=click.IntRange(*MAX_SIDE_RANGE), default=1536,
+                     show_default=True,
+                     help="Compute the flow with the longest side reduced to this many pixels "
+                          "(samples are mapped back to full-size pixels); larger than the image: "
+                          "full size."),
+        click.option("--guidance", type=click.Choice(["homography", "none"]), default="homography",
+                     show_default=True,
+                     help="Pre-align image 2 by a SIFT + MAGSAC homography before the dense flow "
+                          "(wide baselines); none: plain flow."),
+        click.option("--sampling", type=click.Choice(["texture", "grid"]), default="texture",
+                     show_default=True,
+                     help="One sample per grid cell: its strongest-texture point, or the cell "
+                          "centre (grid, the paper's)."),
+        click.option("--fb-check", type=click.Choice(["lk", "dense"]), default="lk",
+                     show_default=True,
+                     help="Forward-backward check: sparse LK back at the samples, or a second "
+                          "dense flow field."),
+        click.option("--noise", type=click.Choice(["structure", "isotropic"]), default="structure",
+                     show_default=True,
+                     help="Noise model: each correspondence's own 2x2 covariance from its "
+                          "structure tensors (one sigma per pair), or one isotropic sigma."),
         click.option("--fb-threshold", type=px, default=1.0, show_default=True,
                      help="Forward-backward consistency threshold (px, 0 < x <= 1000)."),
         click.option("--ransac-threshold", type=px, default=1.0, show_default=True,
@@ -214,7 +233,9 @@ def build_run_options(kw):
     """click kwargs -> RunOptions (consumes the run options from kw)."""
     from ..run_options import RunOptions
     return RunOptions(flow=kw.pop("flow"), preset=kw.pop("preset"), grid=kw.pop("grid"),
-                      max_side=kw.pop("max_side"), fb_threshold_px=kw.pop("fb_threshold"),
+                      max_side=kw.pop("max_side"), guidance=kw.pop("guidance"),
+                      sampling=kw.pop("sampling"), fb_check=kw.pop("fb_check"),
+                      noise=kw.pop("noise"), fb_threshold_px=kw.pop("fb_threshold"),
                       ransac_threshold_px=kw.pop("ransac_threshold"), algorithm=kw.pop("algorithm"),
                       rotation_method=kw.pop("rotation_method"), sigma=kw.pop("sigma"),
                       alpha_px=kw.pop("alpha_px"), refine=kw.pop("refine"),

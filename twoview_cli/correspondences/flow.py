@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
+from ..images import MIN_SIDE
 from .guidance import (GUIDANCE_MODES, Guidance, apply_homography, guidance_homography,
                        scale_matrix, size_homography, warp_to_image1)
 from .noise import covariance_shapes
@@ -119,6 +120,10 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
     # flow resolution: both images reduced by the same factor, image 2 warped at that size
     s = max_side / max(h, w) if max_side and max(h, w) > max_side else 1.0
     g1, r2 = (grey1, grey2) if s == 1.0 else (_reduce(grey1, s), _reduce(grey2, s))
+    if min(g1.shape + r2.shape) < MIN_SIDE:        # DIS crashes on images a few dozen px high
+        raise InputError(f"--max-side {max_side} reduces the {w}x{h} and {w2}x{h2} images to "
+                         f"{g1.shape[1]}x{g1.shape[0]} and {r2.shape[1]}x{r2.shape[0]}; the flow "
+                         f"needs at least {MIN_SIDE} px per side")
     A1 = scale_matrix(g1.shape[1] / w, g1.shape[0] / h)      # full -> flow-resolution pixels
     A2 = scale_matrix(r2.shape[1] / w2, r2.shape[0] / h2)
     if guidance == "homography":                             # SIFT on the reduced copies

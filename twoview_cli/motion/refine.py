@@ -137,6 +137,14 @@ def refine_motion(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult, alph
                                  sign_rule=False)
 
 
+def point_variances(g: np.ndarray, c1: np.ndarray, c2: np.ndarray) -> np.ndarray:
+    """s_i = g_i blockdiag(Sigma1_i, Sigma2_i) g_i^T (N,): the variance each point's noise
+    gives its residual; g (N, 4) coordinate gradients, c1, c2 (2, 2) shared or (N, 2, 2)."""
+    def part(gk, c):
+        return np.einsum("ni,ij,nj->n", gk, c, gk) if c.ndim == 2 else np.einsum("ni,nij,nj->n", gk, c, gk)
+    return part(g[:, :2], c1) + part(g[:, 2:], c2)
+
+
 def _normal_inverse(J: np.ndarray) -> np.ndarray | None:
     """(J^T J)^-1 (5, 5) of the residual Jacobian J (N, 5); None when singular in practice."""
     JtJ = J.T @ J
@@ -161,8 +169,7 @@ def refined_covariance(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult,
     R, T = result.R, result.T
     J, _ = residual_jacobian(X1, X2, R, T)
     g = coordinate_gradients(X1, X2, skew(T) @ R)
-    s = (np.einsum("ni,...ij,nj->n", g[:, :2], c1, g[:, :2])
-         + np.einsum("ni,...ij,nj->n", g[:, 2:], c2, g[:, 2:]))
+    s = point_variances(g, c1, c2)
     Hinv = _normal_inverse(J)
     cov_p = UNBOUNDED if Hinv is None else Hinv @ ((J * s[:, None]).T @ J) @ Hinv
     return covariance_from_parameters(result, cov_p)

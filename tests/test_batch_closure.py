@@ -7,7 +7,7 @@ import numpy as np
 
 from test_batch import batch, read_csv, seq  # noqa: F401 (fixture)
 
-from twoview_cli.batch.closure import with_closure_pairs
+from twoview_cli.batch.plan import with_closure_pairs
 
 
 class TestClosurePairs:

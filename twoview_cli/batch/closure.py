@@ -44,11 +44,6 @@ class TripletSummary:
         return row
 
 
-def with_closure_pairs(indices: list[tuple[int, int]], n: int) -> list[tuple[int, int]]:
-    """The pair indices with every (i, i+1) and (i, i+2) of n images added, sorted."""
-    return sorted(set(indices) | {(i, i + 1) for i in range(n - 1)} | {(i, i + 2) for i in range(n - 2)})
-
-
 def _estimate(s: PairSummary | None) -> tuple[PairEstimate | None, str | None]:
     if s is None:
         return None, "pair not processed"

@@ -79,6 +79,11 @@ def pair_indices(n: int, spec: str) -> list[tuple[int, int]]:
     return [(i, i + k) for i in range(n - k)]
 
 
+def with_closure_pairs(indices: list[tuple[int, int]], n: int) -> list[tuple[int, int]]:
+    """The pair indices with every (i, i+1) and (i, i+2) of n images added, sorted."""
+    return sorted(set(indices) | {(i, i + 1) for i in range(n - 1)} | {(i, i + 2) for i in range(n - 2)})
+
+
 def calibration_sha256(calib: "Calibration") -> str:
     """SHA-256 (hex) of what a pair's motion depends on in a calibration: K (3, 3), the
     distortion coefficients and the image size.  Recorded in each completion marker, so
@@ -125,7 +130,6 @@ def plan_batch(dirs: Sequence[str | Path], calib_path: str | Path | None, out: s
         most = max(most, len(images))
         indices = pair_indices(len(images), pairs)
         if closure:
-            from .closure import with_closure_pairs
             indices = with_closure_pairs(indices, len(images))
         for i, j in indices:
             jobs.append(PairJob(folder=label, image1=images[i], image2=images[j], calib=cal,

@@ -22,7 +22,14 @@ test: setup
 	$(VENV)/bin/python -m pytest -q -p no:dash
 
 bench: setup
+	$(VENV)/bin/pip install -q -e '.[bench]'     # PoseLib, the peer (bench only)
 	OMP_NUM_THREADS=1 $(VENV)/bin/python bench/bench_motion.py
 	$(VENV)/bin/python bench/bench_fountain.py
+	$(VENV)/bin/python bench/bench_peers.py
+	$(VENV)/bin/python bench/bench_correspondences.py
+	$(VENV)/bin/python bench/bench_flow_errors.py
+	$(VENV)/bin/python bench/bench_planar.py
+	$(VENV)/bin/python bench/bench_calibration_coverage.py
+	$(VENV)/bin/python bench/bench_startup.py
 	$(VENV)/bin/python bench/bench_batch.py
 	$(VENV)/bin/python bench/bench_simulate.py

@@ -24,6 +24,10 @@ from twoview_cli.run_options import RunOptions
 from twoview_cli.report import build_report
 
 
+#: The ground truth's own error (rotation, translation direction), degrees.
+GT_FLOOR_DEG = (0.02, 0.1)
+
+
 def main(data=Path(__file__).resolve().parents[1].parent / "shared/data/fountain-P11"):
     data = Path(data)
     gt = load_ground_truth(data / "cameras.json")
@@ -66,6 +70,11 @@ def main(data=Path(__file__).resolve().parents[1].parent / "shared/data/fountain
         print(f"actual within {k} estimated std: rotation {np.sum(a[:, 0] <= k * a[:, 1])}/10, "
               f"translation {np.sum(a[:, 2] <= k * a[:, 3])}/10; linear with its Sec. III std: "
               f"{np.sum(a[:, 8] <= k * a[:, 9])}/10, {np.sum(a[:, 10] <= k * a[:, 11])}/10")
+    # The Strecha cameras' own error (issue 14: PoseLib at 3072 px is no better than at 1536 px):
+    # about 0.02 deg in rotation and 0.1 deg in translation direction, added in quadrature.
+    fr, ft = np.hypot(a[:, 1], GT_FLOOR_DEG[0]), np.hypot(a[:, 3], GT_FLOOR_DEG[1])
+    print("with the ground truth's own error (0.02 / 0.1 deg) in quadrature, within 2 std: "
+          f"rotation {np.sum(a[:, 0] <= 2 * fr)}/10, translation {np.sum(a[:, 2] <= 2 * ft)}/10")
     print(f"mean s/pair (flow, rejection, algorithm, covariance, outputs): {a[:, 6].mean():.3f}; "
           f"cross-check {np.nanmean(a[:, 7]):.3f}")
 

@@ -5,7 +5,7 @@ to ``--help``); ``--debug`` shows the traceback of library errors instead.  Exit
 success; 1 internal error (a bug: rerun with --debug and report it); 2 usage or input error
 (bad option, missing/corrupt image, malformed calibration, unwritable output); 3 estimation
 impossible or degenerate (the report is still written when there is one); 4 (batch) some
-pairs failed; 130 interrupted (Ctrl-C).
+pairs failed; 130 interrupted (Ctrl-C); 141 the output pipe closed early (``| head``).
 """
 
 import logging
@@ -21,6 +21,7 @@ from .. import __version__
 EXIT_INTERNAL = 1
 EXIT_DEGENERATE = 3
 EXIT_INTERRUPTED = 130
+EXIT_BROKEN_PIPE = 141          # 128 + SIGPIPE, as the shell reports a reader that left
 _CV_LOG_LEVELS = ("SILENT", "WARNING", "INFO", "DEBUG")     # OPENCV_LOG_LEVEL per -v
 
 
@@ -70,6 +71,9 @@ class TwoviewGroup(click.Group):
         except KeyboardInterrupt:
             _interrupted()
             ctx.exit(EXIT_INTERRUPTED)
+        except BrokenPipeError:         # stdout closed early (`| head`): not an error of ours
+            os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+            ctx.exit(EXIT_BROKEN_PIPE)
         except Exception as e:
             if _sigint.is_set():        # e.g. an import cut short by Ctrl-C: ImportError
                 _interrupted()

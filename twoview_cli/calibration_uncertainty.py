@@ -28,14 +28,15 @@ def with_intrinsics(cal: Calibration, k: np.ndarray) -> Calibration:
     return replace(cal, K=K, dist=np.asarray(k[4:], float))
 
 
-def undistort_jacobian(cal: Calibration, x_px: np.ndarray, m: int) -> np.ndarray:
+def undistort_jacobian(cal: Calibration, x_px: np.ndarray, m: int,
+                       x_n: np.ndarray | None = None) -> np.ndarray:
     """d x_n / d k (N, 2, m) of ``cal.undistort`` at pixels x_px (N, 2) for the first m
-    intrinsics: analytic for fx, fy, cx, cy without distortion, else central differences
-    (2 m undistortions of N points)."""
-    x_n = cal.undistort(x_px)
+    intrinsics: analytic for fx, fy, cx, cy without distortion (x_n: the undistorted points when
+    the caller has them), else central differences (2 m undistortions of N points)."""
     k0 = intrinsics(cal)
     d = np.zeros((len(x_px), 2, m))
     if m <= 4 and not np.any(cal.dist):
+        x_n = cal.undistort(x_px) if x_n is None else x_n
         fx, fy = k0[0], k0[1]
         cols = [(0, -x_n[:, 0] / fx), (1, -x_n[:, 1] / fy),
                 (0, np.full(len(x_n), -1 / fx)), (1, np.full(len(x_n), -1 / fy))]
@@ -53,7 +54,8 @@ def undistort_jacobian(cal: Calibration, x_px: np.ndarray, m: int) -> np.ndarray
 
 
 def calibration_inputs(cal1: Calibration, cal2: Calibration, std1: np.ndarray,
-                       std2: np.ndarray | None, x1_px: np.ndarray, x2_px: np.ndarray):
+                       std2: np.ndarray | None, x1_px: np.ndarray, x2_px: np.ndarray,
+                       x1_n: np.ndarray | None = None, x2_n: np.ndarray | None = None):
     """(dx1_dk (N, 2, m), dx2_dk (N, 2, m), cov_k (m, m)) for calibration_covariance.
 
     std1: standard deviations of camera 1's intrinsics (any leading part of them; the rest are
@@ -61,12 +63,12 @@ def calibration_inputs(cal1: Calibration, cal2: Calibration, std1: np.ndarray,
     (then one k moves both).
     """
     m1 = min(len(std1), len(intrinsics(cal1)))
-    d1 = undistort_jacobian(cal1, x1_px, m1)
+    d1 = undistort_jacobian(cal1, x1_px, m1, x1_n)
     if std2 is None:
-        d2 = undistort_jacobian(cal2, x2_px, m1)
+        d2 = undistort_jacobian(cal2, x2_px, m1, x2_n)
         return d1, d2, np.diag(np.asarray(std1[:m1], float) ** 2)
     m2 = min(len(std2), len(intrinsics(cal2)))
-    d2 = undistort_jacobian(cal2, x2_px, m2)
+    d2 = undistort_jacobian(cal2, x2_px, m2, x2_n)
     n = len(x1_px)
     D1, D2 = np.zeros((n, 2, m1 + m2)), np.zeros((len(x2_px), 2, m1 + m2))
     D1[:, :, :m1], D2[:, :, m1:] = d1, d2

@@ -103,7 +103,7 @@ def calibration_share(inl: Inliers, motion: MotionResult, cal1: Calibration, cal
     e = inl.essential
     d1, d2, cov_k = calibration_inputs(cal1, cal2, intrinsics.std1,
                                        None if intrinsics.shared else intrinsics.std2,
-                                       inl.x1_px[e], inl.x2_px[e])
+                                       inl.x1_px[e], inl.x2_px[e], inl.x1_n[e], inl.x2_n[e])
     return calibration_covariance(inl.x1_n[e], inl.x2_n[e], motion, d1, d2, cov_k)
 
 

@@ -11,14 +11,16 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from . import fisheye
 from .errors import CalibrationError, InputError, ShapeError
 
+MODELS = ("pinhole", "fisheye")            # camera_model in the files; pinhole when absent
 DIST_SIZES = (0, 4, 5, 8, 12, 14)          # the lengths OpenCV accepts (0: no distortion)
 DIST_NAMES = ("k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6", "s1", "s2", "s3", "s4", "tx", "ty")
 MAX_SIDE_PX = 1_000_000                    # image sides beyond this are not a camera
 FOCAL_RANGE = (0.05, 1000.0)               # focal length / longest image side
 MAX_TAN = 10.0                             # |x_n| over the image: within ~84 deg of the axis
-RADIAL_SCALE = (1 / 3, 2.0)                # distorted / undistorted radius over the image
+RADIAL_SCALE = (1 / 3, 2.0)                # distorted / undistorted radius (fisheye: angle)
 ROUND_TRIP_PX = 0.1                        # re-distorting an undistorted point lands this close
 _CRITERIA = (3, 100, 1e-9)                 # cv2.TERM_CRITERIA_COUNT + EPS, 100 iterations, px
 
@@ -46,16 +48,18 @@ def _float_array(value, name, where):
     return a
 
 
-def distortion_text(dist):
+def distortion_text(dist, model: str = "pinhole"):
     """``k1=-0.05, k2=0.1, ...`` for messages."""
-    return ", ".join(f"{n}={v:.6g}" for n, v in zip(DIST_NAMES, np.ravel(dist))) or "none"
+    names = fisheye.NAMES if model == "fisheye" else DIST_NAMES
+    return ", ".join(f"{n}={v:.6g}" for n, v in zip(names, np.ravel(dist))) or "none"
 
 
 @dataclass(frozen=True)
 class Calibration:
-    """Pinhole camera with OpenCV distortion.  K (3, 3); dist (k,) in OpenCV order, k in
-    (0, 4, 5, 8, 12, 14); size in px.  ``source`` names where it came from (for messages);
-    ``warnings`` are lines the caller should show (e.g. a missing distortion key).  ``std``:
+    """Camera: K (3, 3), lens distortion, size in px.  ``model`` "pinhole" (OpenCV's Brown
+    distortion: dist (k,) in OpenCV order, k in (0, 4, 5, 8, 12, 14)) or "fisheye" (OpenCV's
+    fisheye model, see fisheye.py: dist = k1..k4, exactly 4).  ``source`` names where it came
+    from (for messages); ``warnings`` are lines the caller should show (e.g. a missing distortion key).  ``std``:
     standard deviations of the intrinsics (fx, fy, cx, cy, then the distortion coefficients,
     any leading part of them; ``intrinsics_std`` in the files, as cv2.calibrateCameraExtended
     gives them), or None when unknown.
@@ -70,9 +74,13 @@ class Calibration:
     source: str = field(default="", compare=False)
     warnings: tuple = field(default=(), compare=False)
     std: np.ndarray | None = field(default=None, compare=False)
+    model: str = "pinhole"
 
     def __post_init__(self):
         where = self.source or "calibration"
+        if self.model not in MODELS:
+            raise CalibrationError(f"{where}: camera_model must be one of {', '.join(MODELS)}, "
+                                   f"got {self.model!r:.40}")
         w = _int_size(self.width, "image_width", where)
         h = _int_size(self.height, "image_height", where)
         K = _float_array(self.K, "camera_matrix", where)
@@ -84,6 +92,9 @@ class Calibration:
             raise CalibrationError(f"{where}: distortion_coefficients must be a vector, got "
                                    f"{'x'.join(map(str, dist.shape))}")
         dist = dist.ravel()
+        if self.model == "fisheye" and dist.size != fisheye.N_COEFFS:
+            raise CalibrationError(f"{where}: a fisheye calibration needs exactly 4 "
+                                   f"distortion_coefficients (k1..k4), got {dist.size}")
         if dist.size not in DIST_SIZES:
             raise CalibrationError(f"{where}: distortion_coefficients has {dist.size} values; "
                                    "OpenCV accepts 4, 5, 8, 12 or 14")
@@ -96,7 +107,7 @@ class Calibration:
                                        "non-negative values (fx, fy, cx, cy, then the distortion)")
             object.__setattr__(self, "std", std)
         self._check_intrinsics(where)
-        if np.any(dist != 0):
+        if np.any(dist != 0) or self.model == "fisheye":
             self._check_distortion(where)
 
     def _check_intrinsics(self, where):
@@ -123,8 +134,14 @@ class Calibration:
     def _check_distortion(self, where, n=17):
         """The distortion must be invertible over the whole image: undistorting an n x n grid
         over the image (corners included) converges (round trip < ROUND_TRIP_PX), keeps the
-        grid's order (no fold), stays within MAX_TAN of the axis and scales the radius by no
-        more than RADIAL_SCALE."""
+        grid's order (no fold), stays within MAX_TAN of the axis and scales the radius (for a
+        fisheye: the angle off the axis) by no more than RADIAL_SCALE."""
+        if self.model == "fisheye":
+            bad = fisheye.angle_problem(self.K, self.dist, self.width, self.height,
+                                        float(np.arctan(MAX_TAN)))
+            if bad:
+                text = distortion_text(self.dist, "fisheye")
+                raise CalibrationError(f"{where}: the fisheye lens ({text}) {bad}")
         u, v = np.meshgrid(np.linspace(-0.5, self.width - 0.5, n),
                            np.linspace(-0.5, self.height - 0.5, n))
         px = np.column_stack([u.ravel(), v.ravel()])
@@ -136,16 +153,24 @@ class Calibration:
         elif np.abs(xn).max() > MAX_TAN:
             bad = f"maps image points beyond {np.degrees(np.arctan(MAX_TAN)):.0f} deg off the axis"
         else:
-            rd = np.hypot((px[:, 0] - self.K[0, 2]) / self.K[0, 0], (px[:, 1] - self.K[1, 2]) / self.K[1, 1])
-            r = np.hypot(xn[:, 0], xn[:, 1])
-            ok = (r > 1e-9) & (rd > 1e-9)
-            s = rd[ok] / r[ok]
+            s = self._radial_scale(px, xn)
             if s.size and not (RADIAL_SCALE[0] <= s.min() and s.max() <= RADIAL_SCALE[1]):
                 bad = (f"scales image radii by {s.min():.3g} to {s.max():.3g} (a lens stays "
                        f"within {RADIAL_SCALE[0]:.3g} to {RADIAL_SCALE[1]:.3g})")
         if bad:
-            raise CalibrationError(f"{where}: the distortion ({distortion_text(self.dist)}) {bad}; "
+            raise CalibrationError(f"{where}: the {self.model} distortion "
+                                   f"({distortion_text(self.dist, self.model)}) {bad}; "
                                    "check distortion_coefficients")
+
+    def _radial_scale(self, px, xn):
+        """Distorted over undistorted radius (fisheye: theta_d / theta) away from the axis."""
+        if self.model == "fisheye":
+            s = fisheye.angle_ratio(px, xn, self.K)
+            return s[np.isfinite(s)]
+        rd = np.hypot((px[:, 0] - self.K[0, 2]) / self.K[0, 0], (px[:, 1] - self.K[1, 2]) / self.K[1, 1])
+        r = np.hypot(xn[:, 0], xn[:, 1])
+        ok = (r > 1e-9) & (rd > 1e-9)
+        return rd[ok] / r[ok]
 
     @property
     def focal_px(self) -> tuple:
@@ -177,9 +202,10 @@ class Calibration:
     def undistort(self, x_px: np.ndarray) -> np.ndarray:
         """Pixel coordinates (N, 2) -> calibrated coordinates ``_n`` (N, 2) (K^-1, undistorted).
 
-        Iterates OpenCV's undistortion to convergence and checks it: re-distorting the result
-        (cv2.projectPoints) must land within ROUND_TRIP_PX of every finite input point, else
-        CalibrationError naming the distortion.  Non-finite inputs give non-finite outputs.
+        Iterates OpenCV's undistortion (cv2.fisheye's for a fisheye) to convergence and checks
+        it: re-distorting the result (cv2.projectPoints, cv2.fisheye.distortPoints) must land
+        within ROUND_TRIP_PX of every finite input point, else CalibrationError naming the
+        distortion.  Non-finite inputs give non-finite outputs.
         """
         import cv2
         x = np.ascontiguousarray(x_px, dtype=np.float64)
@@ -187,18 +213,25 @@ class Calibration:
             raise ShapeError("x_px", "(N, 2)", x.shape)
         if len(x) == 0:
             return np.zeros((0, 2))
-        eye = np.eye(3)
-        xn = cv2.undistortPoints(x.reshape(-1, 1, 2), self.K, self.dist, None, eye, eye,
-                                 _CRITERIA).reshape(-1, 2)
-        if not np.any(self.dist != 0):
-            return xn
+        fish = self.model == "fisheye"
+        if fish:
+            xn = fisheye.undistort_points(x, self.K, self.dist)
+        else:
+            eye = np.eye(3)
+            xn = cv2.undistortPoints(x.reshape(-1, 1, 2), self.K, self.dist, None, eye, eye,
+                                     _CRITERIA).reshape(-1, 2)
+            if not np.any(self.dist != 0):
+                return xn
         fin = np.isfinite(x).all(1)
         out = fin & ~np.isfinite(xn).all(1)
         err = np.zeros(len(x))
         good = fin & ~out
         if good.any():
-            obj = np.column_stack([xn[good], np.ones(good.sum())])
-            back, _ = cv2.projectPoints(obj, np.zeros(3), np.zeros(3), self.K, self.dist)
+            if fish:
+                back = fisheye.distort_points(xn[good], self.K, self.dist)
+            else:
+                obj = np.column_stack([xn[good], np.ones(good.sum())])
+                back, _ = cv2.projectPoints(obj, np.zeros(3), np.zeros(3), self.K, self.dist)
             err[good] = np.linalg.norm(back.reshape(-1, 2) - x[good], axis=1)
         failed = out | ~(err <= ROUND_TRIP_PX)
         if failed.any():
@@ -206,13 +239,13 @@ class Calibration:
             worst = np.nanmax(np.where(out, np.inf, err)[failed])
             raise CalibrationError(
                 f"{where}: the undistortion does not converge for {int(failed.sum())} of "
-                f"{len(x)} points (round-trip error up to {worst:.3g} px): the distortion "
-                f"({distortion_text(self.dist)}) cannot be inverted; check distortion_coefficients")
+                f"{len(x)} points (round-trip error up to {worst:.3g} px): the {self.model} distortion "
+                f"({distortion_text(self.dist, self.model)}) cannot be inverted; check distortion_coefficients")
         return xn
 
     def to_dict(self) -> dict:
         """The calibration's keys (as in the files) with JSON types."""
-        d = {"image_width": self.width, "image_height": self.height,
+        d = {"camera_model": self.model, "image_width": self.width, "image_height": self.height,
              "camera_matrix": self.K.tolist(), "distortion_coefficients": self.dist.tolist()}
         if self.std is not None:
             d["intrinsics_std"] = self.std.tolist()

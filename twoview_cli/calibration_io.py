@@ -21,6 +21,7 @@ KEYS = {  # canonical key -> accepted spellings (OpenCV's calibration sample, th
     "image_width": ("image_width", "image_Width", "width"),
     "image_height": ("image_height", "image_Height", "height"),
     "intrinsics_std": ("intrinsics_std",),
+    "camera_model": ("camera_model",),
 }
 MAX_FILE_BYTES = 16 * 2 ** 20      # a calibration is a few kB; refuse to parse anything huge
 MAX_DEPTH = 6                      # nesting of the values read (a matrix needs 3)
@@ -85,15 +86,24 @@ def _one_line(e):
 
 def calibration_from_values(values: dict, path) -> Calibration:
     """A Calibration from a mapping of the file's keys (JSON types) -> validated Calibration.
-    A missing distortion reads as none, with a line in ``warnings``."""
+    ``camera_model`` "pinhole" (also when absent) or "fisheye".  A missing distortion reads as
+    none for a pinhole, with a line in ``warnings``; a fisheye needs its 4 coefficients."""
     K = _pick(values, "camera_matrix")
     w = _pick(values, "image_width")
     h = _pick(values, "image_height")
     for v, key in ((K, "camera_matrix"), (w, "image_width"), (h, "image_height")):
         if v is None:
             raise _missing(key, path)
+    model = _pick(values, "camera_model")
+    model = "pinhole" if model is None else model
+    if not isinstance(model, str):
+        raise CalibrationError(f"{path}: camera_model must be the text 'pinhole' or 'fisheye', "
+                               f"got {type(model).__name__}")
     d = _pick(values, "distortion_coefficients")
     warnings = ()
+    if d is None and model == "fisheye":
+        raise CalibrationError(f"{path}: a fisheye calibration needs distortion_coefficients "
+                               "(k1..k4); write 0 0 0 0 for an equidistant lens")
     if d is None:
         d = np.zeros(5)
         warnings = (f"{path}: no distortion_coefficients; assuming no lens distortion",)
@@ -101,7 +111,7 @@ def calibration_from_values(values: dict, path) -> Calibration:
         d = _matrix(d, "distortion_coefficients", path)
     std = _pick(values, "intrinsics_std")
     return Calibration(K=_matrix(K, "camera_matrix", path), dist=d, width=w, height=h,
-                       source=str(path), warnings=warnings,
+                       source=str(path), warnings=warnings, model=model,
                        std=None if std is None else _matrix(std, "intrinsics_std", path))
 
 
@@ -213,6 +223,7 @@ def _write_filestorage(tmp, calib):
     try:
         if not fs.isOpened():
             raise OutputError(f"OpenCV cannot open {tmp} for writing")
+        fs.write("camera_model", calib.model)
         fs.write("image_width", int(calib.width))
         fs.write("image_height", int(calib.height))
         fs.write("camera_matrix", np.asarray(calib.K, dtype=np.float64))
@@ -251,7 +262,7 @@ def write_calibration(path, calib: Calibration) -> None:
         except CalibrationError as e:
             raise OutputError(f"cannot write {path}: the written file does not read back "
                               f"({str(e).replace(str(tmp) + ': ', '')})") from e
-        if not (back.width == calib.width and back.height == calib.height
+        if not (back.model == calib.model and back.width == calib.width and back.height == calib.height
                 and np.array_equal(back.K, calib.K) and back.dist.size == calib.dist.size
                 and np.array_equal(back.dist, calib.dist)):
             raise OutputError(f"cannot write {path}: the written file reads back different values")

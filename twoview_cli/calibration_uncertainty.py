@@ -22,7 +22,8 @@ def intrinsics(cal: Calibration) -> np.ndarray:
 
 
 def with_intrinsics(cal: Calibration, k: np.ndarray) -> Calibration:
-    """The same camera with intrinsics k (see :func:`intrinsics`)."""
+    """The same camera (same ``model``: pinhole or fisheye) with intrinsics k (see
+    :func:`intrinsics`)."""
     from dataclasses import replace
     K = np.array([[k[0], cal.K[0, 1], k[2]], [0.0, k[1], k[3]], [0.0, 0.0, 1.0]])
     return replace(cal, K=K, dist=np.asarray(k[4:], float))
@@ -30,12 +31,13 @@ def with_intrinsics(cal: Calibration, k: np.ndarray) -> Calibration:
 
 def undistort_jacobian(cal: Calibration, x_px: np.ndarray, m: int) -> np.ndarray:
     """d x_n / d k (N, 2, m) of ``cal.undistort`` at pixels x_px (N, 2) for the first m
-    intrinsics: analytic for fx, fy, cx, cy without distortion, else central differences
-    (2 m undistortions of N points)."""
+    intrinsics: analytic for fx, fy, cx, cy of a pinhole without distortion, else central
+    differences (2 m undistortions of N points; a fisheye with k1..k4 = 0 is equidistant, not a
+    pinhole, so it takes the differences)."""
     x_n = cal.undistort(x_px)
     k0 = intrinsics(cal)
     d = np.zeros((len(x_px), 2, m))
-    if m <= 4 and not np.any(cal.dist):
+    if m <= 4 and not np.any(cal.dist) and cal.model == "pinhole":
         fx, fy = k0[0], k0[1]
         cols = [(0, -x_n[:, 0] / fx), (1, -x_n[:, 1] / fy),
                 (0, np.full(len(x_n), -1 / fx)), (1, np.full(len(x_n), -1 / fy))]

@@ -1,11 +1,14 @@
-"""Chessboard calibration: detection, sub-pixel refinement, ``cv2.calibrateCameraExtended``."""
+"""Chessboard calibration: detection, sub-pixel refinement, then :func:`calibrate_views` (the
+one solver of every board: ``cv2.calibrateCameraExtended`` for the pinhole model,
+``cv2.fisheye.calibrate`` for the fisheye one), shared with charuco.py."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 import numpy as np
 
-from .calibration import Calibration
+from . import fisheye
+from .calibration import MODELS, Calibration
 from .errors import InputError, OutputError
 from .fileio import atomic_path
 from .images import DEFAULT_MAX_PIXELS, load_image
@@ -13,15 +16,67 @@ from .images import DEFAULT_MAX_PIXELS, load_image
 BOARD_SIDES = (3, 1000)       # findChessboardCorners needs more than 2 inner corners per side
 
 
+PINHOLE_NAMES = ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3")
+FISHEYE_NAMES = ("fx", "fy", "cx", "cy") + fisheye.NAMES
+
+
 @dataclass(frozen=True)
-class ChessboardCalibration:
-    """Result of :func:`calibrate_chessboard`."""
+class BoardCalibration:
+    """Result of :func:`calibrate_chessboard` and :func:`charuco.calibrate_charuco`."""
 
     calibration: Calibration
     rms_px: float
     per_view_errors: dict          # image path -> RMS reprojection error (px)
     skipped: list                  # image paths where the board was not found
     std_intrinsics: dict           # fx, fy, cx, cy, k1.. -> standard deviation
+
+
+ChessboardCalibration = BoardCalibration
+
+
+def check_model(model: str) -> str:
+    """model, checked: one of MODELS.  Raises InputError."""
+    if model not in MODELS:
+        raise InputError(f"the camera model must be one of {', '.join(MODELS)}, got {model!r:.40}")
+    return model
+
+
+def calibrate_views(objpts: list, imgpts: list, used: list, size: tuple, model: str,
+                    extra: dict, what: str) -> BoardCalibration:
+    """Intrinsics from board views: objpts per view (N_i, 3) board points, imgpts (N_i, 2)
+    pixels, used the views' image paths, size (w, h); model "pinhole"
+    (``cv2.calibrateCameraExtended``, 5 Brown coefficients) or "fisheye"
+    (``cv2.fisheye.calibrate``, k1..k4; std from the Gauss-Newton covariance, see
+    fisheye.intrinsics_std).  ``extra`` goes into the file; ``what`` names the board in messages.
+    Raises InputError when OpenCV's calibration fails or gives an invalid camera."""
+    import cv2
+    from .errors import CalibrationError
+    try:
+        if model == "fisheye":
+            rms, K, dist, std, per_view = fisheye.calibrate(objpts, imgpts, size)
+            names = FISHEYE_NAMES
+        else:
+            obj = [np.asarray(o, np.float32).reshape(-1, 3) for o in objpts]
+            img = [np.asarray(i, np.float32).reshape(-1, 1, 2) for i in imgpts]
+            rms, K, dist, _, _, std_in, _, per_view = cv2.calibrateCameraExtended(
+                obj, img, size, None, None)
+            dist = dist.ravel()
+            std = std_in.ravel()[:4 + dist.size]
+            names = PINHOLE_NAMES
+    except (cv2.error, np.linalg.LinAlgError) as e:
+        raise InputError(f"OpenCV's {model} calibration failed on the {len(used)} {what} views: "
+                         f"{' '.join(str(e).split())[:200]}") from e
+    per_view = {p: float(e) for p, e in zip(used, np.ravel(per_view))}
+    extra = {"avg_reprojection_error": float(rms),
+             "per_view_reprojection_errors": [per_view[p] for p in used], **extra,
+             "nr_of_frames": len(used)}
+    try:
+        calib = Calibration(K=K, dist=dist, width=int(size[0]), height=int(size[1]), extra=extra,
+                            source=f"the {what} calibration", std=std, model=model)
+    except CalibrationError as e:
+        raise CalibrationError(f"{e}; use more views, covering the image to its corners") from e
+    return BoardCalibration(calib, float(rms), per_view, [],
+                            {k: float(v) for k, v in zip(names, std)})
 
 
 def _write_corners(debug_dir, p, vis):
@@ -38,16 +93,19 @@ def _write_corners(debug_dir, p, vis):
 
 
 def calibrate_chessboard(paths, board: tuple = (6, 9), square: float = 1.0, debug_dir=None,
-                         max_pixels: int = DEFAULT_MAX_PIXELS) -> ChessboardCalibration:
+                         max_pixels: int = DEFAULT_MAX_PIXELS,
+                         model: str = "pinhole") -> BoardCalibration:
     """Chessboard calibration.
 
     paths: image files; board: inner corners (cols, rows), each 3 to 1000; square: side length
-    (any unit, finite and positive).  Views without a detected board are skipped and listed.
+    (any unit, finite and positive); model "pinhole" or "fisheye" (see :func:`calibrate_views`).
+    Views without a detected board are skipped and listed.
     Raises InputError for a bad board or square, when fewer than three views have a board, the
     images differ in size or OpenCV's calibration fails; OutputError when debug_dir (corner
     images) cannot be written.
     """
     import cv2
+    check_model(model)
     lo, hi = BOARD_SIDES
     if len(board) != 2 or not all(isinstance(b, (int, np.integer)) and lo <= b <= hi for b in board):
         raise InputError(f"the board must have {lo} to {hi} inner corners per side, got {board}")
@@ -79,20 +137,7 @@ def calibrate_chessboard(paths, board: tuple = (6, 9), square: float = 1.0, debu
     if len(used) < 3:
         raise InputError(f"the {board[0]}x{board[1]} board was found in {len(used)} image(s); "
                          "at least 3 are needed (check --board)")
-    try:
-        rms, K, dist, _, _, std_in, _, per_view = cv2.calibrateCameraExtended(
-            objpts, imgpts, size, None, None)
-    except cv2.error as e:
-        raise InputError(f"OpenCV's calibration failed on the {len(used)} views: "
-                         f"{' '.join(str(e).split())[:200]}") from e
-    names = ["fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3"]
-    std = {k: float(v) for k, v in zip(names, std_in.ravel())}
-    per_view = {p: float(e) for p, e in zip(used, per_view.ravel())}
-    extra = {"avg_reprojection_error": float(rms),
-             "per_view_reprojection_errors": [per_view[p] for p in used],
-             "board_width": int(board[0]), "board_height": int(board[1]),
-             "square_size": float(square), "nr_of_frames": len(used)}
-    calib = Calibration(K=K, dist=dist.ravel(), width=int(size[0]), height=int(size[1]),
-                        extra=extra, source="the chessboard calibration",
-                        std=std_in.ravel()[:4 + dist.size])
-    return ChessboardCalibration(calib, float(rms), per_view, skipped, std)
+    extra = {"board_width": int(board[0]), "board_height": int(board[1]),
+             "square_size": float(square)}
+    r = calibrate_views(objpts, imgpts, used, size, model, extra, "chessboard")
+    return replace(r, skipped=skipped)

@@ -1,4 +1,5 @@
-"""``twoview calib IMAGES... --board 6x9 -o calib/NAME.yaml``."""
+"""``twoview calib IMAGES... [--board 6x9 | --charuco 7x5 --marker M --dictionary NAME]
+[--model pinhole|fisheye] -o calib/NAME.yaml``."""
 
 from pathlib import Path
 
@@ -22,24 +23,55 @@ def _output(ctx, param, value):
                                         what="chessboard (inner corners)"),
               default="6x9", show_default=True,
               help="Inner corners of the chessboard, COLSxROWS (OpenCV needs at least 3x3).")
+@click.option("--charuco", type=SizeParam(min_side=2, max_side=1000, max_total=250_000,
+                                          what="ChArUco board (squares)"), default=None,
+              help="Calibrate from a ChArUco board of SQUARESxSQUARES squares (cols x rows) "
+                   "instead of a chessboard; views showing part of the board count.")
 @click.option("--square", type=LengthParam(), default="1", show_default=True,
               help="Square side (e.g. 25mm); sets the unit of the board poses only.")
+@click.option("--marker", type=LengthParam(), default=None,
+              help="ChArUco marker side, in the unit of --square (default 0.75 x --square).")
+@click.option("--dictionary", default="DICT_4X4_50", show_default=True,
+              help="ChArUco markers' ArUco dictionary, as OpenCV names it.")
+@click.option("--legacy-pattern", is_flag=True,
+              help="ChArUco board made by OpenCV before 4.6 or calib.io (even row counts).")
+@click.option("--model", type=click.Choice(["pinhole", "fisheye"]), default="pinhole",
+              show_default=True,
+              help="Lens model: pinhole with OpenCV's 5 distortion coefficients, or fisheye "
+                   "(cv2.fisheye, k1..k4); recorded as camera_model in the file.")
 @click.option("-o", "--output", required=True, type=click.Path(dir_okay=False), callback=_output,
               help="Calibration file to write: OpenCV FileStorage YAML (.yaml, .yml), XML (.xml) "
                    "or JSON (.json), all readable by `twoview run --calib`.")
 @click.option("--debug-dir", "--debug", "debug_dir", type=click.Path(file_okay=False), default=None,
               help="Write images with the detected corners here.")
 @max_pixels_option()
-def calib(images, board, square, output, debug_dir, max_pixels):
-    """Calibrate a camera from chessboard images (cv2.calibrateCameraExtended)."""
-    from ..camera import calibrate_chessboard, write_calibration
+def calib(images, board, charuco, square, marker, dictionary, legacy_pattern, model, output,
+          debug_dir, max_pixels):
+    """Calibrate a camera from chessboard or ChArUco images (cv2.calibrateCameraExtended, or
+    cv2.fisheye.calibrate for --model fisheye)."""
+    from ..calibration_io import write_calibration
 
     check_writable_dir(Path(output).parent, "folder")
     if debug_dir is not None:
         check_writable_dir(debug_dir, "debug folder")
-    r = calibrate_chessboard(images, board, square, debug_dir, max_pixels)
+    if charuco is None:
+        for name, given in (("--marker", marker is not None), ("--legacy-pattern", legacy_pattern),
+                            ("--dictionary", dictionary != "DICT_4X4_50")):
+            if given:
+                raise click.UsageError(f"{name} describes a ChArUco board; give --charuco too")
+        from ..chessboard import calibrate_chessboard
+        r = calibrate_chessboard(images, board, square, debug_dir, max_pixels, model)
+    else:
+        from ..charuco import calibrate_charuco
+        marker = 0.75 * square if marker is None else marker
+        if not marker < square:
+            raise click.BadParameter(f"the marker ({marker:g}) must be smaller than the square "
+                                     f"({square:g}), in the same unit", param_hint="--marker")
+        r = calibrate_charuco(images, charuco, square, marker, dictionary, debug_dir, max_pixels,
+                              model, legacy_pattern)
     for p in r.skipped:
         click.echo(f"skipped (board not found): {p}", err=True)
+    click.echo(f"camera model        {r.calibration.model}")
     click.echo(f"views used          {len(r.per_view_errors)} of {len(images)}")
     click.echo(f"RMS reprojection    {r.rms_px:.4f} px")
     for p, e in r.per_view_errors.items():

@@ -219,6 +219,20 @@ class TestCalibCommand:
         assert r.exit_code == 0, r.output
         c = read_calibration(out)
         assert c.width == 640 and abs(c.K[0, 0] - read_calibration(CHESS_CALIB).K[0, 0]) < 20
+        assert c.model == "pinhole" and c.dist.size == 5 and "camera model        pinhole" in r.output
+        assert "pinhole" in out.read_text()                       # camera_model recorded
+
+    def test_fisheye_model_on_the_chessboards(self, tmp_path):
+        """--model fisheye on the real, mildly distorted set: the fisheye model fits it as well as
+        the pinhole one (RMS 0.15 px both; the pinhole's p2 = 0.0024 moves its cx by 4 px), with
+        the same focal length to 1%."""
+        out = tmp_path / "fish.yaml"
+        r = invoke(["calib", *CHESS, "--board", "6x9", "--model", "fisheye", "-o", out])
+        assert r.exit_code == 0, r.output
+        f, p = read_calibration(out), read_calibration(CHESS_CALIB)
+        assert f.model == "fisheye" and f.dist.size == 4 and f.std.size == 8
+        assert float(r.output.split("RMS reprojection")[1].split("px")[0]) < 0.2
+        assert np.abs(np.diag(f.K)[:2] / np.diag(p.K)[:2] - 1).max() < 0.01
 
     @pytest.mark.parametrize("where", ["--debug", "-o"])
     def test_output_under_a_file(self, tmp_path, where):

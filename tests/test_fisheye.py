@@ -268,11 +268,12 @@ class TestRunTakesFisheyeFiles:
         pin = read_calibration(CALIB)
         motions = {}
         for name, k in (("series", TAN_SERIES), ("equidistant", np.zeros(4))):
-            p = tmp_path / f"{name}.yaml"
+            p = tmp_path / f"{name}.yaml"          # with intrinsics std: the calibration share
             write_calibration(p, Calibration(K=pin.K, dist=k, width=pin.width, height=pin.height,
-                                             model="fisheye"))
+                                             model="fisheye", std=np.r_[1.0, 1, 1, 1, 1e-3 * np.ones(4)]))
             rep = run_json(p, tmp_path / name)
             assert rep["calibration"][0]["camera_model"] == "fisheye"
+            assert rep["estimated_errors"]["shares"]["calibration"]["rotation_std_deg"] > 0
             motions[name] = rep["motion"]
         ref = run_json(CALIB, tmp_path / "pinhole")["motion"]
 
@@ -282,3 +283,20 @@ class TestRunTakesFisheyeFiles:
                                           np.array(ref["translation_direction"])))
         assert max(gap(motions["series"])) < 0.01
         assert max(gap(motions["equidistant"])) > 0.1
+
+    def test_batch_takes_a_fisheye_file(self, tmp_path):
+        import shutil
+        pin = read_calibration(CALIB)
+        p = tmp_path / "series.json"
+        write_calibration(p, Calibration(K=pin.K, dist=TAN_SERIES, width=pin.width,
+                                         height=pin.height, model="fisheye"))
+        seq = tmp_path / "seq"
+        seq.mkdir()
+        for name in ("0004.jpg", "0005.jpg"):
+            shutil.copy(SAMPLES / name, seq / name)
+        r = CliRunner().invoke(cli, ["batch", str(seq), "--calib", str(p), "--out",
+                                     str(tmp_path / "out"), "-q", "--no-crosscheck"],
+                               catch_exceptions=False)
+        assert r.exit_code == 0, r.output
+        rep = json.loads((tmp_path / "out" / "seq" / "0004__0005" / "report.json").read_text())
+        assert rep["motion"] == run_json(p, tmp_path / "run")["motion"]

@@ -171,6 +171,9 @@ def point_views(rng, sigma=0.2, n=12):
 class TestFisheyeCalibrate:
     def test_known_intrinsics(self):
         obj, img = point_views(np.random.default_rng(1))
+        r = calibrate_views(obj, img, [f"v{i}" for i in range(len(obj))], SIZE, "fisheye", {}, "test")
+        assert r.calibration.model == "fisheye" and r.calibration.std.size == 8
+        assert set(r.std_intrinsics) == {"fx", "fy", "cx", "cy", "k1", "k2", "k3", "k4"}
         rms, K1, D1, std, per_view = fisheye.calibrate(obj, img, SIZE)
         assert 0.2 < rms < 0.35                                   # sqrt(2) 0.2 px
         assert np.abs(K1[[0, 1], [0, 1]] / K[[0, 1], [0, 1]] - 1).max() < 0.005
@@ -209,12 +212,6 @@ class TestFisheyeCalibrate:
             pred.append(std)
         ratio = np.std(est, axis=0, ddof=1) / np.mean(pred, axis=0)
         assert np.all((0.65 < ratio) & (ratio < 1.5)), ratio          # 40 draws: +-11% (1 std)
-
-    def test_calibrate_views_fisheye(self):
-        obj, img = point_views(np.random.default_rng(3))
-        r = calibrate_views(obj, img, [f"v{i}" for i in range(len(obj))], SIZE, "fisheye", {}, "test")
-        assert r.calibration.model == "fisheye" and r.calibration.std.size == 8
-        assert set(r.std_intrinsics) == {"fx", "fy", "cx", "cy", "k1", "k2", "k3", "k4"}
 
 
 @pytest.fixture(scope="module")

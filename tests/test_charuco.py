@@ -139,6 +139,8 @@ class TestCalibCharucoCommand:
 
     @pytest.mark.parametrize("extra, match", [
         (["--marker", "0.5"], "give --charuco too"),
+        (["--dictionary", "DICT_4X4_50"], "give --charuco too"),
+        (["--charuco", "7x5", "--board", "6x9"], "give one of them"),
         (["--charuco", "7x5", "--marker", "2"], "must be smaller than the square"),
         (["--charuco", "7x5", "--dictionary", "nope"], "unknown ArUco dictionary"),
         (["--model", "omni"], "'omni' is not one of"),

@@ -45,7 +45,8 @@ def _output(ctx, param, value):
 @click.option("--debug-dir", "--debug", "debug_dir", type=click.Path(file_okay=False), default=None,
               help="Write images with the detected corners here.")
 @max_pixels_option()
-def calib(images, board, charuco, square, marker, dictionary, legacy_pattern, model, output,
+@click.pass_context
+def calib(ctx, images, board, charuco, square, marker, dictionary, legacy_pattern, model, output,
           debug_dir, max_pixels):
     """Calibrate a camera from chessboard or ChArUco images (cv2.calibrateCameraExtended, or
     cv2.fisheye.calibrate for --model fisheye)."""
@@ -54,11 +55,16 @@ def calib(images, board, charuco, square, marker, dictionary, legacy_pattern, mo
     check_writable_dir(Path(output).parent, "folder")
     if debug_dir is not None:
         check_writable_dir(debug_dir, "debug folder")
+    given = {p for p in ("board", "marker", "dictionary", "legacy_pattern")
+             if ctx.get_parameter_source(p) == click.core.ParameterSource.COMMANDLINE}
+    if charuco is not None and "board" in given:
+        raise click.UsageError("--board is the chessboard's and --charuco the ChArUco board's; "
+                               "give one of them")
+    stray = sorted(given - {"board"})
+    if charuco is None and stray:
+        raise click.UsageError(f"--{stray[0].replace('_', '-')} describes a ChArUco board; "
+                               "give --charuco too")
     if charuco is None:
-        for name, given in (("--marker", marker is not None), ("--legacy-pattern", legacy_pattern),
-                            ("--dictionary", dictionary != "DICT_4X4_50")):
-            if given:
-                raise click.UsageError(f"{name} describes a ChArUco board; give --charuco too")
         from ..chessboard import calibrate_chessboard
         r = calibrate_chessboard(images, board, square, debug_dir, max_pixels, model)
     else:

@@ -57,8 +57,8 @@ def colmap_camera_from_calibration(cal: Calibration, camera_id: int):
     """The COLMAP camera of a calibration, for the original (distorted) image.
 
     PINHOLE (fx, fy, cx, cy) without distortion; OPENCV (+ k1, k2, p1, p2) when OpenCV's k3..k6
-    are zero; FULL_OPENCV (+ k3, k4, k5, k6) otherwise: COLMAP's models use OpenCV's equations
-    and order.  cx, cy + 0.5: COLMAP's pixel origin is the corner of the top-left pixel.
+    are zero; FULL_OPENCV (+ k3, k4, k5, k6) otherwise; OPENCV_FISHEYE (+ k1..k4) for the
+    fisheye model: COLMAP's models use OpenCV's equations and order.  cx, cy + 0.5: COLMAP's pixel origin is the corner of the top-left pixel.
     Raises InputError for what COLMAP cannot represent (skew, thin-prism or tilt terms).
     """
     import pycolmap
@@ -72,7 +72,9 @@ def colmap_camera_from_calibration(cal: Calibration, camera_id: int):
         raise InputError("the calibration has thin-prism or tilt distortion terms (OpenCV's "
                          "s1..s4, tau), which COLMAP's cameras cannot represent; drop --colmap")
     base = [K[0, 0], K[1, 1], K[0, 2] + 0.5, K[1, 2] + 0.5]
-    if not np.any(d):
+    if cal.model == "fisheye":
+        model, params = "OPENCV_FISHEYE", base + list(d[:4])
+    elif not np.any(d):
         model, params = "PINHOLE", base
     elif not np.any(d[4:8]):
         model, params = "OPENCV", base + list(d[:4])

@@ -89,7 +89,7 @@ def calibration_sha256(calib: "Calibration") -> str:
     distortion coefficients and the image size.  Recorded in each completion marker, so
     ``--resume`` redoes the pairs whose calibration changed (exact float values: any edit of
     the file's numbers counts)."""
-    canonical = {"K": np.asarray(calib.K, float).tolist(),
+    canonical = {"model": calib.model, "K": np.asarray(calib.K, float).tolist(),
                  "dist": np.asarray(calib.dist, float).ravel().tolist(),
                  "width": int(calib.width), "height": int(calib.height)}
     return hashlib.sha256(json.dumps(canonical, sort_keys=True).encode()).hexdigest()

@@ -54,6 +54,18 @@ class TestColmapCamera:
             assert np.allclose(cam.params[:4], [900.0, 905.0, 318.8, 242.2])   # + 0.5 px
             assert np.allclose(cam.params[4:], np.asarray(d, float)[: len(cam.params) - 4])
 
+    def test_fisheye_is_opencv_fisheye(self):
+        d = np.array([0.02, -0.01, 0.003, -0.001])
+        cam = colmap_camera_from_calibration(Calibration(K, d, 640, 480, model="fisheye"), 1)
+        assert cam.model.name == "OPENCV_FISHEYE"
+        assert np.allclose(cam.params, [900.0, 905.0, 318.8, 242.2, *d])
+        # COLMAP's own projection equals OpenCV's fisheye one (+0.5 px origin)
+        import cv2
+        X = np.array([[0.3, -0.2, 1.5], [-0.4, 0.1, 2.0]])
+        ours, _ = cv2.fisheye.projectPoints(X[None], np.zeros(3), np.zeros(3), K, d)
+        theirs = cam.img_from_cam(X)
+        assert np.abs(np.asarray(theirs) - 0.5 - ours[0]).max() < 1e-6
+
     def test_unrepresentable_calibrations(self):
         skewed = K.copy()
         skewed[0, 1] = 2.0

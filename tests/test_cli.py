@@ -61,6 +61,22 @@ class TestRunEndToEnd:
         assert translation_error_deg(np.array(rep["motion"]["translation_direction"]), T) < 0.5
         assert not rep["estimated_errors"]["degenerate"]
 
+    def test_two_cameras_of_different_sizes(self, tmp_path):
+        """--calib2 for a second camera whose image has another size: image 2 is resampled
+        for the flow and its points mapped back to its own pixels and calibration."""
+        import cv2
+        small = tmp_path / "0005_small.png"
+        cv2.imwrite(str(small), cv2.resize(cv2.imread(str(SAMPLES / "0005.jpg")), (1152, 768),
+                                           interpolation=cv2.INTER_AREA))
+        r = run(["run", SAMPLES / "0004.jpg", small, "--calib", CALIB, "--calib2", CALIB,
+                 "--out", tmp_path / "o", "--json", "--no-crosscheck"])
+        assert r.exit_code == 0, r.output
+        rep = json.loads(r.output)
+        assert rep["calibration"][1]["image_width"] == 1152
+        R, T = relative_motion(load_ground_truth(SAMPLES / "cameras.json"), "0004.jpg", "0005.jpg")
+        assert rotation_error_deg(np.array(rep["motion"]["R"]), R) < 0.1
+        assert translation_error_deg(np.array(rep["motion"]["translation_direction"]), T) < 0.5
+
     def test_crosscheck_agrees(self, pair45):
         rep = json.loads(pair45[0].output)
         x = rep["crosscheck"]

@@ -3,8 +3,7 @@
 import numpy as np
 import pytest
 
-from twoview_cli import preload
-from twoview_cli.errors import InputError, OutputError
+from twoview_cli.errors import InputError
 from twoview_cli.export import (CLASSES, OKABE_ITO, Cloud, CloudOptions, ply_bytes, prepare_cloud,
                                 thin_arrows, write_flow_overlay, write_ply)
 
@@ -88,18 +87,6 @@ class TestPrepareCloud:
         c = prepare_cloud(pts, np.zeros((300, 3), np.uint8), CloudOptions(normals=True))
         assert c.normals.shape == (300, 3)
         assert np.allclose(c.normals @ n, 1.0, atol=1e-9)
-
-
-class TestPreload:
-    def test_background_import_then_get(self):
-        preload.start("colorsys")
-        assert preload.get("colorsys", "unused").__name__ == "colorsys"
-
-    def test_failure_is_silent_until_used(self, capsys):
-        preload.start("twoview_no_such_module")
-        with pytest.raises(OutputError, match="twoview_no_such_module could not be imported.*pip it"):
-            preload.get("twoview_no_such_module", "pip it")
-        assert capsys.readouterr() == ("", "")
 
 
 def _segment_distance(p, q, r, s, w, h):

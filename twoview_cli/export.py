@@ -3,8 +3,9 @@
 The PLY is built with numpy in exactly the layout Open3D writes (binary little-endian, double
 x y z [nx ny nz], uchar red green blue), so MeshLab and CloudCompare open it as before, and
 Open3D's 0.7 s import stays off the default path.  Open3D is used for what only it does here:
-statistical outlier removal and normal estimation (CloudOptions), both optional; start its
-import early with ``start_open3d_import()`` so it overlaps the flow.
+statistical outlier removal and normal estimation (CloudOptions), both optional.  (Importing
+it on a background thread while the flow runs was measured and gave nothing on 2 cores: the
+import competes with the flow; bench/README.md.)
 """
 
 from dataclasses import dataclass
@@ -12,7 +13,6 @@ from pathlib import Path
 
 import numpy as np
 
-from . import preload
 from .errors import InputError, OutputError
 from .fileio import write_bytes_atomic
 
@@ -28,12 +28,6 @@ CLASSES = {"out_of_image": ("rejected: target outside image 2", "yellow"),
            "used": ("used", "sky_blue")}
 #: A numpy dtype that holds every class name.
 CLASS_DTYPE = f"<U{max(map(len, CLASSES))}"
-
-
-def start_open3d_import() -> None:
-    """Begin importing Open3D on a background thread (silent; a failure is raised, as an
-    OutputError, by the first use).  Call it at the start of a run that will need Open3D."""
-    preload.start("open3d")
 
 
 @dataclass(frozen=True)
@@ -81,7 +75,11 @@ def prepare_cloud(points: np.ndarray, colours: np.ndarray,
     keep = np.ones(len(pts), bool)
     normals = None
     if options.remove_outliers or options.normals:
-        o3d = preload.get("open3d", "install open3d-cpu, or drop --remove-outliers and --normals")
+        try:
+            import open3d as o3d
+        except ImportError as e:
+            raise OutputError(f"Open3D could not be imported ({e}): install open3d-cpu, or drop "
+                              "--remove-outliers and --normals") from e
         pc = o3d.geometry.PointCloud(o3d.utility.Vector3dVector(pts))
         if options.remove_outliers and len(pts) > options.outlier_neighbours:
             _, idx = pc.remove_statistical_outlier(int(options.outlier_neighbours),

@@ -87,7 +87,8 @@ def rotation_closure(p01: PairEstimate, p12: PairEstimate,
     return c, p02.R @ inner @ p02.R.T
 
 
-def coplanarity_gradients(p01: PairEstimate, p12: PairEstimate, p02: PairEstimate):
+def coplanarity_gradients(p01: PairEstimate, p12: PairEstimate, p02: PairEstimate
+                          ) -> tuple[float, dict[str, tuple[np.ndarray, np.ndarray]]]:
     """s = a . (b x c) and ds/d(omega, dT) of each pair: -> (s, {pair: (g_omega (3,), g_T (3,))}).
 
     With ``exp(-[w]_x) v ~ v - w x v`` and ``u . (w x v) = w . (v x u)``.

@@ -4,11 +4,15 @@ and their observations) written with COLMAP's own writers."""
 
 import os
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .camera import Calibration
 from .errors import InputError
+
+if TYPE_CHECKING:  # pycolmap is imported where it is used
+    import pycolmap
 
 
 def _colmap_camera(K, width, height):
@@ -25,7 +29,8 @@ def _to_colmap_px(x_n, K):
 
 
 def colmap_relative_pose(x1_n: np.ndarray, x2_n: np.ndarray, K1: np.ndarray, size1: tuple[int, int],
-                         K2: np.ndarray, size2: tuple[int, int], max_error_px: float):
+                         K2: np.ndarray, size2: tuple[int, int], max_error_px: float
+                         ) -> tuple[np.ndarray, np.ndarray, int] | None:
     """pycolmap ``estimate_relative_pose`` (LO-RANSAC) + ``refine_relative_pose`` on the same
     undistorted correspondences.
 
@@ -53,7 +58,7 @@ def colmap_relative_pose(x1_n: np.ndarray, x2_n: np.ndarray, K1: np.ndarray, siz
 
 # ---------------------------------------------------------------- COLMAP model export
 
-def colmap_camera_from_calibration(cal: Calibration, camera_id: int):
+def colmap_camera_from_calibration(cal: Calibration, camera_id: int) -> "pycolmap.Camera":
     """The COLMAP camera of a calibration, for the original (distorted) image.
 
     PINHOLE (fx, fy, cx, cy) without distortion; OPENCV (+ k1, k2, p1, p2) when OpenCV's k3..k6
@@ -95,7 +100,7 @@ def colmap_image_names(image1: str | Path, image2: str | Path) -> tuple[Path, st
 
 def build_reconstruction(names: tuple[str, str], calibs: tuple[Calibration, Calibration],
                          R: np.ndarray, T: np.ndarray, points1: np.ndarray, x1_px: np.ndarray,
-                         x2_px: np.ndarray, colours: np.ndarray):
+                         x2_px: np.ndarray, colours: np.ndarray) -> "pycolmap.Reconstruction":
     """A ``pycolmap.Reconstruction`` of the pair: two cameras (each its own trivial rig), two
     registered images, and one 3-D point per correspondence observed in both.
 
@@ -121,7 +126,7 @@ def build_reconstruction(names: tuple[str, str], calibs: tuple[Calibration, Cali
     return rec
 
 
-def write_reconstruction(rec, folder: str | Path) -> None:
+def write_reconstruction(rec: "pycolmap.Reconstruction", folder: str | Path) -> None:
     """Write ``rec`` into ``folder`` with COLMAP's own writers, binary (cameras.bin, images.bin,
     points3D.bin, rigs.bin, frames.bin) and text (the same as .txt): COLMAP reads the binary
     files when present, nerfstudio the text ones."""

@@ -136,7 +136,7 @@ def describe(evidence: dict) -> str:
     return text + ("" if flow is None else f"; rotation-compensated flow {flow:.1f} px") + ")"
 
 
-def homography_distances(x1_n, x2_n, H):
+def homography_distances(x1_n: np.ndarray, x2_n: np.ndarray, H: np.ndarray) -> np.ndarray:
     """Per-point distance (N,) of the correspondences (N, 2) to the homography H (3, 3), focal
     units: ``sqrt((|r_fwd|^2 + |r_bwd|^2) / 4)`` of the symmetric transfer residuals, which
     for noise sigma in both images is ~ sigma * chi_2 (like the 1-dof Sampson distance of E
@@ -145,7 +145,8 @@ def homography_distances(x1_n, x2_n, H):
     return np.sqrt(np.sum(r ** 2, axis=1) / 4.0)
 
 
-def fit_homography(x1_n, x2_n, threshold_n, focal_px, seed=0, confidence=0.9999):
+def fit_homography(x1_n: np.ndarray, x2_n: np.ndarray, threshold_n: float, focal_px: float,
+                   seed: int = 0, confidence: float = 0.9999) -> np.ndarray | None:
     """MAGSAC++ homography of calibrated correspondences (N, 2), then one least-squares refit
     on the points within ``threshold_n`` of it.  MAGSAC runs in pixel-scaled coordinates
     (``x_n * focal_px``): in focal units (thresholds ~1e-3) OpenCV's USAC homography loses
@@ -168,7 +169,7 @@ def fit_homography(x1_n, x2_n, threshold_n, focal_px, seed=0, confidence=0.9999)
     return H / np.linalg.norm(H)
 
 
-def homography_parallax(x1_n, H, focal_px) -> float:
+def homography_parallax(x1_n: np.ndarray, H: np.ndarray, focal_px: float) -> float:
     """Median |pi(H x1) - pi(R_b x1)| in pixels over x1_n (N, 2), R_b the least-squares
     rotation of the rays x1 -> H x1 (zero for H = R).  -> float."""
     Hx = project(homogeneous(x1_n), H)
@@ -176,7 +177,8 @@ def homography_parallax(x1_n, H, focal_px) -> float:
     return float(np.median(np.linalg.norm(Hx - project(homogeneous(x1_n), Rb), axis=1)) * focal_px)
 
 
-def rotation_compensated_parallax(x1_n, x2_n, focal_px) -> float:
+def rotation_compensated_parallax(x1_n: np.ndarray, x2_n: np.ndarray,
+                                  focal_px: float) -> float:
     """Median |x2 - pi(R_b x1)| in pixels, R_b the best rotation of the rays.  -> float."""
     if len(x1_n) < 2:
         return float("nan")
@@ -184,8 +186,9 @@ def rotation_compensated_parallax(x1_n, x2_n, focal_px) -> float:
     return float(np.median(np.linalg.norm(x2_n - project(homogeneous(x1_n), Rb), axis=1)) * focal_px)
 
 
-def classify(x1_n, x2_n, essential_inlier_mask, threshold_n, focal_px, seed=0,
-             options=ConfigurationOptions()) -> ConfigurationEvidence:
+def classify(x1_n: np.ndarray, x2_n: np.ndarray, essential_inlier_mask: np.ndarray,
+             threshold_n: float, focal_px: float, seed: int = 0,
+             options: ConfigurationOptions = ConfigurationOptions()) -> ConfigurationEvidence:
     """Decide general / planar / pure_rotation / degenerate (module docstring).
 
     x1_n, x2_n: (N, 2) calibrated correspondences, all of them (those E was fitted to);

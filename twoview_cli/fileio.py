@@ -3,6 +3,7 @@ leaves a half-written output."""
 
 import os
 import tempfile
+from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -10,7 +11,7 @@ from .errors import OutputError, TwoviewError
 
 
 @contextmanager
-def atomic_path(path):
+def atomic_path(path: str | Path) -> Iterator[Path]:
     """Yield a temporary path beside ``path`` (same suffix); rename it onto ``path`` on success.
 
     The body writes the temporary file.  An OSError out of the body or the rename becomes an
@@ -39,7 +40,7 @@ def atomic_path(path):
         raise
 
 
-def write_synced(path, data) -> None:
+def write_synced(path: str | Path, data: bytes | str) -> None:
     """Write ``data`` (bytes or str) to ``path`` and flush it to the disk (not atomic: use it
     on the temporary path of :func:`atomic_path`)."""
     with open(path, "wb") as f:
@@ -48,7 +49,7 @@ def write_synced(path, data) -> None:
         os.fsync(f.fileno())
 
 
-def write_bytes_atomic(path, data) -> None:
+def write_bytes_atomic(path: str | Path, data: bytes | str) -> None:
     """Write ``data`` (bytes or str) to ``path`` atomically."""
     with atomic_path(path) as tmp:
         write_synced(tmp, data)

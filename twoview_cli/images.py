@@ -13,8 +13,12 @@ import threading
 import warnings
 from contextlib import contextmanager
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from .errors import ImageError
+
+if TYPE_CHECKING:  # numpy is imported where it is used
+    import numpy as np
 
 DEFAULT_MAX_PIXELS = 100_000_000
 MIN_SIDE = 64            # DIS flow fails (or crashes) on images with a side below ~32 px
@@ -111,7 +115,8 @@ def _arrays(im, path):
     return grey, np.repeat(grey[:, :, None], 3, axis=2)
 
 
-def load_image(path, max_pixels: int = DEFAULT_MAX_PIXELS) -> tuple:
+def load_image(path: str | Path,
+               max_pixels: int = DEFAULT_MAX_PIXELS) -> "tuple[np.ndarray, np.ndarray]":
     """Read an image (8/16-bit; grey, grey+alpha, palette, RGB, RGBA, CMYK; JPEG, PNG, TIFF,
     BMP, PNM, WebP).  -> (grey uint8 (H, W), colour RGB uint8 (H, W, 3)); 16-bit values are
     scaled by 1/257, alpha is dropped, the first frame of a multi-frame file is used.

@@ -11,37 +11,43 @@ vector, divided by the Euclidean norm of the correct matrix, or vector" (Sec. V)
 * rotation axis: ``||n_est - n||`` (unit vectors); rotation angle: ``|theta_est - theta| / theta``.
 """
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from .motion.linalg import rotation_axis, rotation_log
+from .motion.result import MotionResult
+
+if TYPE_CHECKING:  # synthetic imports scipy: keep it out of metrics' import
+    from .synthetic import Scene
 
 
-def rel_err_E(E_est, E_true):
+def rel_err_E(E_est: np.ndarray, E_true: np.ndarray) -> float:
     """Relative error of E (3, 3) up to the sign the maths leaves free: ``||E - E_true|| / ||E_true||``."""
     s = 1.0 if np.sum(E_est * E_true) >= 0 else -1.0
     return float(np.linalg.norm(s * E_est - E_true) / np.linalg.norm(E_true))
 
 
-def rel_err_T(T_est, T_true):
+def rel_err_T(T_est: np.ndarray | None, T_true: np.ndarray) -> float:
     """``||T_est - T_true / ||T_true|| ||`` for a unit T_est (3,); NaN when T_est is None."""
     if T_est is None:
         return float("nan")
     return float(np.linalg.norm(T_est - np.asarray(T_true) / np.linalg.norm(T_true)))
 
 
-def rel_err_R(R_est, R_true):
+def rel_err_R(R_est: np.ndarray, R_true: np.ndarray) -> float:
     """``||R_est - R_true|| / sqrt(3)`` for (3, 3) matrices."""
     return float(np.linalg.norm(R_est - R_true) / np.sqrt(3.0))
 
 
-def rel_err_depths(depths_est, depths_true):
+def rel_err_depths(depths_est: np.ndarray | None, depths_true: np.ndarray) -> float:
     """``||D_est - D|| / ||D||`` over (N, 2) relative depths; NaN when D_est is None."""
     if depths_est is None:
         return float("nan")
     return float(np.linalg.norm(depths_est - depths_true) / np.linalg.norm(depths_true))
 
 
-def axis_angle(R):
+def axis_angle(R: np.ndarray) -> tuple[np.ndarray, float]:
     """Rotation axis (3,) and angle (radians) of a rotation matrix R (3, 3), angle in [0, pi].
 
     Axis (0, 0, 1) by convention for a null rotation (linalg.rotation_log, robust at every angle).
@@ -50,7 +56,7 @@ def axis_angle(R):
     return rotation_axis(r), float(np.linalg.norm(r))
 
 
-def rel_err_axis_angle(R_est, R_true):
+def rel_err_axis_angle(R_est: np.ndarray, R_true: np.ndarray) -> tuple[float, float]:
     """(axis error ``||n_est - n||``, angle error ``|theta_est - theta| / theta``) of Fig. 14.
 
     The angle error is NaN for a null true rotation.
@@ -61,17 +67,17 @@ def rel_err_axis_angle(R_est, R_true):
             float(abs(th_e - th_t) / th_t) if th_t > 0 else float("nan"))
 
 
-def actual_errors(result, scene):
+def actual_errors(result: MotionResult, scene: "Scene") -> tuple[float, float, float]:
     """(E, T-hat, R) relative errors of Sec. V of a MotionResult against a Scene's truth."""
     return (rel_err_E(result.E, scene.E), rel_err_T(result.T, scene.T), rel_err_R(result.R, scene.R))
 
 
-def rotation_error_deg(R_est, R_gt):
+def rotation_error_deg(R_est: np.ndarray, R_gt: np.ndarray) -> float:
     """Angle of ``R_est R_gt^T`` in degrees; R_est, R_gt (3, 3)."""
     return float(np.degrees(np.linalg.norm(rotation_log(R_est @ R_gt.T))))
 
 
-def translation_error_deg(T_est, T_gt):
+def translation_error_deg(T_est: np.ndarray, T_gt: np.ndarray) -> float:
     """Angle between two translation directions (3,) in degrees."""
     c = T_est @ T_gt / (np.linalg.norm(T_est) * np.linalg.norm(T_gt))
     return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))

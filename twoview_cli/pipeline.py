@@ -95,7 +95,8 @@ class _Stages:
 
 
 def load_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
-              calib2: Calibration | None, max_pixels: int):
+              calib2: Calibration | None, max_pixels: int
+              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Calibration, Calibration]:
     """Read both images and fit each calibration to its image size.
 
     -> (grey1 (H1, W1) uint8, grey2 (H2, W2) uint8, rgb1 (H1, W1, 3) uint8, cal1, cal2).

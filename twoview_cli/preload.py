@@ -9,6 +9,7 @@ background import to finish and then gets the same module.
 import importlib
 import sys
 import threading
+from types import ModuleType
 
 from .errors import OutputError, TwoviewError
 
@@ -36,7 +37,7 @@ def start(name: str) -> None:
         t.start()
 
 
-def get(name: str, remedy: str, error: type[TwoviewError] = OutputError):
+def get(name: str, remedy: str, error: type[TwoviewError] = OutputError) -> ModuleType:
     """The module ``name``, waiting for its background import if one was started.
 
     Raises ``error`` (OutputError by default) saying why it could not be imported and

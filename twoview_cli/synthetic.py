@@ -7,6 +7,7 @@ pixels; rotation about an axis through the projection centre, then translation:
 ``x2 = R @ x1 + T``.  Only points visible in both views are kept.
 """
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -52,7 +53,7 @@ class Scene:
         return np.column_stack([self.points2[:, 2], self.points1[:, 2]]) / np.linalg.norm(self.T)
 
 
-def rotation_matrix(axis, angle_deg):
+def rotation_matrix(axis: Sequence[float] | np.ndarray, angle_deg: float) -> np.ndarray:
     """Rotation about ``axis`` (3,) by ``angle_deg`` degrees (right hand).  -> (3, 3)."""
     axis = np.asarray(axis, dtype=float)
     n = np.linalg.norm(axis)
@@ -61,17 +62,23 @@ def rotation_matrix(axis, angle_deg):
     return Rotation.from_rotvec(axis / n * np.radians(angle_deg)).as_matrix()
 
 
-def quantize(x, image_size, resolution):
-    """Round coordinates to the nearest of ``resolution`` uniformly spaced levels (pixel centres)."""
+def quantize(x: np.ndarray, image_size: float, resolution: int) -> np.ndarray:
+    """Round coordinates x (N, 2) to the nearest of ``resolution`` uniformly spaced levels
+    (pixel centres) -> (N, 2)."""
     p = image_size / resolution
     k = np.clip(np.round((x + image_size / 2) / p - 0.5), 0, resolution - 1)
     return -image_size / 2 + (k + 0.5) * p
 
 
-def make_scene(n_points=12, axis=(1.0, 0.9, 0.8), angle_deg=5.0, T=(0.5, -0.5, -3.0),
-               object_size=10.0, object_distance=11.0, image_size=2.0, resolution=256,
-               rounding=True, rng=None, points=None, max_tries=1000):
+def make_scene(n_points: int = 12, axis: Sequence[float] | np.ndarray = (1.0, 0.9, 0.8),
+               angle_deg: float = 5.0, T: Sequence[float] | np.ndarray = (0.5, -0.5, -3.0),
+               object_size: float = 10.0, object_distance: float = 11.0,
+               image_size: float = 2.0, resolution: int = 256, rounding: bool = True,
+               rng: np.random.Generator | int | None = None, points: np.ndarray | None = None,
+               max_tries: int = 1000) -> Scene:
     """Generate one Section-V scene with ``n_points`` points visible in both views.
+
+    axis (3,) and angle_deg: the rotation (right hand); T (3,): the translation, ``x2 = R x1 + T``.
 
     image_size: side of the square image; ``numpy.inf`` for no field-of-view limit (the 1984
     paper's set-up; needs rounding=False).
@@ -112,8 +119,10 @@ def make_scene(n_points=12, axis=(1.0, 0.9, 0.8), angle_deg=5.0, T=(0.5, -0.5, -
     return Scene(P, P2, x1, x2, o1, o2, R, T, image_size / resolution, image_size)
 
 
-def random_motion(rng, max_angle_deg=30.0, t_norm=(0.5, 4.0)):
-    """A random rotation (uniform axis, angle up to max_angle_deg) and translation.  -> (axis, angle, T)."""
+def random_motion(rng: np.random.Generator, max_angle_deg: float = 30.0,
+                  t_norm: tuple[float, float] = (0.5, 4.0)) -> tuple[np.ndarray, float, np.ndarray]:
+    """A random rotation (uniform axis, angle up to max_angle_deg) and translation.
+    -> (axis (3,), angle (degrees), T (3,))."""
     axis = rng.normal(size=3)
     angle = rng.uniform(0.5, max_angle_deg)
     T = rng.normal(size=3)

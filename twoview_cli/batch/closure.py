@@ -5,12 +5,16 @@ left out and counted."""
 
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..closure import PairEstimate, TripletClosure, calibration_curve, close_triplet
 from .plan import PairJob, natural_key
 from .record import PairSummary
+
+if TYPE_CHECKING:  # matplotlib is imported where it is used
+    from matplotlib.axes import Axes
 
 #: Columns a triplet adds to summary.csv (empty on pair rows).
 CLOSURE_COLUMNS = ["image3", "closure_angle_deg", "closure_std_deg", "closure_mahalanobis2",
@@ -97,7 +101,7 @@ def closure_stats(trips: Sequence[TripletSummary]) -> dict:
     return stats
 
 
-def draw_calibration(ax, stats: dict) -> None:
+def draw_calibration(ax: "Axes", stats: dict) -> None:
     """The calibration plot of the closure: observed against expected chi2(3) quantiles on the
     given matplotlib Axes (the diagonal = honest error bars)."""
     curve = stats["calibration_curve"]

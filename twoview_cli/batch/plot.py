@@ -3,10 +3,14 @@ of R and T-hat; image error); failed pairs shaded red, degenerate ones orange.""
 
 import io
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .record import PairSummary
+
+if TYPE_CHECKING:  # matplotlib is imported where it is used
+    from matplotlib.figure import Figure
 
 #: Most pair labels written on the x axis; beyond it every k-th pair is labelled.
 MAX_LABELS = 60
@@ -44,7 +48,7 @@ def summary_png(summaries: Sequence[PairSummary], closure: dict | None = None,
     return buf.getvalue()
 
 
-def summary_figure(summaries: Sequence[PairSummary], closure: dict | None = None):
+def summary_figure(summaries: Sequence[PairSummary], closure: dict | None = None) -> "Figure":
     """The summary figure (a matplotlib Figure on an Agg canvas; no pyplot state): per pair a
     column of markers (no joining lines: pairs are not a series), the legend right of the
     panels, pair labels under the last panel, each failed / degenerate pair's column shaded;

@@ -20,7 +20,8 @@ SUBPIXEL_MODES = ("none", "lk")
 FB_MODES = ("lk", "dense")
 
 
-def compute_flow(grey1, grey2, method="dis", preset="medium"):
+def compute_flow(grey1: np.ndarray, grey2: np.ndarray, method: str = "dis",
+                 preset: str = "medium") -> np.ndarray:
     """Flow from grey1 to grey2 (uint8 (H, W), same size) -> (H, W, 2) float32."""
     import cv2
     if method == "dis":
@@ -33,7 +34,7 @@ def compute_flow(grey1, grey2, method="dis", preset="medium"):
     raise InputError(f"flow method must be 'dis' or 'farneback', got {method!r}")
 
 
-def sample(flow, pts):
+def sample(flow: np.ndarray, pts: np.ndarray) -> np.ndarray:
     """Bilinear sample of flow (H, W, 2) at pixel positions pts (N, 2) -> (N, 2); NaN outside."""
     import cv2
     m = np.nan_to_num(pts, nan=-1e6).astype(np.float32).reshape(-1, 1, 2)
@@ -84,7 +85,8 @@ def _reduce(grey, s):
 
 
 def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32, 32),
-                         method: str = "dis", preset: str = "medium", max_side=None,
+                         method: str = "dis", preset: str = "medium",
+                         max_side: int | None = None,
                          fb_threshold_px: float = 1.0, guidance: str = "homography",
                          sampling: str = "texture", subpixel: str = "none",
                          fb_check: str = "lk", guidance_side: int = 640,

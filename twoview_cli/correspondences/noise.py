@@ -55,7 +55,8 @@ def inverse_2x2(G: np.ndarray, ridge: float = 0.0) -> np.ndarray:
 
 def covariance_shapes(grey1: np.ndarray, x1_px: np.ndarray, grey2: np.ndarray,
                       x2_px: np.ndarray, keep: np.ndarray, win: int = 21,
-                      scale1: tuple = (1.0, 1.0), scale2: tuple = (1.0, 1.0)):
+                      scale1: tuple = (1.0, 1.0), scale2: tuple = (1.0, 1.0)
+                      ) -> tuple[np.ndarray, np.ndarray]:
     """Unit-sigma covariance shapes (cov1, cov2), each (N, 2, 2), in each image's own pixels.
 
     grey1, grey2 may be reduced copies of the images, x1_px, x2_px (N, 2) points in them, and

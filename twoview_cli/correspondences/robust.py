@@ -4,7 +4,8 @@ essential matrix of the calibrated samples; the paper's algorithm then uses all 
 import numpy as np
 
 
-def essential_inliers(x1_n, x2_n, threshold_n, seed=0, confidence=0.9999):
+def essential_inliers(x1_n: np.ndarray, x2_n: np.ndarray, threshold_n: float, seed: int = 0,
+                      confidence: float = 0.9999) -> np.ndarray:
     """Inlier mask (N,) bool of MAGSAC++ on calibrated coordinates (N, 2).
 
     threshold_n: inlier threshold in focal units (pixels / focal length).

@@ -2,6 +2,7 @@
 homography, or a rigid camera motion over a smooth depth map.  Shared by the tests and
 bench/bench_correspondences.py."""
 
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -53,7 +54,8 @@ def homography_pair(image1: np.ndarray, H: np.ndarray, size2: "tuple | None" = N
 
 
 def depth_pair(image1: np.ndarray, K: np.ndarray, R: np.ndarray, t: np.ndarray,
-               depth, noise_std: float = 0.0, jpeg_quality: "int | None" = None,
+               depth: Callable[[np.ndarray], np.ndarray], noise_std: float = 0.0,
+               jpeg_quality: "int | None" = None,
                rng: "np.random.Generator | None" = None) -> WarpPair:
     """Image 2 of the scene of depth(x1_px (N, 2)) -> z (N,) seen by camera 1 (K (3, 3)),
     from camera 2 with x_c2 = R x_c1 + t (same K, same size).  The depth map must be smooth

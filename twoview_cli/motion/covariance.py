@@ -92,8 +92,11 @@ class MotionCovariance:
         return bool(not (self.E_rel <= DEGENERACY_THRESHOLD and self.T_rel <= DEGENERACY_THRESHOLD))
 
 
-def ata_h_jacobian(A, X1, X2, h, k):
+def ata_h_jacobian(A: np.ndarray, X1: np.ndarray, X2: np.ndarray, h: np.ndarray,
+                   k: int) -> np.ndarray:
     """K_k (N, 9): derivative of ``(A^T A) h`` (3.25) w.r.t. coordinate k of each point.
+
+    A (N, 9) of (2.8); X1, X2 (N, 3) image vectors; h (9,).
 
     ``d(A^T A h) = sum_i (a_i h^T + (a_i . h) I) J_i d x_i`` with J_i = d a_i / d x_i from
     (3.20): for k = 0, 1, 2, 3 (u, v, u', v') it is kron(e1, X'), kron(e2, X'), kron(X, e1),
@@ -110,8 +113,10 @@ def ata_h_jacobian(A, X1, X2, h, k):
     return K
 
 
-def ata_h_jacobians(X1, X2, h):
-    """All four K_k stacked, (4, N, 9) (for tests and per-point analysis; O(n) memory x 36)."""
+def ata_h_jacobians(X1: np.ndarray, X2: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """All four K_k stacked, (4, N, 9) (for tests and per-point analysis; O(n) memory x 36).
+
+    X1, X2 (N, 3) image vectors; h (9,)."""
     A = design_matrix(X1, X2)
     return np.stack([ata_h_jacobian(A, X1, X2, h, k) for k in range(4)])
 
@@ -136,11 +141,13 @@ def _noise_blocks(n, sigma, cov1, cov2):
     return out
 
 
-def cov_h(X1, X2, h, w, H, cov1, cov2):
+def cov_h(X1: np.ndarray, X2: np.ndarray, h: np.ndarray, w: np.ndarray, H: np.ndarray,
+          cov1: np.ndarray, cov2: np.ndarray) -> np.ndarray:
     """Gamma_h of (3.24)-(3.30) in O(n): ``G_h (sum_i K_i Sigma_i K_i^T) G_h^T``, G_h = H Delta H^T.
 
-    cov1, cov2: (2, 2) or (N, 2, 2) noise of (u, v) and (u', v').  Streams one image at a
-    time, so peak memory is two (N, 9) arrays beyond A.  Returns (9, 9).
+    X1, X2 (N, 3) image vectors; h (9,), w (9,), H (9, 9) from step 1; cov1, cov2: (2, 2) or
+    (N, 2, 2) noise of (u, v) and (u', v').  Streams one image at a time, so peak memory is
+    two (N, 9) arrays beyond A.  Returns (9, 9).
     """
     A = design_matrix(X1, X2)
     S = np.zeros((9, 9))
@@ -160,15 +167,15 @@ def cov_h(X1, X2, h, w, H, cov1, cov2):
     return G_h @ S @ G_h.T
 
 
-def jacobian_T_E(E, T_s):
-    """D_{T_s} of (3.33)-(3.35): d T_s / d vec(E), (3, 9)."""
+def jacobian_T_E(E: np.ndarray, T_s: np.ndarray) -> np.ndarray:
+    """D_{T_s} of (3.33)-(3.35): d T_s / d vec(E), (3, 9).  E (3, 3), T_s (3,)."""
     w, H = sym_eig(E @ E.T)
     G = eigvec_perturbation(w, H)
     return G @ (E @ np.kron(np.eye(3), T_s[None, :]) + np.kron((E.T @ T_s)[None, :], np.eye(3)))
 
 
-def jacobian_W_K(E, T_s):
-    """G_W of (3.42): d vec(W) / d (T_s, vec(E)), (9, 12)."""
+def jacobian_W_K(E: np.ndarray, T_s: np.ndarray) -> np.ndarray:
+    """G_W of (3.42): d vec(W) / d (T_s, vec(E)), (9, 12).  E (3, 3), T_s (3,)."""
     E1, E2, E3 = E.T
     S = skew
     return np.block([
@@ -183,8 +190,11 @@ def _skew_matrix_jacobian():
     return np.column_stack([vec(skew(e)) for e in np.eye(3)])
 
 
-def jacobian_q_E(E, T_s, D_T, method):
+def jacobian_q_E(E: np.ndarray, T_s: np.ndarray, D_T: np.ndarray,
+                 method: str) -> tuple[np.ndarray, np.ndarray]:
     """D_q (3.43)-(3.45) for (2.18) ("w") or Appendix C for (2.16) ("e"): (q (4,), D_q (4, 9)).
+
+    E (3, 3), T_s (3,), D_T (3, 9) from :func:`jacobian_T_E`.
 
     For "e" the quaternion is that of R^T (the fit is ``||R^T C - D||``).
     """
@@ -202,8 +212,11 @@ def jacobian_q_E(E, T_s, D_T, method):
     return q, jacobian_q_B(q, wB, HB) @ D_B
 
 
-def jacobian_R_E(E, T_s, method="w"):
-    """(D_T (3, 9), D_q (4, 9), D_R (9, 9)): Jacobians of T_s, q and vec(R) w.r.t. vec(E)."""
+def jacobian_R_E(E: np.ndarray, T_s: np.ndarray,
+                 method: str = "w") -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(D_T (3, 9), D_q (4, 9), D_R (9, 9)): Jacobians of T_s, q and vec(R) w.r.t. vec(E).
+
+    E (3, 3), T_s (3,)."""
     D_T = jacobian_T_E(E, T_s)
     q, D_q = jacobian_q_E(E, T_s, D_T, method)
     G_R = jacobian_R_q(q)
@@ -211,12 +224,13 @@ def jacobian_R_E(E, T_s, method="w"):
     return D_T, D_q, D_R
 
 
-def omega_from_dR(R):
-    """L (3, 9) with ``omega = L vec(dR)``, the right perturbation ``[omega]_x = R^T dR``."""
+def omega_from_dR(R: np.ndarray) -> np.ndarray:
+    """L (3, 9) with ``omega = L vec(dR)``, the right perturbation ``[omega]_x = R^T dR``;
+    R (3, 3)."""
     return np.column_stack([unskew(R.T @ e.reshape(3, 3, order="F")) for e in np.eye(9)])
 
 
-def inverse_right_jacobian(r):
+def inverse_right_jacobian(r: np.ndarray) -> np.ndarray:
     """J_r^-1 of SO(3) at rotation vector r (3,): ``d r = J_r^-1 omega``.  -> (3, 3)."""
     th = np.linalg.norm(r)
     K = skew(r)

@@ -22,12 +22,15 @@ covariance of p as refine.py does: at the optimum ``J^T r = 0`` and to first ord
 a sum over points (each r_i depends on its own point only): O(n), no n x n matrix.
 """
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 
 from .linalg import homogeneous
 
 
-def transfer_residuals(X1, X2, H):
+def transfer_residuals(X1: np.ndarray, X2: np.ndarray, H: np.ndarray) -> np.ndarray:
     """Symmetric transfer residuals r (N, 4) = (forward (2), backward (2)), focal units.
 
     X1, X2: (N, 3) image vectors; H (3, 3) with ``X2 ~ H X1``."""
@@ -36,9 +39,11 @@ def transfer_residuals(X1, X2, H):
     return np.hstack([y[:, :2] / y[:, 2:] - X2[:, :2], z[:, :2] / z[:, 2:] - X1[:, :2]])
 
 
-def transfer_jacobian(X1, X2, H, dH):
+def transfer_jacobian(X1: np.ndarray, X2: np.ndarray, H: np.ndarray,
+                      dH: np.ndarray) -> np.ndarray:
     """J (N, 4, P): derivative of the transfer residuals with respect to P parameters whose
-    effect on H is ``dH`` (P, 3, 3) (``H(p) = H + sum_k p_k dH_k`` to first order)."""
+    effect on H is ``dH`` (P, 3, 3) (``H(p) = H + sum_k p_k dH_k`` to first order).
+    X1, X2 (N, 3) image vectors; H (3, 3)."""
     Hinv = np.linalg.inv(H)
     y, z = X1 @ H.T, X2 @ Hinv.T
     f, b = y[:, :2] / y[:, 2:], z[:, :2] / z[:, 2:]
@@ -51,8 +56,9 @@ def transfer_jacobian(X1, X2, H, dH):
     return J
 
 
-def coordinate_gradients(X1, X2, H):
-    """G (N, 4, 4): d r_i / d(u_i, v_i, u'_i, v'_i) of the transfer residuals."""
+def coordinate_gradients(X1: np.ndarray, X2: np.ndarray, H: np.ndarray) -> np.ndarray:
+    """G (N, 4, 4): d r_i / d(u_i, v_i, u'_i, v'_i) of the transfer residuals.
+    X1, X2 (N, 3) image vectors; H (3, 3)."""
     Hinv = np.linalg.inv(H)
     y, z = X1 @ H.T, X2 @ Hinv.T
     f, b = y[:, :2] / y[:, 2:], z[:, :2] / z[:, 2:]
@@ -65,7 +71,8 @@ def coordinate_gradients(X1, X2, H):
     return G
 
 
-def sandwich_covariance(J, G, c1, c2):
+def sandwich_covariance(J: np.ndarray, G: np.ndarray, c1: np.ndarray,
+                        c2: np.ndarray) -> tuple[np.ndarray, float]:
     """Gamma_p (P, P) of the module docstring.  J (N, 4, P), G (N, 4, 4); c1, c2: noise of
     image 1 and 2, (2, 2) or (N, 2, 2), focal units.  Returns (Gamma_p, cond(J^T J))."""
     n = len(J)
@@ -83,8 +90,11 @@ def sandwich_covariance(J, G, c1, c2):
     return Hinv @ mid @ Hinv, cond
 
 
-def levenberg_marquardt(X1, X2, params, h_of, dh_of, retract, max_iter=50, tol=1e-12):
-    """Minimise the transfer error over a parametrisation of H.
+def levenberg_marquardt(X1: np.ndarray, X2: np.ndarray, params: Any,
+                        h_of: Callable[[Any], np.ndarray], dh_of: Callable[[Any], np.ndarray],
+                        retract: Callable[[Any, np.ndarray], Any], max_iter: int = 50,
+                        tol: float = 1e-12) -> tuple[Any, int, float]:
+    """Minimise the transfer error over a parametrisation of H.  X1, X2 (N, 3) image vectors.
 
     params: the current parameters (any object); h_of(params) -> H (3, 3);
     dh_of(params) -> dH (P, 3, 3); retract(params, p (P,)) -> new params.
@@ -115,13 +125,13 @@ def levenberg_marquardt(X1, X2, params, h_of, dh_of, retract, max_iter=50, tol=1
     return params, it, cost
 
 
-def nearest_rotation(M):
+def nearest_rotation(M: np.ndarray) -> np.ndarray:
     """The rotation closest to M (3, 3) in the Frobenius norm (SVD, det +1).  -> (3, 3)."""
     U, _, Vt = np.linalg.svd(M)
     return U @ np.diag([1.0, 1.0, np.linalg.det(U @ Vt)]) @ Vt
 
 
-def rotation_from_bearings(x1_n, x2_n):
+def rotation_from_bearings(x1_n: np.ndarray, x2_n: np.ndarray) -> np.ndarray:
     """Least-squares rotation aligning the unit rays of x1_n to those of x2_n (both (N, 2)),
     ``b2 ~ R b1`` (Kabsch / the orthogonal Procrustes problem).  -> R (3, 3)."""
     b1, b2 = homogeneous(x1_n), homogeneous(x2_n)
@@ -130,7 +140,7 @@ def rotation_from_bearings(x1_n, x2_n):
     return nearest_rotation(b2.T @ b1)
 
 
-def project(X, H):
-    """pi(H X_i) (N, 2) for image vectors X (N, 3)."""
+def project(X: np.ndarray, H: np.ndarray) -> np.ndarray:
+    """pi(H X_i) (N, 2) for image vectors X (N, 3) and H (3, 3)."""
     y = X @ H.T
     return y[:, :2] / y[:, 2:]

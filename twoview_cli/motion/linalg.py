@@ -5,22 +5,22 @@ import numpy as np
 from ..errors import InputError, ShapeError
 
 
-def skew(x):
+def skew(x: np.ndarray) -> np.ndarray:
     """``[x]_x`` of Weng et al. (2.1): ``skew(x) @ y == cross(x, y)``.  x: (3,) -> (3, 3)."""
     return np.array([[0.0, -x[2], x[1]], [x[2], 0.0, -x[0]], [-x[1], x[0], 0.0]])
 
 
-def unskew(S):
+def unskew(S: np.ndarray) -> np.ndarray:
     """Inverse of :func:`skew` on the antisymmetric part of S (3, 3) -> (3,)."""
     return 0.5 * np.array([S[2, 1] - S[1, 2], S[0, 2] - S[2, 0], S[1, 0] - S[0, 1]])
 
 
-def vec(M):
+def vec(M: np.ndarray) -> np.ndarray:
     """Column-stacked vector of a matrix, the paper's (3.5) convention.  (m, k) -> (m*k,)."""
     return np.asarray(M).reshape(-1, order="F")
 
 
-def homogeneous(x):
+def homogeneous(x: np.ndarray) -> np.ndarray:
     """(N, 2) image coordinates -> (N, 3) image vectors ``(u, v, 1)``."""
     X = np.empty((len(x), 3))
     X[:, :2] = x
@@ -28,18 +28,19 @@ def homogeneous(x):
     return X
 
 
-def rowdot(a, b):
+def rowdot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise dot products of two (N, k) arrays -> (N,)."""
     return np.einsum("ij,ij->i", a, b)
 
 
-def sym_eig(M):
-    """Eigen-decomposition of a symmetric matrix, eigenvalues ascending: (w, H) with H orthonormal."""
+def sym_eig(M: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Eigen-decomposition of a symmetric matrix M (m, m), eigenvalues ascending: (w (m,),
+    H (m, m)) with H orthonormal."""
     w, H = np.linalg.eigh(0.5 * (M + M.T))
     return w, H
 
 
-def eigvec_perturbation(w, H, k=0):
+def eigvec_perturbation(w: np.ndarray, H: np.ndarray, k: int = 0) -> np.ndarray:
     """``H Delta H^T`` of Weng et al. (3.17)-(3.18) for the eigenvector of the k-th eigenvalue.
 
     ``delta_x = H Delta H^T Delta_A x`` to first order, with
@@ -51,7 +52,8 @@ def eigvec_perturbation(w, H, k=0):
     return (H * inv) @ H.T
 
 
-def check_correspondences(x1_n, x2_n, min_points=8):
+def check_correspondences(x1_n: np.ndarray, x2_n: np.ndarray,
+                          min_points: int = 8) -> tuple[np.ndarray, np.ndarray]:
     """Validate two (N, 2) arrays of calibrated coordinates; return them as float64.
 
     Raises ShapeError for wrong shapes, InputError for non-finite values or too few points.
@@ -71,7 +73,7 @@ def check_correspondences(x1_n, x2_n, min_points=8):
     return x1, x2
 
 
-def rotation_exp(w):
+def rotation_exp(w: np.ndarray) -> np.ndarray:
     """Rodrigues: ``exp([w]_x)`` for a rotation vector w (3,) -> (3, 3)."""
     th = float(np.linalg.norm(w))
     if th < 1e-12:
@@ -80,7 +82,7 @@ def rotation_exp(w):
     return np.eye(3) + np.sin(th) * K + (1.0 - np.cos(th)) * (K @ K)
 
 
-def rotation_log(R):
+def rotation_log(R: np.ndarray) -> np.ndarray:
     """Rotation vector (3,) of a rotation matrix R (3, 3), angle in [0, pi]: through the unit
     quaternion (Shepperd's largest-component choice), robust at every angle."""
     R = np.asarray(R, float)
@@ -106,7 +108,7 @@ def rotation_log(R):
     return 2.0 * np.arctan2(s, q[0]) * q[1:] / s
 
 
-def rotation_axis(rotvec):
+def rotation_axis(rotvec: np.ndarray) -> np.ndarray:
     """Unit axis (3,) of a rotation vector (3,); (0, 0, 1) by convention for a null rotation.
 
     The one place this convention is written (results, covariances and metrics use it)."""

@@ -126,7 +126,8 @@ def _depths(X1, H, m):
     return np.column_stack([(X1 @ H[2]) / s, 1.0 / s])
 
 
-def decompose_homography(H, x1_n):
+def decompose_homography(H: np.ndarray, x1_n: np.ndarray
+                         ) -> list[tuple[int, np.ndarray, np.ndarray, np.ndarray]]:
     """Candidate (R, T-hat, m) of a calibrated homography H (3, 3), best first: those with
     (within 1 %) the most points x1_n (N, 2) in front of both cameras, among them the one
     whose plane faces camera 1 most squarely.  -> list of (n_front, R, T, m)."""
@@ -169,7 +170,8 @@ def _retract(params, p):
     return rotation_exp(p[:3]) @ R, T / np.linalg.norm(T), m + p[5:]
 
 
-def planar_motion(x1_n, x2_n, H, refine=True, max_iter=50) -> PlanarMotion:
+def planar_motion(x1_n: np.ndarray, x2_n: np.ndarray, H: np.ndarray, refine: bool = True,
+                  max_iter: int = 50) -> PlanarMotion:
     """R, T-hat and the plane from a homography H (3, 3), ``X2 ~ H X1``, of the plane's
     correspondences x1_n, x2_n (N, 2) (calibrated; pass the homography's inliers).
 
@@ -203,8 +205,9 @@ def planar_motion(x1_n, x2_n, H, refine=True, max_iter=50) -> PlanarMotion:
                         refined=bool(refine), iterations=it)
 
 
-def planar_covariance(x1_n, x2_n, motion: PlanarMotion, sigma=None, cov1=None,
-                      cov2=None) -> HomographyCovariance:
+def planar_covariance(x1_n: np.ndarray, x2_n: np.ndarray, motion: PlanarMotion,
+                      sigma: float | None = None, cov1: np.ndarray | None = None,
+                      cov2: np.ndarray | None = None) -> HomographyCovariance:
     """First-order covariance of a refined PlanarMotion (homography.py's sandwich, O(n)).
 
     Noise: one ``sigma`` (focal units) or cov1, cov2 (2, 2) or (N, 2, 2), focal units."""
@@ -223,7 +226,7 @@ def planar_covariance(x1_n, x2_n, motion: PlanarMotion, sigma=None, cov1=None,
                                 condition=float(cond))
 
 
-def transfer_sigma(residuals, n_params) -> float:
+def transfer_sigma(residuals: np.ndarray, n_params: int) -> float:
     """Noise std (focal units, per coordinate, equal in both images) from symmetric transfer
     residuals (N, 4): each direction's residual carries the noise of both images (variance
     2 sigma^2 per coordinate) and the fit costs n_params of the 2N coordinate pairs' freedom."""

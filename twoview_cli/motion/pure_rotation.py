@@ -47,7 +47,7 @@ def _retract(R, p):
     return rotation_exp(p) @ R
 
 
-def rotation_from_homography(H):
+def rotation_from_homography(H: np.ndarray) -> np.ndarray:
     """The rotation nearest to a calibrated infinite homography H (3, 3) (any scale, any
     sign): ``nearest_rotation(H / cbrt(det H))``.  -> (3, 3)."""
     H = np.asarray(H, float)
@@ -57,7 +57,8 @@ def rotation_from_homography(H):
     return nearest_rotation(H / np.cbrt(d))
 
 
-def rotation_motion(x1_n, x2_n, H, refine=True, max_iter=50) -> RotationMotion:
+def rotation_motion(x1_n: np.ndarray, x2_n: np.ndarray, H: np.ndarray, refine: bool = True,
+                    max_iter: int = 50) -> RotationMotion:
     """R of a pure rotation from its infinite homography H (3, 3), ``X2 ~ H X1``, and the
     correspondences x1_n, x2_n (N, 2) (calibrated; pass the homography's inliers)."""
     x1, x2 = check_correspondences(x1_n, x2_n, min_points=2)
@@ -70,8 +71,9 @@ def rotation_motion(x1_n, x2_n, H, refine=True, max_iter=50) -> RotationMotion:
                           refined=bool(refine), iterations=it)
 
 
-def rotation_covariance(x1_n, x2_n, motion: RotationMotion, sigma=None, cov1=None,
-                        cov2=None) -> HomographyCovariance:
+def rotation_covariance(x1_n: np.ndarray, x2_n: np.ndarray, motion: RotationMotion,
+                        sigma: float | None = None, cov1: np.ndarray | None = None,
+                        cov2: np.ndarray | None = None) -> HomographyCovariance:
     """First-order covariance of a refined RotationMotion (cov_T and cov_normal None).
 
     Noise: one ``sigma`` (focal units) or cov1, cov2 (2, 2) or (N, 2, 2), focal units."""

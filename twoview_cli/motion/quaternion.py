@@ -8,7 +8,7 @@ import numpy as np
 from .linalg import skew, sym_eig, eigvec_perturbation
 
 
-def b_matrix(C, D):
+def b_matrix(C: np.ndarray, D: np.ndarray) -> np.ndarray:
     """B = sum_i B_i^T B_i of (2.20) with B_i of (2.21).  C, D: (3, 3) -> (4, 4).
 
     ``||R C - D||^2 = q^T B q`` for the unit quaternion q of R (Appendix B, (B.1)).
@@ -24,7 +24,7 @@ def b_matrix(C, D):
     return B
 
 
-def rotation_from_quaternion(q):
+def rotation_from_quaternion(q: np.ndarray) -> np.ndarray:
     """R of (2.22) from a unit quaternion q (4,) -> (3, 3)."""
     q0, q1, q2, q3 = q
     return np.array([
@@ -34,7 +34,8 @@ def rotation_from_quaternion(q):
     ])
 
 
-def fit_rotation(C, D):
+def fit_rotation(C: np.ndarray,
+                 D: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Solve (2.19): the rotation R minimising ||R C - D||, via the eigenproblem of (2.20).
 
     C, D: (3, 3).  Returns (R (3, 3), q (4,), w (4,), H (4, 4)) with q the unit eigenvector of B
@@ -47,7 +48,7 @@ def fit_rotation(C, D):
     return rotation_from_quaternion(q), q, w, H
 
 
-def jacobian_R_q(q):
+def jacobian_R_q(q: np.ndarray) -> np.ndarray:
     """d vec(R) / d q for (2.22), the correct form of the garbled (3.46).  (4,) -> (9, 4).
 
     R = (q0^2 - |v|^2) I + 2 v v^T + 2 q0 [v]_x with v = (q1, q2, q3).
@@ -76,7 +77,7 @@ def _b_linear_part(C, D, dC, dD):
     return dB
 
 
-def jacobians_B_CD(C, D):
+def jacobians_B_CD(C: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """d vec(B) / d vec(C) and d vec(B) / d vec(D) of (3.39)-(3.40): each (16, 9).
 
     B is quadratic in (C, D), so its derivative is exactly linear; each column is (3.40)
@@ -93,6 +94,8 @@ def jacobians_B_CD(C, D):
     return JC, JD
 
 
-def jacobian_q_B(q, w, H):
-    """d q / d vec(B) of (3.45): ``H Delta H^T [q0 I4, q1 I4, q2 I4, q3 I4]``.  -> (4, 16)."""
+def jacobian_q_B(q: np.ndarray, w: np.ndarray, H: np.ndarray) -> np.ndarray:
+    """d q / d vec(B) of (3.45): ``H Delta H^T [q0 I4, q1 I4, q2 I4, q3 I4]``.
+
+    q (4,) the unit quaternion, w (4,), H (4, 4) the eigen-decomposition of B.  -> (4, 16)."""
     return eigvec_perturbation(w, H) @ np.kron(q[None, :], np.eye(4))

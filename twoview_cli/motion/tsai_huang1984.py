@@ -12,10 +12,10 @@ from .result import MotionResult
 from .weng1989 import design_matrix, relative_depths, solve_e, structure_from_motion
 
 
-def solve_e_e9(X1, X2):
+def solve_e_e9(X1: np.ndarray, X2: np.ndarray) -> np.ndarray:
     """E with e9 = 1 by least squares of (36), scaled to ||E|| = sqrt(2).  -> (3, 3).
 
-    Tsai-Huang's e1..e9 run row-wise; row i of (36) is
+    X1, X2: (N, 3) image vectors.  Tsai-Huang's e1..e9 run row-wise; row i of (36) is
     ``(X'X, X'Y, X', Y'X, Y'Y, Y', X, Y) e = -1``.
     """
     # Same equations as (36) in another column order: column 3c + r of A multiplies E[r, c],
@@ -26,16 +26,17 @@ def solve_e_e9(X1, X2):
     return np.sqrt(2.0) * E / np.linalg.norm(E)
 
 
-def rotations_theorem1(E):
-    """The two rotations of Theorem I, (15)-(17): ``U [[0,-+1,0],[+-1,0,0],[0,0,s]] V^T``."""
+def rotations_theorem1(E: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The two rotations (3, 3) of Theorem I, (15)-(17), of E (3, 3):
+    ``U [[0,-+1,0],[+-1,0,0],[0,0,s]] V^T``."""
     U, _, Vt = np.linalg.svd(E)
     s = np.linalg.det(U) * np.linalg.det(Vt)
     W1 = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, s]])
     return U @ W1 @ Vt, U @ W1.T @ Vt
 
 
-def translation_from_squares(E):
-    """Unit translation direction (up to sign) from E E^T = -G^2, Tsai-Huang (18)-(24).
+def translation_from_squares(E: np.ndarray) -> np.ndarray:
+    """Unit translation direction (up to sign) from E (3, 3) by E E^T = -G^2, Tsai-Huang (18)-(24).
 
     Magnitudes from the diagonal (22)-(24), signs from the off-diagonals (19)-(21) relative to
     the largest component, which keeps every direction well defined.  -> (3,).
@@ -49,8 +50,8 @@ def translation_from_squares(E):
     return T / np.linalg.norm(T)
 
 
-def translation_from_ratios(E):
-    """Unit translation direction (up to sign) by the ratio formula of Theorem I:
+def translation_from_ratios(E: np.ndarray) -> np.ndarray:
+    """Unit translation direction (up to sign) of E (3, 3) by the ratio formula of Theorem I:
     ``(phi1.phi2 / phi2.phi3, phi1.phi2 / phi1.phi3, 1)``.  Ill-defined when Delta z = 0 or two
     components vanish: the special cases that Weng et al. (Sec. V-A) point out.  -> (3,)."""
     p1, p2, p3 = E
@@ -60,8 +61,11 @@ def translation_from_ratios(E):
     return T
 
 
-def choose_positive_depths(X1, X2, candidates):
-    """Pick the (R, T) candidate for which most points have z > 0 and z' > 0 (Theorem I)."""
+def choose_positive_depths(X1: np.ndarray, X2: np.ndarray,
+                           candidates: list[tuple[np.ndarray, np.ndarray]]
+                           ) -> tuple[np.ndarray, np.ndarray]:
+    """Pick the (R (3, 3), T (3,)) candidate for which most points X1, X2 (N, 3) have z > 0
+    and z' > 0 (Theorem I)."""
     best, best_count = None, -1
     for R, T in candidates:
         if not (np.all(np.isfinite(R)) and np.all(np.isfinite(T))):

@@ -20,7 +20,7 @@ ROTATION_METHODS = ("w", "e")
 RANK_TOL = 1e-12
 
 
-def design_matrix(X1, X2):
+def design_matrix(X1: np.ndarray, X2: np.ndarray) -> np.ndarray:
     """A of (2.8): row i is ``(u u', u v', u, v u', v v', v, u', v', 1) = kron(X_i, X'_i)``.
 
     X1, X2: (N, 3) image vectors (u, v, 1) -> (N, 9).
@@ -46,7 +46,7 @@ def _monomials(X):
     return P
 
 
-def ata_matrix(X1, X2):
+def ata_matrix(X1: np.ndarray, X2: np.ndarray) -> np.ndarray:
     """A^T A of (2.8)-(2.10) without forming A (N, 9): ``(A^T A)[3a+b, 3c+d] =
     sum_i X_ia X_ic X'_ib X'_id``, read from the 6 x 6 moments of the monomials
     (1, u, v, u^2, uv, v^2) of the two images.  X1, X2: (N, 3) with third coordinate 1 -> (9, 9).
@@ -55,8 +55,11 @@ def ata_matrix(X1, X2):
     return M[MONOMIAL[:, None, :, None], MONOMIAL[None, :, None, :]].reshape(9, 9)
 
 
-def solve_e(X1, X2):
+def solve_e(X1: np.ndarray,
+            X2: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """Step 1, (2.8)-(2.11): h = unit eigenvector of A^T A for its smallest eigenvalue.
+
+    X1, X2: (N, 3) image vectors (u, v, 1).
 
     Returns (E (3, 3) = sqrt(2) [h1 h4 h7; h2 h5 h8; h3 h6 h9], h (9,), w (9,), H (9, 9)).
     """
@@ -65,9 +68,11 @@ def solve_e(X1, X2):
     return np.sqrt(2.0) * h.reshape(3, 3, order="F"), h, w, H
 
 
-def solve_ts(E, X1, X2):
+def solve_ts(E: np.ndarray, X1: np.ndarray, X2: np.ndarray) -> np.ndarray:
     """Step 2, (2.12)-(2.13): T_s = unit eigenvector of E E^T for the smallest eigenvalue,
-    its sign chosen by (2.13) summed over all points, so that E = [T_s]_x R.  -> (3,)."""
+    its sign chosen by (2.13) summed over all points, so that E = [T_s]_x R.
+
+    E (3, 3); X1, X2: (N, 3) image vectors.  -> (3,)."""
     _, H = sym_eig(E @ E.T)
     T_s = H[:, 0]
     # sum_i (T_s x X'_i) . (E X_i) = -sum_i X'_i^T [T_s]_x E X_i = -trace([T_s]_x E S),
@@ -78,16 +83,19 @@ def solve_ts(E, X1, X2):
     return T_s
 
 
-def w_matrix(E, T_s):
-    """W of (2.17): columns ``E_1 x T_s + E_2 x E_3`` and cyclic.  -> (3, 3); R = W without noise."""
+def w_matrix(E: np.ndarray, T_s: np.ndarray) -> np.ndarray:
+    """W of (2.17): columns ``E_1 x T_s + E_2 x E_3`` and cyclic.  E (3, 3), T_s (3,) -> (3, 3);
+    R = W without noise."""
     E1, E2, E3 = E.T
     return np.column_stack([np.cross(E1, T_s) + np.cross(E2, E3),
                             np.cross(E2, T_s) + np.cross(E3, E1),
                             np.cross(E3, T_s) + np.cross(E1, E2)])
 
 
-def solve_r(E, T_s, method="w"):
+def solve_r(E: np.ndarray, T_s: np.ndarray, method: str = "w") -> tuple[np.ndarray, np.ndarray]:
     """Step 3: R by (2.18) (method "w") or (2.16) (method "e"), both through (2.19)-(2.22).
+
+    E (3, 3), T_s (3,).
 
     (2.16) is ``||R^T C - D||`` with C = [-T_s]_x, D = E^T: we fit R^T and transpose.
     Returns (R (3, 3), q (4,)) with q the quaternion of the fitted matrix (R, or R^T for "e").
@@ -101,11 +109,13 @@ def solve_r(E, T_s, method="w"):
     raise InputError(f"rotation method must be one of {ROTATION_METHODS}, got {method!r}")
 
 
-def translation_vanishes(X1, X2, R, alpha, RX1=None):
+def translation_vanishes(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, alpha: float,
+                         RX1: np.ndarray | None = None) -> bool:
     """Step 4 test: ``||X'_i x R X_i|| / (||X'_i|| ||X_i||) <= alpha`` for all i.
 
-    RX1: optional precomputed ``X1 @ R.T``.  A prefix of 64 points is tested first: with
-    T != 0 almost every point fails, so the full test is rarely needed (same result).
+    X1, X2: (N, 3) image vectors; R (3, 3); RX1: optional precomputed ``X1 @ R.T`` (N, 3).
+    A prefix of 64 points is tested first: with T != 0 almost every point fails, so the full
+    test is rarely needed (same result).
     """
     RX1 = X1 @ R.T if RX1 is None else RX1
     for k in (64, None):
@@ -116,10 +126,12 @@ def translation_vanishes(X1, X2, R, alpha, RX1=None):
     return True
 
 
-def translation_sign(T_s, X1, X2, R, RX1=None):
+def translation_sign(T_s: np.ndarray, X1: np.ndarray, X2: np.ndarray, R: np.ndarray,
+                     RX1: np.ndarray | None = None) -> float:
     """Step 4, (2.23) summed over all points: +1 if T-hat = T_s, else -1.
 
-    RX1: optional precomputed ``X1 @ R.T``.
+    T_s (3,); X1, X2: (N, 3) image vectors; R (3, 3); RX1: optional precomputed ``X1 @ R.T``
+    (N, 3).
     """
     RX1 = X1 @ R.T if RX1 is None else RX1
     # (T x X').(X' x RX) = (T.X')(X'.RX) - (T.RX)(X'.X')  (Binet-Cauchy)
@@ -127,7 +139,8 @@ def translation_sign(T_s, X1, X2, R, RX1=None):
     return 1.0 if s > 0 else -1.0
 
 
-def relative_depths(X1, X2, R, T, RX1=None):
+def relative_depths(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray,
+                    RX1: np.ndarray | None = None) -> np.ndarray:
     """Step 5, (2.24)-(2.25): least squares ``[X'_i, -R X_i] (z'_i, z_i)^T = T``, vectorised.
 
     X1, X2: (N, 3); R: (3, 3); T: (3,) unit; RX1: optional precomputed ``X1 @ R.T``.
@@ -147,8 +160,12 @@ def relative_depths(X1, X2, R, T, RX1=None):
     return out
 
 
-def corrected_points(X1, X2, R, T, depths, RX1=None):
+def corrected_points(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray,
+                     depths: np.ndarray,
+                     RX1: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """Rigidity-corrected points (end of Section II), in units of ||T||.
+
+    X1, X2: (N, 3) image vectors; R (3, 3); T (3,); depths (N, 2) from :func:`relative_depths`.
 
     ``x'_i = (R (z_i X_i) + T + z'_i X'_i) / 2`` at t2 and ``x_i = R^T (x'_i - T)`` at t1.
     RX1: optional precomputed ``X1 @ R.T``.  Returns (points1 (N, 3), points2 (N, 3)).
@@ -161,8 +178,10 @@ def corrected_points(X1, X2, R, T, depths, RX1=None):
     return p1, p2
 
 
-def reprojection_residuals(x1_n, x2_n, points1, points2):
-    """Image distances (d_i, d'_i) (N, 2) between projected corrected points and the data (Sec. V-D)."""
+def reprojection_residuals(x1_n: np.ndarray, x2_n: np.ndarray, points1: np.ndarray,
+                           points2: np.ndarray) -> np.ndarray:
+    """Image distances (d_i, d'_i) (N, 2) between projected corrected points and the data
+    (Sec. V-D).  x1_n, x2_n (N, 2) calibrated coordinates; points1, points2 (N, 3)."""
     out = np.empty((len(x1_n), 2))
     for k, (p, x) in enumerate(((points1, x1_n), (points2, x2_n))):
         z = p[:, 2]
@@ -170,8 +189,9 @@ def reprojection_residuals(x1_n, x2_n, points1, points2):
     return out
 
 
-def image_error(residuals):
-    """Standard image error ``sqrt(sum(d_i^2 + d'_i^2) / 2n)`` of Section V-D (focal units)."""
+def image_error(residuals: np.ndarray) -> float:
+    """Standard image error ``sqrt(sum(d_i^2 + d'_i^2) / 2n)`` of Section V-D (focal units),
+    from the (N, 2) residuals of :func:`reprojection_residuals`."""
     return float(np.sqrt(np.sum(residuals ** 2) / (2 * len(residuals))))
 
 

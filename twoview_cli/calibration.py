@@ -48,7 +48,7 @@ def _float_array(value, name, where):
     return a
 
 
-def distortion_text(dist, model: str = "pinhole"):
+def distortion_text(dist: np.ndarray, model: str = "pinhole") -> str:
     """``k1=-0.05, k2=0.1, ...`` for messages."""
     names = fisheye.NAMES if model == "fisheye" else DIST_NAMES
     return ", ".join(f"{n}={v:.6g}" for n, v in zip(names, np.ravel(dist))) or "none"

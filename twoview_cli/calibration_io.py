@@ -84,7 +84,7 @@ def _one_line(e):
     return " ".join(str(e).split())
 
 
-def calibration_from_values(values: dict, path) -> Calibration:
+def calibration_from_values(values: dict, path: str | Path) -> Calibration:
     """A Calibration from a mapping of the file's keys (JSON types) -> validated Calibration.
     ``camera_model`` "pinhole" (also when absent) or "fisheye".  A missing distortion reads as
     none for a pinhole, with a line in ``warnings``; a fisheye needs its 4 coefficients."""
@@ -186,7 +186,7 @@ def _read_json(path):
     return data
 
 
-def read_calibration(path) -> Calibration:
+def read_calibration(path: str | Path) -> Calibration:
     """Read a calibration: OpenCV FileStorage YAML/XML (``twoview calib`` or OpenCV's sample
     keys, or the older capitalised ones) or plain JSON (``.json``) with the same keys.
 
@@ -237,7 +237,7 @@ def _write_filestorage(tmp, calib):
         fs.release()
 
 
-def write_calibration(path, calib: Calibration) -> None:
+def write_calibration(path: str | Path, calib: Calibration) -> None:
     """Write a calibration atomically: JSON when the suffix is ``.json``, OpenCV FileStorage
     XML for ``.xml`` and YAML otherwise, with the keys of OpenCV's calibration sample.
 

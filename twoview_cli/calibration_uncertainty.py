@@ -57,7 +57,8 @@ def undistort_jacobian(cal: Calibration, x_px: np.ndarray, m: int,
 
 def calibration_inputs(cal1: Calibration, cal2: Calibration, std1: np.ndarray,
                        std2: np.ndarray | None, x1_px: np.ndarray, x2_px: np.ndarray,
-                       x1_n: np.ndarray | None = None, x2_n: np.ndarray | None = None):
+                       x1_n: np.ndarray | None = None, x2_n: np.ndarray | None = None
+                       ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(dx1_dk (N, 2, m), dx2_dk (N, 2, m), cov_k (m, m)) for calibration_covariance.
 
     std1: standard deviations of camera 1's intrinsics (any leading part of them; the rest are

@@ -2,6 +2,7 @@
 one solver of every board: ``cv2.calibrateCameraExtended`` for the pinhole model,
 ``cv2.fisheye.calibrate`` for the fisheye one), shared with charuco.py."""
 
+from collections.abc import Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
 
@@ -92,7 +93,8 @@ def _write_corners(debug_dir, p, vis):
             raise OutputError(f"cannot write {target}: OpenCV could not write the PNG")
 
 
-def calibrate_chessboard(paths, board: tuple = (6, 9), square: float = 1.0, debug_dir=None,
+def calibrate_chessboard(paths: Sequence[str | Path], board: tuple = (6, 9), square: float = 1.0,
+                         debug_dir: str | Path | None = None,
                          max_pixels: int = DEFAULT_MAX_PIXELS,
                          model: str = "pinhole") -> BoardCalibration:
     """Chessboard calibration.

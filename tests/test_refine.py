@@ -6,8 +6,9 @@ import pytest
 from twoview_cli.errors import InputError
 from twoview_cli.motion import estimate_motion, estimate_motion_lt
 from twoview_cli.motion.linalg import homogeneous, skew
-from twoview_cli.motion.refine import (_retract, coordinate_gradients, refine_motion,
-                                       refined_covariance, residual_jacobian, sampson_residuals)
+from twoview_cli.motion.refine import (_retract, coordinate_gradients, pencil_starts, refine_motion,
+                                       refine_rt, refined_covariance, residual_jacobian,
+                                       sampson_residuals)
 from twoview_cli.synthetic import make_scene
 
 
@@ -60,6 +61,43 @@ class TestRefineMotion:
         a = refine_motion(s.x1_obs, s.x2_obs, estimate_motion(s.x1_obs, s.x2_obs))
         b = refine_motion(s.x1_obs, s.x2_obs, estimate_motion_lt(s.x1_obs, s.x2_obs))
         assert np.abs(a.R - b.R).max() < 1e-7 and np.abs(a.T - b.T).max() < 1e-7
+
+
+class TestGlobalMinimum:
+    """Few points (Fig. 7/8 motion, 13 points, sigma = p / sqrt 12): the linear solution can lie
+    in the basin of a local minimum of the Sampson cost."""
+
+    @staticmethod
+    def draw(seed):
+        rng = np.random.default_rng(seed)
+        s = make_scene(13, rounding=False, rng=rng)
+        x1, x2 = noisy(s, s.sigma, rng)
+        return s, x1, x2, homogeneous(x1), homogeneous(x2)
+
+    @pytest.mark.parametrize("seed", [451, 569])
+    def test_escapes_a_local_minimum(self, seed):
+        s, x1, x2, X1, X2 = self.draw(seed)
+        lin = estimate_motion(x1, x2)
+        *_, c_local = refine_rt(X1, X2, lin.R, lin.T)
+        R_t, T_t, _, c_truth = refine_rt(X1, X2, s.R, s.T / np.linalg.norm(s.T))
+        assert c_truth < (1 - 1e-3) * c_local          # the single start stops in a local minimum
+        ref = refine_motion(x1, x2, lin)
+        c_ref = np.sum(sampson_residuals(X1, X2, skew(ref.T) @ ref.R) ** 2)
+        assert c_ref == pytest.approx(c_truth, rel=1e-8)
+        assert np.abs(ref.R - R_t).max() < 1e-5 and np.abs(ref.T - T_t).max() < 1e-5
+        J, r = residual_jacobian(X1, X2, ref.R, ref.T)
+        assert np.linalg.norm(J.T @ r) < 1e-6 * np.linalg.norm(J) * np.linalg.norm(r)
+
+    @pytest.mark.parametrize("seed", range(3))
+    def test_pencil_starts_are_poses_and_hold_the_truth_without_noise(self, seed):
+        s = make_scene(20, rounding=False, rng=np.random.default_rng(seed))
+        starts = pencil_starts(homogeneous(s.x1_n), homogeneous(s.x2_n))
+        assert 1 <= len(starts) <= 3
+        for R, T in starts:
+            assert np.abs(R @ R.T - np.eye(3)).max() < 1e-12 and np.linalg.det(R) > 0
+            assert np.linalg.norm(T) == pytest.approx(1.0, abs=1e-12)
+        t = s.T / np.linalg.norm(s.T)
+        assert min(max(np.abs(R - s.R).max(), np.abs(T - t).max()) for R, T in starts) < 1e-9
 
 
 class TestJacobians:

@@ -10,6 +10,9 @@ this module minimises the first-order geometric (Sampson) distance
 
 E = [T]_x R, over the 5 degrees of freedom of (R, T-hat): ``R = exp([omega]_x) R0`` and
 ``T = normalise(T0 + B delta)`` with B (3, 2) an orthonormal basis of T0's tangent plane.
+With few points the cost can have several minima and the linear solution can lie in the basin
+of one that is not the lowest: the refinement also starts from the rank-2 members of the
+pencil of A^T A's two smallest eigenvectors (``pencil_starts``) and keeps the lowest cost.
 
 Covariance: at the optimum ``J^T r = 0``; to first order ``dp = -(J^T J)^-1 J^T (dr/dx) dx``,
 so ``Gamma_p = (J^T J)^-1 (sum_i s_i J_i^T J_i) (J^T J)^-1`` with ``s_i = g_i Sigma_i g_i^T``
@@ -21,10 +24,10 @@ import numpy as np
 
 from ..errors import InputError
 from .covariance import MotionCovariance, _noise_blocks, inverse_right_jacobian
-from .linalg import check_correspondences, homogeneous, rotation_exp, skew, vec
+from .linalg import check_correspondences, homogeneous, rotation_exp, skew, sym_eig, vec
 from .quaternion import fit_rotation
 from .result import MotionResult
-from .weng1989 import structure_from_motion
+from .weng1989 import ata_matrix, solve_r, solve_ts, structure_from_motion, translation_sign
 
 
 def tangent_basis(T):
@@ -119,20 +122,62 @@ def refine_rt(X1, X2, R, T, max_iter=50, tol=1e-12):
     return R, T, it, cost
 
 
+def pencil_starts(X1: np.ndarray, X2: np.ndarray) -> list[tuple[np.ndarray, np.ndarray]]:
+    """Further starting poses [(R (3, 3), T (3,) unit)] for the refinement: the rank-2 members
+    ``E = F1 + l F2`` of the pencil of the two smallest eigenvectors of A^T A (2.8)-(2.10)
+    (the real roots l of ``det E = 0``, a cubic, as in the seven-point algorithm), each
+    decomposed by steps 2-3 (2.12)-(2.18) with the sign of T-hat by (2.23).
+
+    With few points (lambda_1 and lambda_2 of (2.10) not well apart) the linear solution can lie
+    in the basin of a local minimum of the Sampson cost; the lower minima then lie near other
+    rank-2 members of this pencil (Fig. 7/8 set-up, 13 points: from these starts LM reached
+    every lower minimum that a start from the true motion reached).  O(n) (A^T A from the
+    moments, no (N, 9) matrix).
+    """
+    _, H = sym_eig(ata_matrix(X1, X2))
+    F1, F2 = H[:, 0].reshape(3, 3, order="F"), H[:, 1].reshape(3, 3, order="F")
+    ls = np.array([-1.0, 0.0, 1.0, 2.0])                 # the cubic det(F1 + l F2), interpolated
+    coef = np.polyfit(ls, [np.linalg.det(F1 + l * F2) for l in ls], 3)
+    starts = []
+    for l in np.roots(coef) if np.any(coef) else ():
+        if abs(l.imag) > 1e-9 * max(1.0, abs(l)):
+            continue
+        E = F1 + l.real * F2
+        E *= np.sqrt(2.0) / np.linalg.norm(E)
+        T_s = solve_ts(E, X1, X2)
+        R, _ = solve_r(E, T_s, "w")
+        starts.append((R, translation_sign(T_s, X1, X2, R) * T_s))
+    return starts
+
+
+def refine_global(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray,
+                  max_iter: int = 50) -> tuple[np.ndarray, np.ndarray, float]:
+    """refine_rt from (R, T) and from each of pencil_starts; the lowest Sampson cost wins (the
+    given start on ties, within a relative 1e-9).  -> (R, T, cost)."""
+    R, T, _, cost = refine_rt(X1, X2, R, T, max_iter)
+    for R0, T0 in pencil_starts(X1, X2):
+        R1, T1, _, c1 = refine_rt(X1, X2, R0, T0, max_iter)
+        if c1 < cost * (1 - 1e-9):
+            R, T, cost = R1, T1, c1
+    return R, T, cost
+
+
 def refine_motion(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult, alpha: float = 1e-9,
                   max_iter: int = 50) -> MotionResult:
     """Refine a motion estimate by minimising the Sampson distances.  -> MotionResult
     (algorithm "weng+sampson"; E = [T]_x R, depths and corrected points recomputed by
     (2.24)-(2.25)).
 
-    x1_n, x2_n: (N, 2) calibrated coordinates the result came from.  A result whose
-    translation vanishes (step 4) is returned unchanged: the Sampson cost needs T-hat.
+    x1_n, x2_n: (N, 2) calibrated coordinates the result came from.  Levenberg-Marquardt runs
+    from the result and from the rank-2 members of the linear solution's eigenvector pencil
+    (pencil_starts); the lowest cost wins.  A result whose translation vanishes (step 4) is
+    returned unchanged: the Sampson cost needs T-hat.
     """
     if result.T is None:
         return result
     x1, x2 = check_correspondences(x1_n, x2_n)
     X1, X2 = homogeneous(x1), homogeneous(x2)
-    R, T, _, _ = refine_rt(X1, X2, result.R, result.T, max_iter)
+    R, T, _ = refine_global(X1, X2, result.R, result.T, max_iter)
     return structure_from_motion("weng+sampson", x1, x2, X1, X2, skew(T) @ R, R, T, alpha,
                                  sign_rule=False)
 

@@ -30,7 +30,7 @@ from .result import MotionResult
 from .weng1989 import ata_matrix, solve_r, solve_ts, structure_from_motion, translation_sign
 
 
-def tangent_basis(T):
+def tangent_basis(T: np.ndarray) -> np.ndarray:
     """Orthonormal (3, 2) basis of the plane orthogonal to the unit vector T (3,)."""
     return np.linalg.svd(T[None, :])[2][1:].T
 
@@ -43,13 +43,13 @@ def _num_den(X1, X2, E):
     return Ex1, Etx2, num, den
 
 
-def sampson_residuals(X1, X2, E):
+def sampson_residuals(X1: np.ndarray, X2: np.ndarray, E: np.ndarray) -> np.ndarray:
     """Sampson distances r (N,) of image vectors X1, X2 (N, 3) for E (3, 3), focal units."""
     _, _, num, den = _num_den(X1, X2, E)
     return num / np.sqrt(den)
 
 
-def essential_jacobian(R, T):
+def essential_jacobian(R: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """dE/dp at p = 0 for ``R = exp([omega]_x) R0``, ``T = normalise(T0 + B delta)``:
     (5, 3, 3), p = (omega (3), delta (2)).  -> (dE, B)."""
     B = tangent_basis(T)
@@ -57,7 +57,7 @@ def essential_jacobian(R, T):
     return np.array(dE), B
 
 
-def residual_jacobian(X1, X2, R, T):
+def residual_jacobian(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """J (N, 5) = dr/dp of the Sampson distances at (R, T), and r (N,)."""
     E = skew(T) @ R
     Ex1, Etx2, num, den = _num_den(X1, X2, E)
@@ -72,7 +72,7 @@ def residual_jacobian(X1, X2, R, T):
     return J, num / np.sqrt(den)
 
 
-def coordinate_gradients(X1, X2, E):
+def coordinate_gradients(X1: np.ndarray, X2: np.ndarray, E: np.ndarray) -> np.ndarray:
     """g (N, 4): dr_i / d(u_i, v_i, u'_i, v'_i) of the Sampson distances."""
     Ex1, Etx2, num, den = _num_den(X1, X2, E)
     g = np.empty((len(X1), 4))
@@ -93,7 +93,8 @@ def _retract(R, T, p):
     return R, T / np.linalg.norm(T)
 
 
-def refine_rt(X1, X2, R, T, max_iter=50, tol=1e-12):
+def refine_rt(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray, max_iter: int = 50,
+              tol: float = 1e-12) -> tuple[np.ndarray, np.ndarray, int, float]:
     """Levenberg-Marquardt on the Sampson distances from (R (3, 3), T (3,) unit).
     -> (R, T, iterations, cost) with cost = sum r_i^2."""
     J, r = residual_jacobian(X1, X2, R, T)

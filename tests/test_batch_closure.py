@@ -25,6 +25,7 @@ class TestBatchClosure:
         assert r.exit_code == 0, r.output
         rows = read_csv(out / "summary.csv")
         pairs = {(x["image1"], x["image2"]) for x in rows if x["status"] == "ok"}
+        assert {x["configuration"] for x in rows if x["status"] == "ok"} == {"general"}
         assert pairs == {("0004.jpg", "0005.jpg"), ("0005.jpg", "0006.jpg"), ("0004.jpg", "0006.jpg")}
         (t,) = [x for x in rows if x["status"] == "triplet"]
         assert (t["image1"], t["image2"], t["image3"]) == ("0004.jpg", "0005.jpg", "0006.jpg")

@@ -15,6 +15,8 @@ if TYPE_CHECKING:  # matplotlib is imported where it is used
 #: Most pair labels written on the x axis; beyond it every k-th pair is labelled.
 MAX_LABELS = 60
 STATUS_COLOURS = {"failed": "tab:red", "degenerate": "tab:orange"}
+#: Marker of the rotation angle per scene configuration (configuration.py).
+CONFIGURATION_MARKERS = {"general": "o", "planar": "s", "pure_rotation": "^", "degenerate": "X"}
 
 
 def _values(summaries: Sequence[PairSummary], key: str) -> np.ndarray:
@@ -70,8 +72,12 @@ def summary_figure(summaries: Sequence[PairSummary], closure: dict | None = None
         draw_calibration(right.subplots(1, 1), closure)
     ax = panels.subplots(3, 1, sharex=True)
     marker = {"ls": "none", "ms": 6}
-    ax[0].plot(x, _values(summaries, "rotation_angle_deg"), "o", color="C0", **marker,
-               label="rotation angle")
+    angle = _values(summaries, "rotation_angle_deg")
+    for conf, style in CONFIGURATION_MARKERS.items():
+        pick = np.array([(s.configuration or "general") == conf for s in summaries])
+        if pick.any():
+            ax[0].plot(x[pick], angle[pick], style, color="C0", **marker,
+                       label=f"rotation angle ({conf.replace('_', ' ')} scene)")
     ax[0].set_ylabel("rotation angle (deg)")
     ax[1].plot(x, _values(summaries, "rotation_std_deg"), "o", color="C1", **marker,
                label="R estimated std")
@@ -104,7 +110,9 @@ def summary_figure(summaries: Sequence[PairSummary], closure: dict | None = None
     top = ax[0].secondary_xaxis("top")
     top.set_xticks([(a + b) / 2 for _, a, b in groups], [g[0] for g in groups], fontsize=9)
     top.tick_params(length=0)
+    h0, l0 = ax[0].get_legend_handles_labels()
     handles, labels = ax[1].get_legend_handles_labels()
+    handles, labels = h0 + handles, l0 + labels
     handles += [Patch(color=STATUS_COLOURS[k], alpha=0.25) for k in sorted(shaded)]
     labels += [f"{k} pair" for k in sorted(shaded)]
     ax[1].legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9,

@@ -12,7 +12,7 @@ import numpy as np
 
 #: Columns of summary.csv (summary.json rows carry the same keys).
 COLUMNS = [
-    "folder", "image1", "image2", "status", "error", "used",
+    "folder", "image1", "image2", "status", "error", "configuration", "used",
     "rotation_angle_deg", "rotvec_x", "rotvec_y", "rotvec_z", "t_x", "t_y", "t_z",
     "rotation_std_deg", "rotation_angle_std_deg", "translation_std_deg",
     "E_rel", "T_rel", "R_rel", "image_error_px", "sigma_px", "degenerate",
@@ -44,6 +44,7 @@ class PairSummary:
     status: str
     out_dir: str
     error: str | None = None
+    configuration: str | None = None
     used: int | None = None
     R: np.ndarray | None = None
     T: np.ndarray | None = None
@@ -80,6 +81,7 @@ class PairSummary:
         return cls(folder=folder, image1=image1, image2=image2, out_dir=out_dir,
                    status="degenerate" if degenerate else "ok",
                    error="; ".join(report["warnings"]) if degenerate else None,
+                   configuration=(report.get("configuration") or {}).get("configuration"),
                    used=report["correspondences"]["used"],
                    R=np.array(m["R"], float), T=None if t is None else np.array(t, float),
                    rotation_angle_deg=m["rotation_angle_deg"],

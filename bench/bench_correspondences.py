@@ -20,7 +20,7 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 import twoview_cli.correspondences.flow as F
-from twoview_cli.correspondences.synthetic_warp import depth_pair, homography_pair
+from twoview_cli.correspondences.synthetic_warp import depth_pair, homography_pair, similarity
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared/data/fountain-P11"
 K = np.array([[1379.74, 0, 760.095], [0, 1382.08, 503.155], [0, 0, 1.0]])
@@ -32,15 +32,6 @@ SETTINGS = {
     "guided, textured, + LK 21x21 at full size": dict(subpixel="lk"),
     "guided, textured, dense FB": dict(fb_check="dense"),
 }
-
-
-def similarity(shape, angle_deg, scale, tx, ty, persp=(0.0, 0.0)):
-    h, w = shape
-    a = np.deg2rad(angle_deg)
-    S = np.array([[scale * np.cos(a), -scale * np.sin(a), tx],
-                  [scale * np.sin(a), scale * np.cos(a), ty], [persp[0], persp[1], 1.0]])
-    C = np.array([[1, 0, w / 2], [0, 1, h / 2], [0, 0, 1.0]])
-    return C @ S @ np.linalg.inv(C)
 
 
 def depth(x):

@@ -13,7 +13,7 @@ from twoview_cli.correspondences import find_correspondences
 from twoview_cli.correspondences.guidance import (apply_homography, guidance_homography,
                                                   scale_matrix)
 from twoview_cli.correspondences.sampling import grid_points, textured_points
-from twoview_cli.correspondences.synthetic_warp import depth_pair, homography_pair
+from twoview_cli.correspondences.synthetic_warp import depth_pair, homography_pair, similarity
 from twoview_cli.errors import InputError
 
 SAMPLE = Path(__file__).resolve().parents[1] / "samples" / "fountain-P11" / "0005.jpg"
@@ -25,16 +25,6 @@ def texture():
     """A real 768 x 512 grey view (fountain-P11 0005 at half size)."""
     return cv2.resize(cv2.imread(str(SAMPLE), cv2.IMREAD_GRAYSCALE), (768, 512),
                       interpolation=cv2.INTER_AREA)
-
-
-def similarity(shape, angle_deg, scale, tx, ty, persp=(0.0, 0.0)):
-    """(3, 3) rotation + scale about the image centre, then a shift, with a perspective row."""
-    h, w = shape
-    a = np.deg2rad(angle_deg)
-    S = np.array([[scale * np.cos(a), -scale * np.sin(a), tx],
-                  [scale * np.sin(a), scale * np.cos(a), ty], [persp[0], persp[1], 1.0]])
-    C = np.array([[1, 0, w / 2], [0, 1, h / 2], [0, 0, 1.0]])
-    return C @ S @ np.linalg.inv(C)
 
 
 def endpoint_errors(pair, **kw):

@@ -7,9 +7,9 @@ from dataclasses import replace
 
 import numpy as np
 
-from .chessboard import BoardCalibration, _write_corners, calibrate_views, check_model
+from .chessboard import BoardCalibration, _write_corners, board_views, calibrate_views, check_model
 from .errors import InputError
-from .images import DEFAULT_MAX_PIXELS, load_image
+from .images import DEFAULT_MAX_PIXELS
 
 MIN_CORNERS = 6               # per view: a homography (4) with some redundancy
 SQUARES = (2, 1000)           # squares per side (a 2x2 board has one inner corner)
@@ -72,12 +72,7 @@ def calibrate_charuco(paths, squares: tuple = (7, 5), square: float = 1.0,
     check_model(model)
     board = charuco_board(squares, square, marker, dictionary, legacy)
     objpts, imgpts, used, skipped, size = [], [], [], [], None
-    for p in paths:
-        grey, colour = load_image(p, max_pixels)
-        if size is None:
-            size = grey.shape[::-1]
-        elif grey.shape[::-1] != size:
-            raise InputError(f"{p} is {grey.shape[1]}x{grey.shape[0]}, the others {size[0]}x{size[1]}")
+    for p, grey, colour, size in board_views(paths, max_pixels):
         obj, img, ids = detect_charuco(board, grey)
         if len(ids) < MIN_CORNERS or board.checkCharucoCornersCollinear(ids.reshape(-1, 1)):
             skipped.append(str(p))

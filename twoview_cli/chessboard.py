@@ -80,6 +80,19 @@ def calibrate_views(objpts: list, imgpts: list, used: list, size: tuple, model: 
                             {k: float(v) for k, v in zip(names, std)})
 
 
+def board_views(paths: Sequence[str | Path], max_pixels: int):
+    """Yield (path, grey (H, W) uint8, colour (H, W, 3) RGB, size (W, H)) of each calibration
+    view; InputError when a view's size differs from the first's."""
+    size = None
+    for p in paths:
+        grey, colour = load_image(p, max_pixels)
+        if size is None:
+            size = grey.shape[::-1]
+        elif grey.shape[::-1] != size:
+            raise InputError(f"{p} is {grey.shape[1]}x{grey.shape[0]}, the others {size[0]}x{size[1]}")
+        yield p, grey, colour, size
+
+
 def _write_corners(debug_dir, p, vis):
     import cv2
     d = Path(debug_dir)
@@ -118,12 +131,7 @@ def calibrate_chessboard(paths: Sequence[str | Path], board: tuple = (6, 9), squ
     obj[:, :2] = np.mgrid[0:board[0], 0:board[1]].T.reshape(-1, 2) * square
     objpts, imgpts, used, skipped, size = [], [], [], [], None
     crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 1e-3)
-    for p in paths:
-        grey, colour = load_image(p, max_pixels)
-        if size is None:
-            size = grey.shape[::-1]
-        elif grey.shape[::-1] != size:
-            raise InputError(f"{p} is {grey.shape[1]}x{grey.shape[0]}, the others {size[0]}x{size[1]}")
+    for p, grey, colour, size in board_views(paths, max_pixels):
         ok, corners = cv2.findChessboardCorners(grey, board, cv2.CALIB_CB_ADAPTIVE_THRESH
                                                 + cv2.CALIB_CB_NORMALIZE_IMAGE)
         if not ok:

@@ -38,6 +38,18 @@ def _render(image1, inverse_map, size2):
                      cv2.INTER_CUBIC, borderMode=cv2.BORDER_REFLECT)
 
 
+def similarity(shape: tuple[int, int], angle_deg: float, scale: float, tx: float, ty: float,
+               persp: tuple[float, float] = (0.0, 0.0)) -> np.ndarray:
+    """(3, 3) homography: rotation by angle_deg and scale about the centre of an image of
+    shape (h, w), then a shift (tx, ty) px, with a perspective row (persp)."""
+    h, w = shape
+    a = np.deg2rad(angle_deg)
+    S = np.array([[scale * np.cos(a), -scale * np.sin(a), tx],
+                  [scale * np.sin(a), scale * np.cos(a), ty], [persp[0], persp[1], 1.0]])
+    C = np.array([[1, 0, w / 2], [0, 1, h / 2], [0, 0, 1.0]])
+    return C @ S @ np.linalg.inv(C)
+
+
 def homography_pair(image1: np.ndarray, H: np.ndarray, size2: "tuple | None" = None,
                     noise_std: float = 0.0, jpeg_quality: "int | None" = None,
                     rng: "np.random.Generator | None" = None) -> WarpPair:

@@ -1,7 +1,8 @@
 """fountain-P11 pairs 1..K views apart: twoview (run_pair, several correspondence settings)
 next to PoseLib on SIFT matches, against ground truth.
 
-Usage: python bench/bench_peers.py [MAX_SPACING] [DATA_DIR]   (default 5, ../shared/data/fountain-P11)
+Usage: python bench/bench_peers.py [MAX_SPACING] [DATA_DIR] [CONFIGS]   (default 5,
+../shared/data/fountain-P11, all; CONFIGS: comma-separated indices into CONFIGS, e.g. 2,4)
 Needs the bench extra (pip install -e .[bench]: poselib).  Prints per-spacing medians, the worst
 pair, failures, and the mean time per correspondence sub-stage.  One run, not a test.
 """
@@ -13,7 +14,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-import twoview_cli.correspondences as corrmod
+import twoview_cli.pipeline as pipemod
 from twoview_cli.camera import Calibration
 from twoview_cli.errors import TwoviewError
 from twoview_cli.ground_truth import load_ground_truth, relative_motion
@@ -21,12 +22,14 @@ from twoview_cli.metrics import rotation_error_deg, translation_error_deg
 from twoview_cli.pipeline import run_pair
 from twoview_cli.run_options import RunOptions
 
+#: RunOptions fields of each configuration (crosscheck off).
 CONFIGS = {
     "today (no guidance, cell centres, dense FB)": dict(guidance="none", sampling="grid",
                                                         fb_check="dense"),
     "guided, cell centres, LK FB": dict(guidance="homography", sampling="grid"),
     "guided, textured, LK FB (default)": dict(),
     "default, 60 x 45 grid": dict(grid=(60, 45)),
+    "default, Cauchy loss (RunOptions loss=cauchy)": dict(loss="cauchy"),
 }
 
 
@@ -47,15 +50,17 @@ def poselib_pose(p1, p2, K):
     return pose.R, pose.t, time.perf_counter() - t0
 
 
-def main(max_spacing=5, data=Path(__file__).resolve().parents[1].parent / "shared/data/fountain-P11"):
+def main(max_spacing=5, data=Path(__file__).resolve().parents[1].parent / "shared/data/fountain-P11",
+         configs=None):
     data, max_spacing = Path(data), int(max_spacing)
+    chosen = list(CONFIGS) if configs is None else [list(CONFIGS)[int(i)] for i in configs.split(",")]
     gt = load_ground_truth(data / "cameras.json")
     names = sorted(gt)
     K = gt[names[0]][0]
     cal = Calibration(K, np.zeros(5), 1536, 1024)
     pairs = [(names[i], names[i + k], k) for k in range(1, max_spacing + 1)
              for i in range(len(names) - k)]
-    orig = corrmod.find_correspondences
+    orig = pipemod.find_correspondences     # the name run_pair calls: spied for the timings
     results = {}
     last = {}
 
@@ -64,23 +69,16 @@ def main(max_spacing=5, data=Path(__file__).resolve().parents[1].parent / "share
         last["c"] = c
         return c
 
-    for label, kw in CONFIGS.items():
-        kw = dict(kw)
-        grid = kw.pop("grid", None)
-
-        def spy_grid(*a, _kw=kw, _grid=grid, **k):
-            if _grid is not None:
-                k["grid"] = _grid
-            return spy(*a, **_kw, **k)
-        corrmod.find_correspondences = spy_grid
+    pipemod.find_correspondences = spy
+    for label in chosen:
+        opts = RunOptions(crosscheck=False, **CONFIGS[label])
         run_pair(data / "images" / names[0], data / "images" / names[1], cal,
-                 options=RunOptions(crosscheck=False))                 # warm-up
+                 options=opts)                                         # warm-up
         rows = []
         for a, b, k in pairs:
             R, T = relative_motion(gt, a, b)
             try:
-                r = run_pair(data / "images" / a, data / "images" / b, cal,
-                             options=RunOptions(crosscheck=False))
+                r = run_pair(data / "images" / a, data / "images" / b, cal, options=opts)
                 st = dict(last["c"].timing_s)
                 st.update({k2: v for k2, v in r.timing_s.items() if k2 != "flow"})
                 rows.append((k, rotation_error_deg(r.motion.R, R),
@@ -88,7 +86,7 @@ def main(max_spacing=5, data=Path(__file__).resolve().parents[1].parent / "share
             except TwoviewError:
                 rows.append((k, np.nan, np.nan, {}))
         results[label] = rows
-    corrmod.find_correspondences = orig
+    pipemod.find_correspondences = orig
     rows = []
     for a, b, k in pairs:
         R, T = relative_motion(gt, a, b)

@@ -5,9 +5,10 @@ import pytest
 
 from twoview_cli.motion import estimate_motion, estimate_motion_lt
 from twoview_cli.motion.linalg import homogeneous, skew
-from twoview_cli.motion.refine import (_retract, coordinate_gradients, pencil_starts, refine_motion,
-                                       refine_rt, refined_covariance, residual_jacobian,
-                                       sampson_residuals)
+from twoview_cli.motion.refine import (_retract, coordinate_gradients, pencil_starts, point_variances,
+                                       refine_motion, refine_rt, refined_covariance,
+                                       residual_jacobian, sampson_residuals)
+from twoview_cli.motion.robust import cauchy_weights, refine_motion_robust, robust_weights
 from twoview_cli.synthetic import make_scene
 
 
@@ -162,6 +163,127 @@ class TestRefinedCovariance:
         assert np.trace(more.cov_T) > np.trace(iso.cov_T)
 
 
+def heteroscedastic(n, rng):
+    """Per-point isotropic noise std (N,) between 0.3 and 3 (x 1e-3), the same in both images,
+    and its (N, 2, 2) covariances."""
+    sig = 1e-3 * np.exp(rng.uniform(np.log(0.3), np.log(3.0), n))
+    return sig, sig[:, None, None] ** 2 * np.eye(2)
+
+
+class TestWeightedRefinement:
+    @pytest.mark.parametrize("seed", range(3))
+    def test_noise_free_recovery_with_any_weights(self, seed):
+        rng = np.random.default_rng(seed)
+        s = make_scene(20, rounding=False, rng=rng)
+        w = rng.uniform(0.1, 10.0, 20)
+        r = refine_motion(s.x1_n, s.x2_n, estimate_motion(s.x1_n, s.x2_n), weights=w)
+        assert np.abs(r.R - s.R).max() < 1e-9
+        assert np.abs(r.T - s.T / np.linalg.norm(s.T)).max() < 1e-9
+
+    def test_unit_weights_are_the_unweighted_fit(self):
+        rng = np.random.default_rng(5)
+        s = make_scene(40, rounding=False, rng=rng)
+        x1, x2 = noisy(s, 1e-3, rng)
+        lin = estimate_motion(x1, x2)
+        a, b = refine_motion(x1, x2, lin), refine_motion(x1, x2, lin, weights=np.ones(40))
+        assert np.abs(a.R - b.R).max() < 1e-12 and np.abs(a.T - b.T).max() < 1e-12
+
+    def test_weighted_stationarity(self):
+        rng = np.random.default_rng(6)
+        s = make_scene(50, rounding=False, rng=rng)
+        x1, x2 = noisy(s, 2e-3, rng)
+        w = rng.uniform(0.2, 5.0, 50)
+        ref = refine_motion(x1, x2, estimate_motion(x1, x2), weights=w)
+        J, r = residual_jacobian(homogeneous(x1), homogeneous(x2), ref.R, ref.T)
+        Jw, rw = J * np.sqrt(w)[:, None], r * np.sqrt(w)
+        assert np.linalg.norm(Jw.T @ rw) < 1e-6 * np.linalg.norm(Jw) * np.linalg.norm(rw)
+
+    def test_weighted_covariance_matches_monte_carlo(self):
+        """Per-point noise (std 0.3-3 x 1e-3), weights 1/s_i fixed at the true motion: the
+        sandwich covariance against 1500 weighted refinements; and the weighted (ML-like) fit
+        is more precise than the unweighted one on this noise."""
+        rng = np.random.default_rng(12)
+        n = 40
+        s = make_scene(n, rounding=False, rng=rng)
+        sig, cov = heteroscedastic(n, rng)
+        X1, X2 = homogeneous(s.x1_n), homogeneous(s.x2_n)
+        w = 1.0 / point_variances(coordinate_gradients(X1, X2, skew(s.T / np.linalg.norm(s.T)) @ s.R),
+                                  cov, cov)
+        ref = refine_motion(s.x1_n, s.x2_n, estimate_motion(s.x1_n, s.x2_n), weights=w)
+        c = refined_covariance(s.x1_n, s.x2_n, ref, cov1=cov, cov2=cov, weights=w)
+        plain = refined_covariance(s.x1_n, s.x2_n, ref, cov1=cov, cov2=cov)
+        rv, T = [], []
+        for _ in range(1500):
+            x1 = s.x1_n + rng.normal(size=(n, 2)) * sig[:, None]
+            x2 = s.x2_n + rng.normal(size=(n, 2)) * sig[:, None]
+            m = refine_motion(x1, x2, estimate_motion(x1, x2), weights=w)
+            rv.append(m.rotvec)
+            T.append(m.T)
+        emp_rv, emp_T = np.cov(np.array(rv).T), np.cov(np.array(T).T)
+        assert np.linalg.norm(c.cov_rotvec - emp_rv) < 0.15 * np.linalg.norm(emp_rv)
+        assert np.linalg.norm(c.cov_T - emp_T) < 0.15 * np.linalg.norm(emp_T)
+        assert np.trace(c.cov_T) < np.trace(plain.cov_T)      # Gauss-Markov: 1/s_i is optimal
+
+
+class TestCauchyRefinement:
+    def test_sandwich_covariance_matches_monte_carlo(self):
+        """Gaussian noise, 60 points: refined_covariance with the final Cauchy weights held
+        fixed (averaged over 200 draws: the weights depend on the draw) against the spread of
+        1000 Cauchy fits.  Holding the weights fixed drops the weights' own derivative (the
+        bread should use rho''), a few per cent at c = 2 on Gaussian residuals."""
+        rng = np.random.default_rng(13)
+        n, sigma = 60, 1e-3
+        s = make_scene(n, rounding=False, rng=rng)
+        T, covs = [], []
+        for i in range(1000):
+            x1, x2 = noisy(s, sigma, rng)
+            m = refine_motion_robust(x1, x2, estimate_motion(x1, x2))
+            T.append(m.T)
+            if i < 200:
+                covs.append(refined_covariance(x1, x2, m, sigma=sigma,
+                                               weights=robust_weights(x1, x2, m)).cov_T)
+        emp, c = np.cov(np.array(T).T), np.mean(covs, axis=0)
+        assert np.linalg.norm(c - emp) < 0.15 * np.linalg.norm(emp)
+
+    def test_weights_are_the_loss_derivative_over_r(self):
+        """w(r) = rho'(r) / r for rho(r) = (c s)^2 / 2 log(1 + (r / (c s))^2), by central
+        differences at the scale s the weights use."""
+        r = np.random.default_rng(0).normal(size=101)
+        cs = 2.0 * 1.4826 * np.median(np.abs(r))
+        rho = lambda x: cs ** 2 / 2 * np.log1p((x / cs) ** 2)      # noqa: E731
+        eps = 1e-6
+        d = (rho(r + eps) - rho(r - eps)) / (2 * eps)
+        assert np.allclose(cauchy_weights(r, 2.0) * r, d, rtol=1e-7, atol=1e-9)
+
+    def test_noise_free_recovery(self):
+        s = make_scene(20, rounding=False, rng=np.random.default_rng(1))
+        r = refine_motion_robust(s.x1_n, s.x2_n, estimate_motion(s.x1_n, s.x2_n))
+        assert r.algorithm == "weng+cauchy"
+        assert np.abs(r.R - s.R).max() < 1e-9
+        assert np.abs(r.T - s.T / np.linalg.norm(s.T)).max() < 1e-9
+
+    def test_bounds_the_pull_of_gross_errors(self):
+        """60 points, sigma 1e-3, 4 of them moved by 15 sigma off their epipolar lines in
+        image 2 (along the line a move is no error): over 40 draws the
+        Cauchy fit's translation error is below the squared fit's, and the moved points get
+        the smallest weights."""
+        rng = np.random.default_rng(7)
+        err = np.zeros(2)
+        for _ in range(40):
+            s = make_scene(60, rounding=False, rng=rng)
+            x1, x2 = noisy(s, 1e-3, rng)
+            line = homogeneous(s.x1_n[:4]) @ (skew(s.T) @ s.R).T       # E x_i: epipolar lines
+            normal = line[:, :2] / np.linalg.norm(line[:, :2], axis=1)[:, None]
+            x2[:4] += 15e-3 * rng.choice([-1.0, 1.0], size=(4, 1)) * normal
+            lin = estimate_motion(x1, x2)
+            a, b = refine_motion(x1, x2, lin), refine_motion_robust(x1, x2, lin)
+            t = s.T / np.linalg.norm(s.T)
+            err += [np.linalg.norm(a.T - t), np.linalg.norm(b.T - t)]
+            w = robust_weights(x1, x2, b)
+            assert np.sum(np.argsort(w)[:6] < 4) >= 3
+        assert err[1] < 0.8 * err[0], err
+
+
 class TestRotationLogExp:
     def test_inverse_of_each_other_and_of_scipy(self):
         from scipy.spatial.transform import Rotation
@@ -206,13 +328,16 @@ class TestCalibrationUncertainty:
         x1, x2 = self.normalise(px[0], k), self.normalise(px[1], k)
         return x1, x2, refine_motion(x1, x2, estimate_motion(x1, x2))
 
-    def test_sensitivity_matches_finite_differences(self):
+    @pytest.mark.parametrize("weighted", [False, True])
+    def test_sensitivity_matches_finite_differences(self, weighted):
+        """Unweighted, and with fixed weights (0.2-5) in both the fit and dp/dk."""
         from twoview_cli.motion.refine import calibration_sensitivity, tangent_basis
         from twoview_cli.motion.linalg import rotation_log
         s, K, px = self.pixels(1)
         k0 = np.array([self.F, self.F, *self.C])
+        w = np.random.default_rng(9).uniform(0.2, 5.0, len(px[0])) if weighted else None
         x1, x2, m = self.fit(px, k0)
-        D = calibration_sensitivity(x1, x2, m, self.jac(x1, k0), self.jac(x2, k0))
+        D = calibration_sensitivity(x1, x2, m, self.jac(x1, k0), self.jac(x2, k0), w)
         B = tangent_basis(m.T)
         for j in range(4):
             h = np.zeros(4)
@@ -220,7 +345,7 @@ class TestCalibrationUncertainty:
             ends = []
             for sign in (1, -1):
                 a, b = self.normalise(px[0], k0 + sign * h), self.normalise(px[1], k0 + sign * h)
-                r = refine_motion(a, b, m)
+                r = refine_motion(a, b, m, weights=w)
                 ends.append(np.concatenate([rotation_log(r.R @ m.R.T), B.T @ (r.T - m.T)]))
             num = (ends[0] - ends[1]) / (2 * h[j])
             assert np.linalg.norm(num - D[:, j]) < 1e-4 * np.linalg.norm(D[:, j]) + 1e-12, j
@@ -253,3 +378,44 @@ class TestCalibrationUncertainty:
         t = a.plus(b)
         assert np.allclose(t.cov_omega, a.cov_omega + b.cov_omega)
         assert t.rotation_std_deg ** 2 == pytest.approx(a.rotation_std_deg ** 2 + b.rotation_std_deg ** 2)
+
+
+class TestEstimationLoss:
+    """estimation.estimate_general with RunOptions.loss."""
+
+    def inliers(self, seed):
+        from twoview_cli.camera import Calibration
+        from twoview_cli.estimation import Inliers
+        rng = np.random.default_rng(seed)
+        s = make_scene(80, rounding=False, rng=rng)
+        x1, x2 = noisy(s, 1e-3, rng)
+        K = np.array([[800.0, 0, 320], [0, 800, 240], [0, 0, 1]])
+        n = len(x1)
+        inl = Inliers(idx=np.arange(n), x1_px=x1 * 800 + [320, 240], x2_px=x2 * 800 + [320, 240],
+                      x1_n=x1, x2_n=x2, essential=np.ones(n, bool))
+        return s, inl, Calibration(K, np.zeros(5), 640, 480)
+
+    def run(self, seed, **kw):
+        from twoview_cli.estimation import IntrinsicsStd, estimate_general
+        from twoview_cli.run_options import RunOptions
+        s, inl, cal = self.inliers(seed)
+        return s, estimate_general(inl, len(inl.idx), cal, cal, RunOptions(**kw), 1e-9, None,
+                                   IntrinsicsStd(None, None, True))
+
+    def test_cauchy_path_and_its_sandwich_covariance(self):
+        from twoview_cli.run_options import RunOptions
+        s, est = self.run(0, loss="cauchy")
+        assert est.motion.algorithm == "weng+cauchy" and est.linear.algorithm == "weng"
+        _, inl, _ = self.inliers(0)
+        w = robust_weights(inl.x1_n, inl.x2_n, est.motion)
+        c = refined_covariance(inl.x1_n, inl.x2_n, est.motion, cov1=est.noise.cov1_n,
+                               cov2=est.noise.cov2_n, weights=w)
+        assert np.allclose(est.errors.cov_T, c.cov_T, rtol=1e-12, atol=0)
+        assert RunOptions().loss == "squared"
+        _, plain = self.run(0)
+        assert plain.motion.algorithm == "weng+sampson"
+
+    def test_unknown_loss_is_an_input_error(self):
+        from twoview_cli.errors import InputError
+        with pytest.raises(InputError, match="loss"):
+            self.run(0, loss="huber")

@@ -13,7 +13,7 @@ import numpy as np
 
 from .calibration_uncertainty import calibration_inputs
 from .camera import Calibration
-from .errors import EstimationError
+from .errors import EstimationError, InputError
 from .configuration import ConfigurationEvidence, ConfigurationOptions, classify
 from .motion import ESTIMATORS, LinearSolution, MotionResult
 from .motion.covariance import MotionCovariance, motion_covariance
@@ -22,9 +22,12 @@ from .motion.from_homography import (motion_from_planar, motion_from_rotation, p
 from .motion.planar import planar_covariance, planar_motion, transfer_sigma
 from .motion.pure_rotation import rotation_covariance, rotation_motion
 from .motion.refine import calibration_covariance, refine_motion, refined_covariance
+from .motion.robust import refine_motion_robust, robust_weights
 from .noise import NoiseModel, noise_model, residual_sigma, sampson_inflation, structure_noise
 from .run_options import RunOptions
 
+#: The refinement's losses (RunOptions.loss): squared Sampson distances, or Cauchy (robust.py).
+LOSSES = ("squared", "cauchy")
 #: Parameters of the homography fits, for the degrees of freedom of their sigma.
 PLANAR_PARAMS, ROTATION_PARAMS = 8, 3
 
@@ -98,28 +101,36 @@ def _linear(x1, x2, options: RunOptions, alpha: float):
 
 
 def calibration_share(inl: Inliers, motion: MotionResult, cal1: Calibration, cal2: Calibration,
-                      intrinsics: IntrinsicsStd) -> MotionCovariance:
-    """The intrinsics' uncertainty in the refined motion (motion.refine.calibration_covariance)."""
+                      intrinsics: IntrinsicsStd, weights: np.ndarray | None = None) -> MotionCovariance:
+    """The intrinsics' uncertainty in the refined motion (motion.refine.calibration_covariance;
+    weights (K,) of a weighted refinement over the essential inliers, None: unweighted)."""
     e = inl.essential
     d1, d2, cov_k = calibration_inputs(cal1, cal2, intrinsics.std1,
                                        None if intrinsics.shared else intrinsics.std2,
                                        inl.x1_px[e], inl.x2_px[e], inl.x1_n[e], inl.x2_n[e])
-    return calibration_covariance(inl.x1_n[e], inl.x2_n[e], motion, d1, d2, cov_k)
+    return calibration_covariance(inl.x1_n[e], inl.x2_n[e], motion, d1, d2, cov_k, weights)
 
 
 def estimate_general(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,
                      options: RunOptions, alpha: float, evidence: ConfigurationEvidence | None,
                      intrinsics: IntrinsicsStd) -> Estimate:
     """The paper's path on the essential-matrix inliers: Section II (or a baseline), the
-    Sampson refinement, Section III and the refined covariance; with known intrinsics' std,
+    Sampson refinement (squared or, ``loss="cauchy"``, robust: its weights enter the
+    covariances), Section III and the refined covariance; with known intrinsics' std,
     their share is added to the refined covariance."""
+    if options.loss not in LOSSES:
+        raise InputError(f"loss must be one of {list(LOSSES)}, got {options.loss!r:.40}")
     x1, x2 = inl.x1_n[inl.essential], inl.x2_n[inl.essential]
     used = np.zeros(n_samples, bool)
     used[inl.idx[inl.essential]] = True
     est, motion, internals = _linear(x1, x2, options, alpha)
-    linear = None
+    linear = weights = None
     if options.refine and est.refinable and motion.T is not None:
-        linear, motion = motion, refine_motion(x1, x2, motion, alpha=alpha)
+        if options.loss == "cauchy":
+            linear, motion = motion, refine_motion_robust(x1, x2, motion, alpha=alpha)
+            weights = robust_weights(x1, x2, motion)
+        else:
+            linear, motion = motion, refine_motion(x1, x2, motion, alpha=alpha)
     inflation = sampson_inflation(motion, x1, x2, used, options.grid) if options.correlated_noise else 1.0
     if options.noise == "structure" and inl.cov1_px is not None:
         e = inl.essential
@@ -133,10 +144,10 @@ def estimate_general(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Cali
     if solution is not None:                # Section III exists for Weng et al.'s solution only
         linear_errors = motion_covariance(x1, x2, solution, cov1=noise.cov1_n, cov2=noise.cov2_n)
         errors = linear_errors if linear is None else \
-            refined_covariance(x1, x2, motion, cov1=noise.cov1_n, cov2=noise.cov2_n)
+            refined_covariance(x1, x2, motion, cov1=noise.cov1_n, cov2=noise.cov2_n, weights=weights)
     noise_errors = errors
     if linear is not None and errors is not None and intrinsics.known:
-        calib = calibration_share(inl, motion, cal1, cal2, intrinsics)
+        calib = calibration_share(inl, motion, cal1, cal2, intrinsics, weights)
         errors = errors.plus(calib)
     return Estimate(motion=motion, errors=errors, noise_errors=noise_errors,
                     calibration_errors=calib, noise=noise, used=used,

@@ -11,7 +11,8 @@ class RunOptions:
     1024 (almost five DIS patches of 8 px); the correlation left between neighbours is
     measured per pair (noise.correlation_inflation, ``correlated_noise``).
     max_side, guidance, sampling, fb_check: the correspondence stage (correspondences/);
-    noise: "structure" (per-point covariances) or "isotropic"; configuration,
+    noise: "structure" (per-point covariances) or "isotropic"; loss: the Sampson refinement's
+    loss, "squared" or "cauchy" (motion/robust.py; not the default: bench/README.md); configuration,
     max_h_inlier_ratio, min_parallax_px: the scene's verdict (configuration.py); calib_std:
     intrinsics' std for calibrations without them; colmap, remove_outliers, normals: exports.
     """
@@ -31,6 +32,7 @@ class RunOptions:
     sigma: "float | str" = "auto"
     alpha_px: float = 1.0
     refine: bool = True
+    loss: str = "squared"              # the refinement's loss: "squared" or "cauchy" (motion/robust.py)
     crosscheck: bool = True
     seed: int = 0
     correlated_noise: bool = True

@@ -94,10 +94,14 @@ def _retract(R, T, p):
 
 
 def refine_rt(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray, max_iter: int = 50,
-              tol: float = 1e-12) -> tuple[np.ndarray, np.ndarray, int, float]:
+              tol: float = 1e-12, weights: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, int, float]:
     """Levenberg-Marquardt on the Sampson distances from (R (3, 3), T (3,) unit).
-    -> (R, T, iterations, cost) with cost = sum r_i^2."""
+    -> (R, T, iterations, cost) with cost = sum w_i r_i^2 (weights (N,), None: all 1).
+    Weights 1/s_i (point_variances) give the maximum-likelihood fit under per-point noise."""
+    sw = None if weights is None else np.sqrt(np.asarray(weights, float))
     J, r = residual_jacobian(X1, X2, R, T)
+    if sw is not None:
+        J, r = J * sw[:, None], r * sw
     cost, lam = r @ r, 1e-3
     for it in range(1, max_iter + 1):
         JtJ, g = J.T @ J, J.T @ r
@@ -108,6 +112,8 @@ def refine_rt(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray, max_
                 return R, T, it, cost
             R2, T2 = _retract(R, T, p)
             r2 = sampson_residuals(X1, X2, skew(T2) @ R2)
+            if sw is not None:
+                r2 = r2 * sw
             c2 = r2 @ r2
             if c2 <= cost:
                 break
@@ -120,6 +126,8 @@ def refine_rt(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray, max_
         if done:
             break
         J, r = residual_jacobian(X1, X2, R, T)
+        if sw is not None:
+            J, r = J * sw[:, None], r * sw
     return R, T, it, cost
 
 
@@ -152,19 +160,19 @@ def pencil_starts(X1: np.ndarray, X2: np.ndarray) -> list[tuple[np.ndarray, np.n
 
 
 def refine_global(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray,
-                  max_iter: int = 50) -> tuple[np.ndarray, np.ndarray, float]:
-    """refine_rt from (R, T) and from each of pencil_starts; the lowest Sampson cost wins (the
-    given start on ties, within a relative 1e-9).  -> (R, T, cost)."""
-    R, T, _, cost = refine_rt(X1, X2, R, T, max_iter)
+                  max_iter: int = 50, weights: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
+    """refine_rt (weights as there) from (R, T) and from each of pencil_starts; the lowest cost
+    wins (the given start on ties, within a relative 1e-9).  -> (R, T, cost)."""
+    R, T, _, cost = refine_rt(X1, X2, R, T, max_iter, weights=weights)
     for R0, T0 in pencil_starts(X1, X2):
-        R1, T1, _, c1 = refine_rt(X1, X2, R0, T0, max_iter)
+        R1, T1, _, c1 = refine_rt(X1, X2, R0, T0, max_iter, weights=weights)
         if c1 < cost * (1 - 1e-9):
             R, T, cost = R1, T1, c1
     return R, T, cost
 
 
 def refine_motion(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult, alpha: float = 1e-9,
-                  max_iter: int = 50) -> MotionResult:
+                  max_iter: int = 50, weights: np.ndarray | None = None) -> MotionResult:
     """Refine a motion estimate by minimising the Sampson distances.  -> MotionResult
     (algorithm "weng+sampson"; E = [T]_x R, depths and corrected points recomputed by
     (2.24)-(2.25)).
@@ -172,13 +180,14 @@ def refine_motion(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult, alph
     x1_n, x2_n: (N, 2) calibrated coordinates the result came from.  Levenberg-Marquardt runs
     from the result and from the rank-2 members of the linear solution's eigenvector pencil
     (pencil_starts); the lowest cost wins.  A result whose translation vanishes (step 4) is
-    returned unchanged: the Sampson cost needs T-hat.
+    returned unchanged: the Sampson cost needs T-hat.  weights (N,): w_i of the cost
+    ``sum w_i r_i^2`` (None: all 1; 1/s_i of point_variances: the weighted, ML-like fit).
     """
     if result.T is None:
         return result
     x1, x2 = check_correspondences(x1_n, x2_n)
     X1, X2 = homogeneous(x1), homogeneous(x2)
-    R, T, _ = refine_global(X1, X2, result.R, result.T, max_iter)
+    R, T, _ = refine_global(X1, X2, result.R, result.T, max_iter, weights)
     return structure_from_motion("weng+sampson", x1, x2, X1, X2, skew(T) @ R, R, T, alpha,
                                  sign_rule=False)
 
@@ -191,9 +200,10 @@ def point_variances(g: np.ndarray, c1: np.ndarray, c2: np.ndarray) -> np.ndarray
     return part(g[:, :2], c1) + part(g[:, 2:], c2)
 
 
-def _normal_inverse(J: np.ndarray) -> np.ndarray | None:
-    """(J^T J)^-1 (5, 5) of the residual Jacobian J (N, 5); None when singular in practice."""
-    JtJ = J.T @ J
+def _normal_inverse(J: np.ndarray, w: np.ndarray | None = None) -> np.ndarray | None:
+    """(J^T W J)^-1 (5, 5) of the residual Jacobian J (N, 5), W = diag(w) (None: identity);
+    None when singular in practice."""
+    JtJ = J.T @ J if w is None else (J * w[:, None]).T @ J
     return None if np.linalg.cond(JtJ) > 1e14 else np.linalg.inv(JtJ)
 
 
@@ -204,10 +214,14 @@ UNBOUNDED = 1e6 * np.eye(5)
 
 def refined_covariance(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult,
                        sigma: float | None = None, cov1: np.ndarray | None = None,
-                       cov2: np.ndarray | None = None) -> MotionCovariance:
+                       cov2: np.ndarray | None = None,
+                       weights: np.ndarray | None = None) -> MotionCovariance:
     """First-order covariance of the refined (R, T-hat) due to image noise (N = len(x1_n)
     points), as a MotionCovariance (same fields and conventions as
-    covariance.motion_covariance).  Noise model as motion_covariance.  O(n)."""
+    covariance.motion_covariance).  Noise model as motion_covariance.  O(n).
+
+    weights (N,): those of a weighted fit (refine_motion's), held fixed: the sandwich
+    ``(J^T W J)^-1 (J^T W S W J) (J^T W J)^-1``, S = diag(s_i); None: unweighted."""
     if result.T is None:
         raise InputError("the translation vanishes: the refined covariance needs T-hat")
     X1, X2 = homogeneous(np.asarray(x1_n, float)), homogeneous(np.asarray(x2_n, float))
@@ -216,16 +230,20 @@ def refined_covariance(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult,
     J, _ = residual_jacobian(X1, X2, R, T)
     g = coordinate_gradients(X1, X2, skew(T) @ R)
     s = point_variances(g, c1, c2)
-    Hinv = _normal_inverse(J)
-    cov_p = UNBOUNDED if Hinv is None else Hinv @ ((J * s[:, None]).T @ J) @ Hinv
+    w = None if weights is None else np.asarray(weights, float)
+    Hinv = _normal_inverse(J, w)
+    ws = s if w is None else w * w * s
+    cov_p = UNBOUNDED if Hinv is None else Hinv @ ((J * ws[:, None]).T @ J) @ Hinv
     return covariance_from_parameters(result, cov_p)
 
 
 def calibration_sensitivity(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult,
-                            dx1_dk: np.ndarray, dx2_dk: np.ndarray) -> np.ndarray:
+                            dx1_dk: np.ndarray, dx2_dk: np.ndarray,
+                            weights: np.ndarray | None = None) -> np.ndarray:
     """dp/dk (5, m): how the refined parameters p = (omega, delta) move with m calibration
-    parameters k, by the implicit function theorem at the optimum ``J^T r = 0``:
-    ``dp/dk = -(J^T J)^-1 J^T (dr/dx)(dx/dk)`` (Gauss-Newton, as the noise covariance).
+    parameters k, by the implicit function theorem at the optimum ``J^T W r = 0``:
+    ``dp/dk = -(J^T W J)^-1 J^T W (dr/dx)(dx/dk)`` (Gauss-Newton, as the noise covariance;
+    W = diag(weights) of a weighted fit, held fixed; None: identity).
 
     dx1_dk, dx2_dk (N, 2, m): derivatives of the calibrated coordinates of each image with
     respect to k (zero where a parameter belongs to the other camera).  O(n m).
@@ -234,19 +252,21 @@ def calibration_sensitivity(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionRe
     J, _ = residual_jacobian(X1, X2, result.R, result.T)
     g = coordinate_gradients(X1, X2, skew(result.T) @ result.R)
     G = np.einsum("ni,nim->nm", g[:, :2], dx1_dk) + np.einsum("ni,nim->nm", g[:, 2:], dx2_dk)
-    Hinv = _normal_inverse(J)
-    return np.zeros((5, G.shape[1])) if Hinv is None else -Hinv @ (J.T @ G)
+    w = None if weights is None else np.asarray(weights, float)
+    Hinv = _normal_inverse(J, w)
+    Jw = J if w is None else J * w[:, None]
+    return np.zeros((5, G.shape[1])) if Hinv is None else -Hinv @ (Jw.T @ G)
 
 
 def calibration_covariance(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult,
                            dx1_dk: np.ndarray, dx2_dk: np.ndarray,
-                           cov_k: np.ndarray) -> MotionCovariance:
+                           cov_k: np.ndarray, weights: np.ndarray | None = None) -> MotionCovariance:
     """The calibration's share of the refined motion's covariance, ``(dp/dk) cov_k (dp/dk)^T``
-    (see calibration_sensitivity; cov_k (m, m)), as a MotionCovariance.  Independent of the
-    image noise to first order, so the two shares add (MotionCovariance.plus)."""
+    (see calibration_sensitivity, weights as there; cov_k (m, m)), as a MotionCovariance.
+    Independent of the image noise to first order, so the two shares add (MotionCovariance.plus)."""
     if result.T is None:
         raise InputError("the translation vanishes: the refined covariance needs T-hat")
-    D = calibration_sensitivity(x1_n, x2_n, result, dx1_dk, dx2_dk)
+    D = calibration_sensitivity(x1_n, x2_n, result, dx1_dk, dx2_dk, weights)
     return covariance_from_parameters(result, D @ np.asarray(cov_k, float) @ D.T)
 
 

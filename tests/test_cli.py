@@ -77,6 +77,15 @@ class TestRunEndToEnd:
         assert rotation_error_deg(np.array(rep["motion"]["R"]), R) < 0.1
         assert translation_error_deg(np.array(rep["motion"]["translation_direction"]), T) < 0.5
 
+    def test_cauchy_loss_option(self, tmp_path):
+        r = run(["run", SAMPLES / "0004.jpg", SAMPLES / "0005.jpg", "--calib", CALIB, "--loss",
+                 "cauchy", "--out", tmp_path / "o", "--json", "--no-crosscheck"])
+        assert r.exit_code == 0, r.output
+        rep = json.loads(r.output)
+        assert rep["motion"]["algorithm"] == "weng+cauchy" and rep["options"]["loss"] == "cauchy"
+        R, _ = relative_motion(load_ground_truth(SAMPLES / "cameras.json"), "0004.jpg", "0005.jpg")
+        assert rotation_error_deg(np.array(rep["motion"]["R"]), R) < 0.1
+
     def test_crosscheck_agrees(self, pair45):
         rep = json.loads(pair45[0].output)
         x = rep["crosscheck"]

@@ -171,6 +171,10 @@ def run_options(f):
                      show_default=True,
                      help="Forward-backward check: sparse LK back at the samples, or a second "
                           "dense flow field."),
+        click.option("--loss", type=click.Choice(["squared", "cauchy"]), default="squared",
+                     show_default=True,
+                     help="Loss of the Sampson refinement: squared, or Cauchy (c = 2, reweighted; "
+                          "halves the worst fountain pair's error, slightly worse at 3 views apart)."),
         click.option("--noise", type=click.Choice(["structure", "isotropic"]), default="structure",
                      show_default=True,
                      help="Noise model: each correspondence's own 2x2 covariance from its "
@@ -235,7 +239,8 @@ def build_run_options(kw):
     return RunOptions(flow=kw.pop("flow"), preset=kw.pop("preset"), grid=kw.pop("grid"),
                       max_side=kw.pop("max_side"), guidance=kw.pop("guidance"),
                       sampling=kw.pop("sampling"), fb_check=kw.pop("fb_check"),
-                      noise=kw.pop("noise"), fb_threshold_px=kw.pop("fb_threshold"),
+                      noise=kw.pop("noise"), loss=kw.pop("loss"),
+                      fb_threshold_px=kw.pop("fb_threshold"),
                       ransac_threshold_px=kw.pop("ransac_threshold"), algorithm=kw.pop("algorithm"),
                       rotation_method=kw.pop("rotation_method"), sigma=kw.pop("sigma"),
                       alpha_px=kw.pop("alpha_px"), refine=kw.pop("refine"),

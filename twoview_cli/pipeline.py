@@ -221,7 +221,7 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
     motion, errors = est.motion, est.errors
     counts["used"] = int(est.used.sum())
     if est.configuration is not None and est.configuration.configuration != "general":
-        counts["rejected"]["off_homography"] = int(inl.essential.sum() - counts["used"]) \
+        counts["rejected"]["off_homography"] = max(0, int(inl.essential.sum()) - counts["used"]) \
             if est.configuration.configuration != "degenerate" else 0
     degenerate = bool(any(c is not None and c.degenerate for c in (errors, est.linear_errors))
                       or "rank_deficient" in motion.flags and est.linear_determined

@@ -19,7 +19,8 @@ from twoview_cli.calibration_uncertainty import calibration_inputs  # noqa: E402
 from twoview_cli.camera import Calibration  # noqa: E402
 from twoview_cli.motion import estimate_motion, linear_solution  # noqa: E402
 from twoview_cli.motion.covariance import motion_covariance  # noqa: E402
-from twoview_cli.motion.refine import calibration_covariance, refine_motion, refined_covariance  # noqa: E402
+from twoview_cli.motion.refine import (calibration_covariance, linearize, refine_motion,  # noqa: E402
+                                      refined_covariance)
 from twoview_cli.synthetic import make_scene  # noqa: E402
 
 
@@ -47,10 +48,12 @@ def main():
         t_alg = best_ms(lambda: estimate_motion(s.x1_obs, s.x2_obs), rep)
         t_cov = best_ms(lambda: motion_covariance(s.x1_obs, s.x2_obs, r, sigma=s.sigma), rep)
 
-        def whole():
-            noise = refined_covariance(s.x1_obs, s.x2_obs, ref, sigma=s.sigma)
+        def whole():      # as estimation.estimate_general: one linearization for both shares
+            lin = linearize(s.x1_obs, s.x2_obs, ref)
+            noise = refined_covariance(s.x1_obs, s.x2_obs, ref, sigma=s.sigma, linearization=lin)
             d1, d2, cov_k = calibration_inputs(cal, cal, std, None, px1, px2, s.x1_obs, s.x2_obs)
-            return noise.plus(calibration_covariance(s.x1_obs, s.x2_obs, ref, d1, d2, cov_k))
+            return noise.plus(calibration_covariance(s.x1_obs, s.x2_obs, ref, d1, d2, cov_k,
+                                                     linearization=lin))
         t_whole = best_ms(whole, rep)
         peaks = []
         for fn in (lambda: estimate_motion(s.x1_obs, s.x2_obs),

@@ -21,7 +21,8 @@ from .motion.from_homography import (motion_from_planar, motion_from_rotation, p
                                      rotation_errors)
 from .motion.planar import planar_covariance, planar_motion, transfer_sigma
 from .motion.pure_rotation import rotation_covariance, rotation_motion
-from .motion.refine import calibration_covariance, refine_motion, refined_covariance
+from .motion.refine import (Linearization, calibration_covariance, linearize, refine_motion,
+                            refined_covariance)
 from .motion.robust import refine_motion_robust, robust_weights
 from .noise import NoiseModel, noise_model, residual_sigma, sampson_inflation, structure_noise
 from .run_options import RunOptions
@@ -101,14 +102,15 @@ def _linear(x1, x2, options: RunOptions, alpha: float):
 
 
 def calibration_share(inl: Inliers, motion: MotionResult, cal1: Calibration, cal2: Calibration,
-                      intrinsics: IntrinsicsStd, weights: np.ndarray | None = None) -> MotionCovariance:
-    """The intrinsics' uncertainty in the refined motion (motion.refine.calibration_covariance;
-    weights (K,) of a weighted refinement over the essential inliers, None: unweighted)."""
+                      intrinsics: IntrinsicsStd, lin: Linearization) -> MotionCovariance:
+    """The intrinsics' uncertainty in the refined motion (motion.refine.calibration_covariance
+    at the refinement's linearization ``lin``, weights included, over the essential inliers)."""
     e = inl.essential
     d1, d2, cov_k = calibration_inputs(cal1, cal2, intrinsics.std1,
                                        None if intrinsics.shared else intrinsics.std2,
                                        inl.x1_px[e], inl.x2_px[e], inl.x1_n[e], inl.x2_n[e])
-    return calibration_covariance(inl.x1_n[e], inl.x2_n[e], motion, d1, d2, cov_k, weights)
+    return calibration_covariance(inl.x1_n[e], inl.x2_n[e], motion, d1, d2, cov_k,
+                                  linearization=lin)
 
 
 def estimate_general(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,
@@ -143,11 +145,15 @@ def estimate_general(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Cali
     solution = internals if isinstance(internals, LinearSolution) else None
     if solution is not None:                # Section III exists for Weng et al.'s solution only
         linear_errors = motion_covariance(x1, x2, solution, cov1=noise.cov1_n, cov2=noise.cov2_n)
-        errors = linear_errors if linear is None else \
-            refined_covariance(x1, x2, motion, cov1=noise.cov1_n, cov2=noise.cov2_n, weights=weights)
+        errors = linear_errors
+        if linear is not None:              # the refined optimum's: noise, then calibration
+            lin = linearize(x1, x2, motion, weights)
+            errors = refined_covariance(x1, x2, motion, cov1=noise.cov1_n, cov2=noise.cov2_n,
+                                        linearization=lin)
+            if intrinsics.known:
+                calib = calibration_share(inl, motion, cal1, cal2, intrinsics, lin)
     noise_errors = errors
-    if linear is not None and errors is not None and intrinsics.known:
-        calib = calibration_share(inl, motion, cal1, cal2, intrinsics, weights)
+    if calib is not None:
         errors = errors.plus(calib)
     return Estimate(motion=motion, errors=errors, noise_errors=noise_errors,
                     calibration_errors=calib, noise=noise, used=used,

@@ -20,6 +20,8 @@ and g_i (4,) the derivative of r_i with respect to (u_i, v_i, u'_i, v'_i).  Each
 its own point only, so the sum is over points: no n x n matrix.
 """
 
+from dataclasses import dataclass
+
 import numpy as np
 
 from ..errors import InputError
@@ -57,19 +59,23 @@ def essential_jacobian(R: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.nda
     return np.array(dE), B
 
 
-def residual_jacobian(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """J (N, 5) = dr/dp of the Sampson distances at (R, T), and r (N,)."""
+def residual_jacobian(X1: np.ndarray, X2: np.ndarray, R: np.ndarray,
+                      T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """J (N, 5) = dr/dp of the Sampson distances at (R, T), and r (N,).
+
+    All five parameters at once: the numerator's derivative ``X2^T dE_k X1`` is the outer
+    products X2 (x) X1 (N, 9) against vec(dE_k), and the denominator needs the first two rows
+    of dE_k X1 and of dE_k^T X2: a few (N, 3) x (3, 5) products instead of a loop over k."""
     E = skew(T) @ R
     Ex1, Etx2, num, den = _num_den(X1, X2, E)
-    dE, _ = essential_jacobian(R, T)
-    J = np.empty((len(X1), 5))
-    for k in range(5):
-        dEx1, dEtx2 = X1 @ dE[k].T, X2 @ dE[k]
-        dnum = np.sum(X2 * dEx1, axis=1)
-        dden = 2 * (Ex1[:, 0] * dEx1[:, 0] + Ex1[:, 1] * dEx1[:, 1]
-                    + Etx2[:, 0] * dEtx2[:, 0] + Etx2[:, 1] * dEtx2[:, 1])
-        J[:, k] = dnum / np.sqrt(den) - 0.5 * num * dden / den ** 1.5
-    return J, num / np.sqrt(den)
+    dE, _ = essential_jacobian(R, T)                                   # (5, 3, 3)
+    outer = (X2[:, :, None] * X1[:, None, :]).reshape(len(X1), 9)      # [i, j] -> X2_i X1_j
+    dnum = outer @ dE.reshape(5, 9).T                                  # (N, 5)
+    dden = 2 * (Ex1[:, :1] * (X1 @ dE[:, 0, :].T) + Ex1[:, 1:2] * (X1 @ dE[:, 1, :].T)
+                + Etx2[:, :1] * (X2 @ dE[:, :, 0].T) + Etx2[:, 1:2] * (X2 @ dE[:, :, 1].T))
+    root = np.sqrt(den)
+    J = dnum / root[:, None] - (0.5 * num / (den * root))[:, None] * dden
+    return J, num / root
 
 
 def coordinate_gradients(X1: np.ndarray, X2: np.ndarray, E: np.ndarray) -> np.ndarray:
@@ -212,34 +218,53 @@ def _normal_inverse(J: np.ndarray, w: np.ndarray | None = None) -> np.ndarray | 
 UNBOUNDED = 1e6 * np.eye(5)
 
 
+@dataclass(frozen=True)
+class Linearization:
+    """The refined optimum's first-order model, shared by the noise and calibration
+    covariances: J (N, 5) = dr/dp, g (N, 4) = dr/d(u, v, u', v'), weights (N,) or None, and
+    Hinv = (J^T W J)^-1 (None when singular in practice)."""
+
+    J: np.ndarray
+    g: np.ndarray
+    weights: np.ndarray | None
+    Hinv: np.ndarray | None
+
+
+def linearize(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult,
+              weights: np.ndarray | None = None) -> Linearization:
+    """J, g and (J^T W J)^-1 at the refined (R, T-hat) of x1_n, x2_n (N, 2).  O(n)."""
+    if result.T is None:
+        raise InputError("the translation vanishes: the refined covariance needs T-hat")
+    X1, X2 = homogeneous(np.asarray(x1_n, float)), homogeneous(np.asarray(x2_n, float))
+    J, _ = residual_jacobian(X1, X2, result.R, result.T)
+    g = coordinate_gradients(X1, X2, skew(result.T) @ result.R)
+    w = None if weights is None else np.asarray(weights, float)
+    return Linearization(J=J, g=g, weights=w, Hinv=_normal_inverse(J, w))
+
+
 def refined_covariance(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult,
                        sigma: float | None = None, cov1: np.ndarray | None = None,
-                       cov2: np.ndarray | None = None,
-                       weights: np.ndarray | None = None) -> MotionCovariance:
+                       cov2: np.ndarray | None = None, weights: np.ndarray | None = None,
+                       linearization: Linearization | None = None) -> MotionCovariance:
     """First-order covariance of the refined (R, T-hat) due to image noise (N = len(x1_n)
     points), as a MotionCovariance (same fields and conventions as
     covariance.motion_covariance).  Noise model as motion_covariance.  O(n).
 
     weights (N,): those of a weighted fit (refine_motion's), held fixed: the sandwich
-    ``(J^T W J)^-1 (J^T W S W J) (J^T W J)^-1``, S = diag(s_i); None: unweighted."""
-    if result.T is None:
-        raise InputError("the translation vanishes: the refined covariance needs T-hat")
-    X1, X2 = homogeneous(np.asarray(x1_n, float)), homogeneous(np.asarray(x2_n, float))
-    c1, c2 = _noise_blocks(len(X1), sigma, cov1, cov2)
-    R, T = result.R, result.T
-    J, _ = residual_jacobian(X1, X2, R, T)
-    g = coordinate_gradients(X1, X2, skew(T) @ R)
-    s = point_variances(g, c1, c2)
-    w = None if weights is None else np.asarray(weights, float)
-    Hinv = _normal_inverse(J, w)
-    ws = s if w is None else w * w * s
-    cov_p = UNBOUNDED if Hinv is None else Hinv @ ((J * ws[:, None]).T @ J) @ Hinv
+    ``(J^T W J)^-1 (J^T W S W J) (J^T W J)^-1``, S = diag(s_i); None: unweighted.
+    linearization: linearize(x1_n, x2_n, result, weights), when the caller has it."""
+    lin = linearization or linearize(x1_n, x2_n, result, weights)
+    c1, c2 = _noise_blocks(len(lin.J), sigma, cov1, cov2)
+    s = point_variances(lin.g, c1, c2)
+    ws = s if lin.weights is None else lin.weights ** 2 * s
+    cov_p = UNBOUNDED if lin.Hinv is None else lin.Hinv @ ((lin.J * ws[:, None]).T @ lin.J) @ lin.Hinv
     return covariance_from_parameters(result, cov_p)
 
 
 def calibration_sensitivity(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult,
                             dx1_dk: np.ndarray, dx2_dk: np.ndarray,
-                            weights: np.ndarray | None = None) -> np.ndarray:
+                            weights: np.ndarray | None = None,
+                            linearization: Linearization | None = None) -> np.ndarray:
     """dp/dk (5, m): how the refined parameters p = (omega, delta) move with m calibration
     parameters k, by the implicit function theorem at the optimum ``J^T W r = 0``:
     ``dp/dk = -(J^T W J)^-1 J^T W (dr/dx)(dx/dk)`` (Gauss-Newton, as the noise covariance;
@@ -247,26 +272,25 @@ def calibration_sensitivity(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionRe
 
     dx1_dk, dx2_dk (N, 2, m): derivatives of the calibrated coordinates of each image with
     respect to k (zero where a parameter belongs to the other camera).  O(n m).
+    linearization: linearize(x1_n, x2_n, result, weights), when the caller has it.
     """
-    X1, X2 = homogeneous(np.asarray(x1_n, float)), homogeneous(np.asarray(x2_n, float))
-    J, _ = residual_jacobian(X1, X2, result.R, result.T)
-    g = coordinate_gradients(X1, X2, skew(result.T) @ result.R)
+    lin = linearization or linearize(x1_n, x2_n, result, weights)
+    g = lin.g
     G = np.einsum("ni,nim->nm", g[:, :2], dx1_dk) + np.einsum("ni,nim->nm", g[:, 2:], dx2_dk)
-    w = None if weights is None else np.asarray(weights, float)
-    Hinv = _normal_inverse(J, w)
-    Jw = J if w is None else J * w[:, None]
-    return np.zeros((5, G.shape[1])) if Hinv is None else -Hinv @ (Jw.T @ G)
+    Jw = lin.J if lin.weights is None else lin.J * lin.weights[:, None]
+    return np.zeros((5, G.shape[1])) if lin.Hinv is None else -lin.Hinv @ (Jw.T @ G)
 
 
 def calibration_covariance(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult,
-                           dx1_dk: np.ndarray, dx2_dk: np.ndarray,
-                           cov_k: np.ndarray, weights: np.ndarray | None = None) -> MotionCovariance:
+                           dx1_dk: np.ndarray, dx2_dk: np.ndarray, cov_k: np.ndarray,
+                           weights: np.ndarray | None = None,
+                           linearization: Linearization | None = None) -> MotionCovariance:
     """The calibration's share of the refined motion's covariance, ``(dp/dk) cov_k (dp/dk)^T``
     (see calibration_sensitivity, weights as there; cov_k (m, m)), as a MotionCovariance.
     Independent of the image noise to first order, so the two shares add (MotionCovariance.plus)."""
     if result.T is None:
         raise InputError("the translation vanishes: the refined covariance needs T-hat")
-    D = calibration_sensitivity(x1_n, x2_n, result, dx1_dk, dx2_dk, weights)
+    D = calibration_sensitivity(x1_n, x2_n, result, dx1_dk, dx2_dk, weights, linearization)
     return covariance_from_parameters(result, D @ np.asarray(cov_k, float) @ D.T)
 
 

@@ -15,7 +15,8 @@ from twoview_cli.calibration_uncertainty import calibration_inputs
 from twoview_cli.camera import Calibration
 from twoview_cli.metrics import rotation_error_deg, translation_error_deg
 from twoview_cli.motion import estimate_motion
-from twoview_cli.motion.refine import calibration_covariance, refine_motion, refined_covariance
+from twoview_cli.motion.refine import refine_motion
+from twoview_cli.motion.refined_covariance import calibration_covariance, refined_covariance
 from twoview_cli.synthetic import make_scene
 
 F, C, SIZE = 800.0, (320.0, 240.0), (640, 480)

@@ -19,8 +19,9 @@ from twoview_cli.calibration_uncertainty import calibration_inputs  # noqa: E402
 from twoview_cli.camera import Calibration  # noqa: E402
 from twoview_cli.motion import estimate_motion, linear_solution  # noqa: E402
 from twoview_cli.motion.covariance import motion_covariance  # noqa: E402
-from twoview_cli.motion.refine import (calibration_covariance, linearize, refine_motion,  # noqa: E402
-                                      refined_covariance)
+from twoview_cli.motion.refine import refine_motion  # noqa: E402
+from twoview_cli.motion.refined_covariance import (calibration_covariance, linearize,  # noqa: E402
+                                                   refined_covariance)
 from twoview_cli.synthetic import make_scene  # noqa: E402
 
 

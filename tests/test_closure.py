@@ -10,7 +10,8 @@ from twoview_cli.closure import (PairEstimate, calibration_curve, chi2_3_quantil
                                  close_triplet, coplanarity_gradients, rotation_closure)
 from twoview_cli.motion import estimate_motion
 from twoview_cli.motion.linalg import rotation_exp
-from twoview_cli.motion.refine import refine_motion, refined_covariance
+from twoview_cli.motion.refine import refine_motion
+from twoview_cli.motion.refined_covariance import refined_covariance
 from twoview_cli.synthetic import rotation_matrix
 
 

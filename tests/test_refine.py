@@ -5,9 +5,9 @@ import pytest
 
 from twoview_cli.motion import estimate_motion, estimate_motion_lt
 from twoview_cli.motion.linalg import homogeneous, skew
-from twoview_cli.motion.refine import (_retract, coordinate_gradients, pencil_starts, point_variances,
-                                       refine_motion, refine_rt, refined_covariance,
-                                       residual_jacobian, sampson_residuals)
+from twoview_cli.motion.refine import (_retract, coordinate_gradients, pencil_starts, refine_motion,
+                                       refine_rt, residual_jacobian, sampson_residuals)
+from twoview_cli.motion.refined_covariance import point_variances, refined_covariance
 from twoview_cli.motion.robust import cauchy_weights, refine_motion_robust, robust_weights
 from twoview_cli.synthetic import make_scene
 
@@ -331,7 +331,8 @@ class TestCalibrationUncertainty:
     @pytest.mark.parametrize("weighted", [False, True])
     def test_sensitivity_matches_finite_differences(self, weighted):
         """Unweighted, and with fixed weights (0.2-5) in both the fit and dp/dk."""
-        from twoview_cli.motion.refine import calibration_sensitivity, tangent_basis
+        from twoview_cli.motion.refine import tangent_basis
+        from twoview_cli.motion.refined_covariance import calibration_sensitivity
         from twoview_cli.motion.linalg import rotation_log
         s, K, px = self.pixels(1)
         k0 = np.array([self.F, self.F, *self.C])
@@ -351,7 +352,7 @@ class TestCalibrationUncertainty:
             assert np.linalg.norm(num - D[:, j]) < 1e-4 * np.linalg.norm(D[:, j]) + 1e-12, j
 
     def test_covariance_matches_monte_carlo_with_perturbed_K(self):
-        from twoview_cli.motion.refine import calibration_covariance
+        from twoview_cli.motion.refined_covariance import calibration_covariance
         from twoview_cli.motion.linalg import rotation_log
         s, K, px = self.pixels(2)
         k0 = np.array([self.F, self.F, *self.C])
@@ -369,7 +370,7 @@ class TestCalibrationUncertainty:
         assert abs(np.sqrt(np.trace(emp_T) / np.trace(c.cov_T)) - 1) < 0.15
 
     def test_shares_add(self):
-        from twoview_cli.motion.refine import calibration_covariance
+        from twoview_cli.motion.refined_covariance import calibration_covariance
         s, K, px = self.pixels(4)
         k0 = np.array([self.F, self.F, *self.C])
         x1, x2, m = self.fit(px, k0)

@@ -21,8 +21,9 @@ from .motion.from_homography import (motion_from_planar, motion_from_rotation, p
                                      rotation_errors)
 from .motion.planar import planar_covariance, planar_motion, transfer_sigma
 from .motion.pure_rotation import rotation_covariance, rotation_motion
-from .motion.refine import (Linearization, calibration_covariance, linearize, refine_motion,
-                            refined_covariance)
+from .motion.refine import refine_motion
+from .motion.refined_covariance import (Linearization, calibration_covariance, linearize,
+                                        refined_covariance)
 from .motion.robust import refine_motion_robust, robust_weights
 from .noise import NoiseModel, noise_model, residual_sigma, sampson_inflation, structure_noise
 from .run_options import RunOptions

@@ -119,7 +119,8 @@ def structure_noise(motion: MotionResult, x1_n: np.ndarray, x2_n: np.ndarray,
     weighted fit of the Sampson residuals r_i to their predicted variances s_i:
     ``sigma^2 = sum r_i^2 / sum s_i * n / (n - 5)`` (5 motion parameters).  x1_n, x2_n (M, 2)
     and the shapes (M, 2, 2): the used samples."""
-    from .motion.refine import coordinate_gradients, point_variances
+    from .motion.refine import coordinate_gradients
+    from .motion.refined_covariance import point_variances
     c1, c2 = calibrated_shapes(cov1_px, cal1), calibrated_shapes(cov2_px, cal2)
     if sigma == "auto":
         if motion.T is None:

@@ -9,7 +9,7 @@ from .linalg import homogeneous, skew, vec
 from .planar import HomographyCovariance, PlanarMotion
 from .pure_rotation import RotationMotion
 from .quaternion import fit_rotation
-from .refine import covariance_from_parameters
+from .refined_covariance import covariance_from_parameters
 from .result import MotionResult
 from .weng1989 import corrected_points
 

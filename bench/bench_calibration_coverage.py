@@ -11,8 +11,8 @@ import sys
 
 import numpy as np
 
-from twoview_cli.calibration_uncertainty import calibration_inputs
-from twoview_cli.camera import Calibration
+from twoview_cli.calibration.uncertainty import calibration_inputs
+from twoview_cli.calibration import Calibration
 from twoview_cli.metrics import rotation_error_deg, translation_error_deg
 from twoview_cli.motion import estimate_motion
 from twoview_cli.motion.refine import refine_motion

@@ -14,7 +14,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from twoview_cli.camera import load_image
+from twoview_cli.calibration import load_image
 from twoview_cli.correspondences import find_correspondences
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import numpy as np
 
-from twoview_cli.camera import Calibration
+from twoview_cli.calibration import Calibration
 from twoview_cli.colmap import colmap_relative_pose
 from twoview_cli.ground_truth import load_ground_truth, relative_motion
 from twoview_cli.metrics import rotation_error_deg, translation_error_deg

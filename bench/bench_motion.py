@@ -15,8 +15,8 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import numpy as np  # noqa: E402
 
-from twoview_cli.calibration_uncertainty import calibration_inputs  # noqa: E402
-from twoview_cli.camera import Calibration  # noqa: E402
+from twoview_cli.calibration.uncertainty import calibration_inputs  # noqa: E402
+from twoview_cli.calibration import Calibration  # noqa: E402
 from twoview_cli.motion import estimate_motion, linear_solution  # noqa: E402
 from twoview_cli.motion.covariance import motion_covariance  # noqa: E402
 from twoview_cli.motion.refine import refine_motion  # noqa: E402

@@ -15,7 +15,7 @@ import cv2
 import numpy as np
 
 import twoview_cli.pipeline as pipemod
-from twoview_cli.camera import Calibration
+from twoview_cli.calibration import Calibration
 from twoview_cli.errors import TwoviewError
 from twoview_cli.ground_truth import load_ground_truth, relative_motion
 from twoview_cli.metrics import rotation_error_deg, translation_error_deg

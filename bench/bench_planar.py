@@ -23,7 +23,7 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))   # the scene and image generators the tests use
 
-from twoview_cli.camera import read_calibration
+from twoview_cli.calibration import read_calibration
 from twoview_cli.metrics import rotation_error_deg, translation_error_deg
 from twoview_cli.pipeline import run_pair
 from twoview_cli.run_options import RunOptions
@@ -99,7 +99,7 @@ def bench_chessboard_renders(tmp, seed=0, room=False):
     0.05-0.15 mostly sideways, normal tilted ~0.3): the closest stand-in for planar stereo
     pairs.  room=True: only the board is on that plane, the rest on a background plane at 3.
     Prints a summary: verdicts, median and worst rotation error, within 3 std."""
-    from twoview_cli.camera import Calibration
+    from twoview_cli.calibration import Calibration
     c = read_calibration(ROOT / "calib/chessboard.yaml")
     cal = Calibration(c.K, np.zeros(5), c.width, c.height)     # rendered without distortion
     rng = np.random.default_rng(seed)
@@ -131,7 +131,7 @@ def bench_chessboard_renders(tmp, seed=0, room=False):
 
 
 def bench_fountain():
-    from twoview_cli.camera import Calibration
+    from twoview_cli.calibration import Calibration
     from twoview_cli.ground_truth import load_ground_truth
     data = ROOT.parent / "shared/data/fountain-P11"
     if not data.exists():

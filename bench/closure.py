@@ -7,7 +7,7 @@ residuals over their predicted unit-sigma variances, n - 5 degrees of freedom)."
 
 import numpy as np
 
-from twoview_cli.camera import Calibration, load_image
+from twoview_cli.calibration import Calibration, load_image
 from twoview_cli.correspondences import essential_inliers, find_correspondences
 from twoview_cli.ground_truth import load_ground_truth
 from twoview_cli.motion import estimate_motion

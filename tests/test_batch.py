@@ -11,7 +11,7 @@ import pytest
 from click.testing import CliRunner
 
 from twoview_cli import batch as B
-from twoview_cli.camera import read_calibration
+from twoview_cli.calibration import read_calibration
 from twoview_cli.cli.main import cli
 from twoview_cli.errors import InputError
 

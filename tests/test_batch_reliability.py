@@ -18,7 +18,7 @@ import pytest
 from test_batch import CALIB, SAMPLES, batch, read_csv, reference, seq  # noqa: F401 (fixtures)
 
 from twoview_cli import batch as B
-from twoview_cli.camera import read_calibration, write_calibration
+from twoview_cli.calibration import read_calibration, write_calibration
 
 TWOVIEW = Path(sys.executable).with_name("twoview")
 

@@ -2,9 +2,9 @@
 
 import numpy as np
 
-from twoview_cli.calibration_uncertainty import (calibration_inputs, intrinsics, undistort_jacobian,
+from twoview_cli.calibration.uncertainty import (calibration_inputs, intrinsics, undistort_jacobian,
                                                  with_intrinsics)
-from twoview_cli.camera import Calibration
+from twoview_cli.calibration import Calibration
 
 
 def camera(dist):
@@ -48,7 +48,7 @@ class TestPipelineShares:
     def test_calib_std_adds_its_share(self):
         from pathlib import Path
 
-        from twoview_cli.camera import read_calibration
+        from twoview_cli.calibration import read_calibration
         from twoview_cli.pipeline import run_pair
         from twoview_cli.report import build_report
         from twoview_cli.run_options import RunOptions

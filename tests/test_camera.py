@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from twoview_cli.camera import Calibration, load_image, read_calibration, write_calibration
+from twoview_cli.calibration import Calibration, load_image, read_calibration, write_calibration
 from twoview_cli.cli.main import cli
 from twoview_cli.errors import CalibrationError, ImageError, OutputError, ShapeError
 from twoview_cli.fileio import atomic_path
@@ -98,14 +98,14 @@ class TestCalibrationFiles:
         assert np.array_equal(c.dist, np.zeros(5)) and "assuming no lens distortion" in c.warnings[0]
 
     def test_filestorage_writing_nothing_is_an_output_error(self, cal, tmp_path, monkeypatch):
-        import twoview_cli.calibration_io as io
+        import twoview_cli.calibration.files as io
         monkeypatch.setattr(io, "_write_filestorage", lambda tmp, calib: None)    # a full disk
         with pytest.raises(OutputError, match="c.yaml: .*empty"):
             write_calibration(tmp_path / "c.yaml", cal)
         assert list(tmp_path.iterdir()) == []
 
     def test_half_written_file_is_an_output_error(self, cal, tmp_path, monkeypatch):
-        import twoview_cli.calibration_io as io
+        import twoview_cli.calibration.files as io
         real = io._write_filestorage
 
         def half(tmp, calib):

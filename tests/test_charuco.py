@@ -9,8 +9,8 @@ import pytest
 from click.testing import CliRunner
 
 from calib_render import look_poses, render
-from twoview_cli.calibration_io import read_calibration
-from twoview_cli.charuco import MIN_CORNERS, calibrate_charuco, charuco_board, detect_charuco
+from twoview_cli.calibration.files import read_calibration
+from twoview_cli.calibration.charuco import MIN_CORNERS, calibrate_charuco, charuco_board, detect_charuco
 from twoview_cli.cli.main import cli
 from twoview_cli.errors import InputError
 

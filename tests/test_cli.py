@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from twoview_cli.camera import read_calibration
+from twoview_cli.calibration import read_calibration
 from twoview_cli.cli.main import cli
 from twoview_cli.ground_truth import load_ground_truth, relative_motion
 from twoview_cli.metrics import rotation_error_deg, translation_error_deg

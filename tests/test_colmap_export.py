@@ -10,7 +10,7 @@ import numpy as np
 import pycolmap
 import pytest
 
-from twoview_cli.camera import Calibration, read_calibration
+from twoview_cli.calibration import Calibration, read_calibration
 from twoview_cli.colmap import (build_reconstruction, colmap_camera_from_calibration,
                                 colmap_image_names, write_reconstruction)
 from twoview_cli.errors import InputError, OutputError

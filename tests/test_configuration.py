@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from planar_scenes import F_PX, make_pixel_scene, render_plane_pair
 
-from twoview_cli.camera import read_calibration
+from twoview_cli.calibration import read_calibration
 from twoview_cli.configuration import ConfigurationOptions, classify, describe
 from twoview_cli.correspondences import essential_inliers
 from twoview_cli.errors import InputError

@@ -11,10 +11,10 @@ import pytest
 from click.testing import CliRunner
 
 from calib_render import chessboard_texture, inside_poses, look_poses, render
-from twoview_cli import fisheye
-from twoview_cli.calibration_uncertainty import intrinsics, undistort_jacobian, with_intrinsics
-from twoview_cli.camera import Calibration, read_calibration, write_calibration
-from twoview_cli.chessboard import calibrate_views
+from twoview_cli.calibration import fisheye
+from twoview_cli.calibration.uncertainty import intrinsics, undistort_jacobian, with_intrinsics
+from twoview_cli.calibration import Calibration, read_calibration, write_calibration
+from twoview_cli.calibration.chessboard import calibrate_views
 from twoview_cli.cli.main import cli
 from twoview_cli.errors import CalibrationError
 from twoview_cli.metrics import rotation_error_deg, translation_error_deg

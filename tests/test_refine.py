@@ -385,7 +385,7 @@ class TestEstimationLoss:
     """estimation.estimate_general with RunOptions.loss."""
 
     def inliers(self, seed):
-        from twoview_cli.camera import Calibration
+        from twoview_cli.calibration import Calibration
         from twoview_cli.estimation import Inliers
         rng = np.random.default_rng(seed)
         s = make_scene(80, rounding=False, rng=rng)

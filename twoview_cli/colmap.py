@@ -8,7 +8,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from .camera import Calibration
+from .calibration import Calibration
 from .errors import InputError
 
 if TYPE_CHECKING:  # pycolmap is imported where it is used

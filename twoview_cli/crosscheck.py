@@ -5,7 +5,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
-from .camera import Calibration
+from .calibration import Calibration
 from .metrics import rotation_error_deg, translation_error_deg
 from .motion import MotionResult
 from .motion.covariance import MotionCovariance

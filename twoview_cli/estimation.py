@@ -11,8 +11,8 @@ from typing import Any
 
 import numpy as np
 
-from .calibration_uncertainty import calibration_inputs
-from .camera import Calibration
+from .calibration.uncertainty import calibration_inputs
+from .calibration import Calibration
 from .errors import EstimationError, InputError
 from .configuration import ConfigurationEvidence, ConfigurationOptions, classify
 from .motion import ESTIMATORS, LinearSolution, MotionResult
@@ -53,7 +53,7 @@ class Inliers:
 
 @dataclass(frozen=True)
 class IntrinsicsStd:
-    """Standard deviations of the intrinsics (calibration_uncertainty.py) of camera 1 and 2
+    """Standard deviations of the intrinsics (calibration/uncertainty.py) of camera 1 and 2
     (None: unknown); shared: both images were taken with the one calibrated camera, so one
     set of intrinsics moves both."""
 

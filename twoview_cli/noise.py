@@ -15,7 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .camera import Calibration
+from .calibration import Calibration
 from .errors import EstimationError
 from .motion import MotionResult
 from .motion.linalg import homogeneous, skew

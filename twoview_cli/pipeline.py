@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from .camera import Calibration, load_image
+from .calibration import Calibration, load_image
 from .correspondences import Correspondences, essential_inliers, find_correspondences
 from .crosscheck import CrossCheck, compare_with_colmap
 from .errors import EstimationError, InputError

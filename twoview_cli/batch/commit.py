@@ -24,7 +24,7 @@ from .plan import PairJob, calibration_sha256
 from .record import PairSummary
 
 if TYPE_CHECKING:
-    from ..camera import Calibration
+    from ..calibration import Calibration
 
 MARKER = ".twoview-complete.json"
 #: Schema of the completion marker (the version that added the PairSummary and the

@@ -13,7 +13,7 @@ import numpy as np
 from ..errors import InputError
 
 if TYPE_CHECKING:
-    from ..camera import Calibration
+    from ..calibration import Calibration
 
 IMAGE_SUFFIXES = {".jpg", ".jpeg", ".png", ".tif", ".tiff", ".bmp", ".ppm", ".pgm", ".webp"}
 FOLDER_CALIB = "calib.yaml"
@@ -105,7 +105,7 @@ def plan_batch(dirs: Sequence[str | Path], calib_path: str | Path | None, out: s
     calibration, two folders with the same name, two images with the same stem, or a --pairs
     spec that gives no pair.  closure: add every (i, i+1) and (i, i+2) (the closure triplets).
     """
-    from ..camera import read_calibration
+    from ..calibration import read_calibration
     if not dirs:
         raise InputError("give at least one folder of images")
     kind, k = parse_pairs(pairs)

@@ -50,7 +50,7 @@ def calib(ctx, images, board, charuco, square, marker, dictionary, legacy_patter
           debug_dir, max_pixels):
     """Calibrate a camera from chessboard or ChArUco images (cv2.calibrateCameraExtended, or
     cv2.fisheye.calibrate for --model fisheye)."""
-    from ..calibration_io import write_calibration
+    from ..calibration.files import write_calibration
 
     check_writable_dir(Path(output).parent, "folder")
     if debug_dir is not None:
@@ -65,10 +65,10 @@ def calib(ctx, images, board, charuco, square, marker, dictionary, legacy_patter
         raise click.UsageError(f"--{stray[0].replace('_', '-')} describes a ChArUco board; "
                                "give --charuco too")
     if charuco is None:
-        from ..chessboard import calibrate_chessboard
+        from ..calibration.chessboard import calibrate_chessboard
         r = calibrate_chessboard(images, board, square, debug_dir, max_pixels, model)
     else:
-        from ..charuco import calibrate_charuco
+        from ..calibration.charuco import calibrate_charuco
         marker = 0.75 * square if marker is None else marker
         if not marker < square:
             raise click.BadParameter(f"the marker ({marker:g}) must be smaller than the square "

@@ -8,7 +8,7 @@ from pathlib import Path
 
 import click
 
-from ..images import DEFAULT_MAX_PIXELS, MIN_SIDE
+from ..calibration.images import DEFAULT_MAX_PIXELS, MIN_SIDE
 
 MAX_GRID_SIDE = 1000           # samples per grid side
 MAX_GRID_SAMPLES = 250_000     # samples in all

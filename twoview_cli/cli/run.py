@@ -26,7 +26,7 @@ def run(ctx, image1, image2, calib, out, as_json, **kw):
     are the camera centres, red = camera 1, green = camera 2) and flow.png.  Exit code 3 when
     the configuration is degenerate (the report is still written).
     """
-    from ..camera import read_calibration
+    from ..calibration import read_calibration
     from ..outputs import default_out_dir, write_outputs
     from ..pipeline import run_pair
     from ..report import build_report, format_text, to_json

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ..errors import InputError
-from ..images import MIN_SIDE
+from ..calibration.images import MIN_SIDE
 from .guidance import (GUIDANCE_MODES, Guidance, apply_homography, guidance_homography,
                        scale_matrix, size_homography, warp_to_image1)
 from .noise import covariance_shapes

@@ -11,9 +11,9 @@ from pathlib import Path
 
 import numpy as np
 
-from .calibration import Calibration
-from .errors import CalibrationError, OutputError
-from .fileio import atomic_path, write_synced
+from .model import Calibration
+from ..errors import CalibrationError, OutputError
+from ..fileio import atomic_path, write_synced
 
 KEYS = {  # canonical key -> accepted spellings (OpenCV's calibration sample, then older ones)
     "camera_matrix": ("camera_matrix", "Camera_Matrix", "K"),

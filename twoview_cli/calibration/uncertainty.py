@@ -8,7 +8,7 @@ calibrated coordinates move with k by ``dx_n/dk``, and the refined motion by
 
 import numpy as np
 
-from .camera import Calibration
+from .model import Calibration
 
 #: Names of the intrinsics, in OpenCV's order.
 INTRINSIC_NAMES = ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6",

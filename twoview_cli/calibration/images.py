@@ -15,7 +15,7 @@ from contextlib import contextmanager
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from .errors import ImageError
+from ..errors import ImageError
 
 if TYPE_CHECKING:  # numpy is imported where it is used
     import numpy as np

@@ -12,7 +12,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from . import fisheye
-from .errors import CalibrationError, InputError, ShapeError
+from ..errors import CalibrationError, InputError, ShapeError
 
 MODELS = ("pinhole", "fisheye")            # camera_model in the files; pinhole when absent
 DIST_SIZES = (0, 4, 5, 8, 12, 14)          # the lengths OpenCV accepts (0: no distortion)

@@ -9,9 +9,9 @@ from pathlib import Path
 import numpy as np
 
 from . import fisheye
-from .calibration import MODELS, Calibration
-from .errors import InputError, OutputError
-from .fileio import atomic_path
+from .model import MODELS, Calibration
+from ..errors import InputError, OutputError
+from ..fileio import atomic_path
 from .images import DEFAULT_MAX_PIXELS, load_image
 
 BOARD_SIDES = (3, 1000)       # findChessboardCorners needs more than 2 inner corners per side
@@ -51,7 +51,7 @@ def calibrate_views(objpts: list, imgpts: list, used: list, size: tuple, model: 
     fisheye.intrinsics_std).  ``extra`` goes into the file; ``what`` names the board in messages.
     Raises InputError when OpenCV's calibration fails or gives an invalid camera."""
     import cv2
-    from .errors import CalibrationError
+    from ..errors import CalibrationError
     try:
         if model == "fisheye":
             rms, K, dist, std, per_view = fisheye.calibrate(objpts, imgpts, size)

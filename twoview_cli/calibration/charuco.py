@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 
 from .chessboard import BoardCalibration, _write_corners, board_views, calibrate_views, check_model
-from .errors import InputError
+from ..errors import InputError
 from .images import DEFAULT_MAX_PIXELS
 
 MIN_CORNERS = 6               # per view: a homography (4) with some redundancy

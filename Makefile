@@ -9,6 +9,8 @@ setup: $(VENV)/.installed
 $(VENV)/.installed: pyproject.toml
 	@python3 -c 'import ctypes.util, sys; sys.exit(0 if ctypes.util.find_library("usb-1.0") else 1)' \
 	  || ($(SUDO) apt-get update -q && $(SUDO) apt-get install -y -q libusb-1.0-0)
+	@[ -x /usr/bin/chromium ] \
+	  || ($(SUDO) apt-get update -q && $(SUDO) apt-get install -y -q chromium)   # report.html tests
 	python3 -m venv $(VENV)
 	$(VENV)/bin/pip install -q --upgrade pip
 	$(VENV)/bin/pip install -q -e '.[test]'

@@ -1,5 +1,5 @@
-"""Writing one pair's outputs (report.json, points.ply, flow.png, and on request a COLMAP
-model in colmap/sparse/0/) into its folder, as a set.
+"""Writing one pair's outputs (report.json, points.ply, flow.png, report.html unless --no-html,
+and on request a COLMAP model in colmap/sparse/0/) into its folder, as a set.
 
 Everything is built in memory first (the PLY's bytes, the COLMAP reconstruction, the report),
 then written into a hidden staging folder beside the outputs; only when all of them are
@@ -20,11 +20,11 @@ import numpy as np
 from .errors import OutputError
 from .export import CLASS_DTYPE, CloudOptions, prepare_cloud, write_flow_overlay, write_ply
 from .pipeline import PairResult
-from .report import to_json
+from .report.json import to_json
 
 #: Every file (or folder) a run may write, by report key.
 OUTPUT_FILES = {"points": "points.ply", "flow_overlay": "flow.png", "colmap_model": "colmap",
-                "report": "report.json"}
+                "report_html": "report.html", "report": "report.json"}
 #: Where the model lies inside the colmap folder (COLMAP's and nerfstudio's layout).
 COLMAP_MODEL = "sparse/0"
 
@@ -54,8 +54,8 @@ def _exported_points(result: PairResult, cloud: CloudOptions):
 def write_outputs(result: PairResult, out_dir: str | Path, report: dict,
                   record_dir: str | Path | None = None, cloud: CloudOptions | None = None,
                   colmap: bool | None = None) -> dict[str, Path]:
-    """Write report.json, points.ply (when there are points), flow.png and, with ``colmap``, a
-    COLMAP model (colmap/sparse/0/, binary and text) into out_dir as a set (see the module
+    """Write report.json, points.ply (when there are points), flow.png, report.html (unless
+    RunOptions.html is off: report/html.py) and, with ``colmap``, a COLMAP model (colmap/sparse/0/, binary and text) into out_dir as a set (see the module
     docstring).  -> {report key: path}.  ``report["outputs"]``, ``report["point_cloud"]`` and,
     with ``colmap``, ``report["colmap"]`` are filled in.
 
@@ -71,7 +71,8 @@ def write_outputs(result: PairResult, out_dir: str | Path, report: dict,
     colmap = o.colmap if colmap is None else colmap
     pc, idx = _exported_points(result, cloud)
     names = {k: v for k, v in OUTPUT_FILES.items()
-             if (k != "points" or pc is not None) and (k != "colmap_model" or colmap)}
+             if (k != "points" or pc is not None) and (k != "colmap_model" or colmap)
+             and (k != "report_html" or o.html)}
     rec_dir = Path(record_dir or out_dir)
     report["outputs"] = {k: str(_where(rec_dir, k, v)) for k, v in names.items()}
     report["point_cloud"] = None if pc is None else {
@@ -80,6 +81,7 @@ def write_outputs(result: PairResult, out_dir: str | Path, report: dict,
     report["colmap"] = None
     rec = _colmap(result, report, pc, idx) if colmap else None
     data = to_json(report)            # serialise first: a bad value fails before any file exists
+    plotly = _plotly() if o.html else None
     created = not out_dir.exists()
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -94,6 +96,9 @@ def write_outputs(result: PairResult, out_dir: str | Path, report: dict,
         write_flow_overlay(stage / names["flow_overlay"], result.overlay, result.overlay_scale,
                            result.x1_px, result.x2_px, sample_classes(result), result.counts,
                            f"{name1} -> {name2}")
+        if plotly is not None:
+            _write_html(stage / names["report_html"], stage / names["flow_overlay"], report, pc,
+                        plotly)
         if rec is not None:
             from .colmap import write_reconstruction
             write_reconstruction(rec, stage / names["colmap_model"] / COLMAP_MODEL)
@@ -114,6 +119,19 @@ def write_outputs(result: PairResult, out_dir: str | Path, report: dict,
     finally:
         shutil.rmtree(stage, ignore_errors=True)
     return {k: _where(out_dir, k, v) for k, v in names.items()}
+
+
+def _plotly() -> tuple[str, str]:
+    from .report.plotlyjs import plotly_bundle
+    return plotly_bundle()
+
+
+def _write_html(path: Path, flow_png: Path, report: dict, pc, plotly: tuple[str, str]) -> None:
+    """report.html from the staged flow.png and the exported cloud (report/html.py)."""
+    from .report.html import run_html
+    page = run_html(report, flow_png.read_bytes(), None if pc is None else pc.points,
+                    None if pc is None else pc.colours, plotly)
+    path.write_text(page, encoding="utf-8")
 
 
 def _where(folder: Path, key: str, name: str) -> Path:

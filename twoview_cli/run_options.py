@@ -14,7 +14,8 @@ class RunOptions:
     noise: "structure" (per-point covariances) or "isotropic"; loss: the Sampson refinement's
     loss, "squared" or "cauchy" (motion/robust.py; not the default: bench/README.md); configuration,
     max_h_inlier_ratio, min_parallax_px: the scene's verdict (configuration.py); calib_std:
-    intrinsics' std for calibrations without them; colmap, remove_outliers, normals: exports.
+    intrinsics' std for calibrations without them; colmap, remove_outliers, normals, html: exports
+    (html: report.html, report/html.py).
     """
 
     flow: str = "dis"
@@ -43,6 +44,7 @@ class RunOptions:
     colmap: bool = False
     remove_outliers: bool = False
     normals: bool = False
+    html: bool = True                  # report.html beside report.json (report/html.py)
     max_pixels: int = 100_000_000      # images declaring more pixels are refused unread
 
     def to_dict(self) -> dict:

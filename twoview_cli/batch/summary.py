@@ -1,5 +1,5 @@
-"""A batch's summary: ground-truth errors, statistics, and summary.csv / .json / .png written
-as one all-or-nothing set."""
+"""A batch's summary: ground-truth errors, statistics, and summary.csv / .json / .png (and
+report.html) written as one all-or-nothing set."""
 
 import json
 from collections.abc import Mapping, Sequence
@@ -72,7 +72,7 @@ def summary_csv(summaries: Sequence[PairSummary], triplets: Sequence[TripletSumm
 def summary_json(summaries: Sequence[PairSummary], stats: dict, meta: Mapping,
                  triplets: Sequence[TripletSummary] = ()) -> str:
     """summary.json text (schema twoview.batch/1): meta, versions, stats, columns, rows."""
-    from ..report import versions
+    from ..report.json import versions
     doc = {"schema": SCHEMA, **meta, "versions": versions(), "stats": stats,
            "columns": ALL_COLUMNS, "rows": _rows(summaries, triplets)}
     return json.dumps(doc, indent=2, allow_nan=False) + "\n"
@@ -101,18 +101,25 @@ def write_files(files: Mapping[Path, bytes | str]) -> None:
 
 def write_summary(out: str | Path, summaries: Sequence[PairSummary], stats: dict,
                   meta: Mapping, extra: Mapping[str, bytes | str] | None = None,
-                  triplets: Sequence[TripletSummary] = ()) -> dict[str, Path]:
-    """Write summary.csv, summary.json and summary.png into ``out`` as one set (write_files).
+                  triplets: Sequence[TripletSummary] = (), html: bool = False) -> dict[str, Path]:
+    """Write summary.csv, summary.json, summary.png and, with ``html``, report.html (the batch's
+    page: report/batch_html.py) into ``out`` as one set (write_files).
     meta: extra keys for summary.json (folders, pairs, options, ground_truth, ...).
     triplets: closure triplets (rows after the pairs; their stats under stats["closure"]).
     extra: more files of the same set, {file name in out: contents} (e.g. a closure table).
-    -> {"csv": path, "json": path, "plot": path, <each extra file name>: path}."""
+    -> {"csv": path, "json": path, "plot": path, ["html": path,] <each extra file name>: path}."""
     from .plot import summary_png
     out = Path(out)
     paths = {"csv": out / "summary.csv", "json": out / "summary.json", "plot": out / "summary.png"}
     files = {paths["csv"]: summary_csv(summaries, triplets),
              paths["json"]: summary_json(summaries, stats, meta, triplets),
              paths["plot"]: summary_png(summaries, stats.get("closure"))}
+    if html:
+        from ..report.batch_html import batch_html
+        paths["html"] = out / "report.html"
+        files[paths["html"]] = batch_html(out, [s.columns() for s in summaries],
+                                          [t.columns(ALL_COLUMNS) for t in triplets], stats, meta,
+                                          {"summary.png": files[paths["plot"]]})
     for name, data in (extra or {}).items():
         paths[name] = out / name
         files[paths[name]] = data

@@ -48,7 +48,9 @@ def batch(ctx: click.Context, dirs: tuple[str, ...], calib: str | None, out: str
     Images of each DIR are sorted naturally (img2 before img10); a calib.yaml inside a DIR
     overrides --calib.  Every pair goes through the same pipeline as `twoview run` and gets
     the same files in OUT/<folder>/<img1>__<img2>/, committed atomically with a completion
-    marker.  OUT/summary.csv, summary.json and summary.png list every pair.  A failed pair
+    marker.  OUT/summary.csv, summary.json, summary.png and report.html (one page: the table,
+    the plots, each pair's thumbnail linking to its own report.html; --no-html skips it) list
+    every pair.  A failed pair
     (corrupt image, too few correspondences, degenerate configuration) is recorded with its
     reason and the others go on.  Exit code 0 when every pair succeeded, 4 when some failed,
     2 for usage errors and output errors (OUT unwritable or full: the batch stops, completed
@@ -108,7 +110,7 @@ def batch(ctx: click.Context, dirs: tuple[str, ...], calib: str | None, out: str
             stats["closure"] = closure_stats(trips)
         meta = {"folders": [str(d) for d in dirs], "pairs": pairs, "closure": closure,
                 "options": options.to_dict(), "ground_truth": ground_truth}
-        paths = write_summary(out, summaries, stats, meta, triplets=trips)
+        paths = write_summary(out, summaries, stats, meta, triplets=trips, html=options.html)
     click.echo(format_summary(stats, paths))
     if stats["failed"] or stats["degenerate"]:
         ctx.exit(EXIT_SOME_FAILED)

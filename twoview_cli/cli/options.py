@@ -213,6 +213,9 @@ def run_options(f):
         click.option("--normals", is_flag=True,
                      help="Estimate normals (Open3D) and write them to points.ply for shading in "
                           "MeshLab and CloudCompare."),
+        click.option("--html/--no-html", default=True, show_default=True,
+                     help="Write report.html: the report, the flow overlay and the 3-D points and "
+                          "cameras in one self-contained page (batch: the summary as well)."),
         click.option("--calib-std", type=StdList(), default=None,
                      help="Standard deviations of the intrinsics (px for fx, fy, cx, cy), for "
                           "calibration files without intrinsics_std: their share is added to the "
@@ -250,4 +253,4 @@ def build_run_options(kw):
                       max_h_inlier_ratio=kw.pop("max_h_inlier_ratio"),
                       min_parallax_px=kw.pop("min_parallax_px"), calib_std=kw.pop("calib_std"),
                       colmap=kw.pop("colmap"), remove_outliers=kw.pop("remove_outliers"),
-                      normals=kw.pop("normals"))
+                      normals=kw.pop("normals"), html=kw.pop("html"))

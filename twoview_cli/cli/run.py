@@ -23,7 +23,8 @@ def run(ctx, image1, image2, calib, out, as_json, **kw):
     """Motion, structure and estimated errors between two images.
 
     Writes report.json, points.ply (camera-1 coordinates, baseline = 1; the last two vertices
-    are the camera centres, red = camera 1, green = camera 2) and flow.png.  Exit code 3 when
+    are the camera centres, red = camera 1, green = camera 2), flow.png and report.html (all of
+    it in one page that opens offline; --no-html skips it).  Exit code 3 when
     the configuration is degenerate (the report is still written).
     """
     from ..calibration import read_calibration

@@ -1,0 +1,170 @@
+"""report.html of a run and of a batch, opened in headless Chromium (tests/browser.py): offline
+(no request but file: and data:), no console error, the 3-D view drawn, one table row per pair,
+every image decoded and every link a file.  With TWOVIEW_SCREENSHOTS=docs the README's
+screenshots are written there."""
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from browser import (broken_images, distinct_colours, drawn_fraction, missing_links, open_page,
+                     save_screenshot, start)
+from twoview_cli.cli.main import cli
+from twoview_cli.export import ply_bytes
+from twoview_cli.ground_truth import load_ground_truth
+from twoview_cli.report.model import read_ply
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLES = ROOT / "samples" / "fountain-P11"
+CALIB = ROOT / "calib" / "fountain-P11.yaml"
+
+
+def invoke(args):
+    return CliRunner().invoke(cli, [str(a) for a in args], catch_exceptions=False)
+
+
+@pytest.fixture(scope="module")
+def browser():
+    pw, b = start()
+    yield b
+    b.close()
+    pw.stop()
+
+
+@pytest.fixture(scope="module")
+def run_page(browser, tmp_path_factory):
+    out = tmp_path_factory.mktemp("html-run") / "0004__0005"
+    r = invoke(["run", SAMPLES / "0004.jpg", SAMPLES / "0005.jpg", "--calib", CALIB, "--out", out])
+    assert r.exit_code == 0, r.output
+    loaded = open_page(browser, out / "report.html", wait_scenes=True)
+    yield out, loaded
+    loaded.page.close()
+
+
+def add_reconstruction(folder: Path) -> int:
+    """folder/reconstruction/: the ground-truth cameras of the three views and the 0004-0005
+    cloud in the world frame (x_world = R4^T (s x1 - t4), s the true baseline).  -> points."""
+    gt = load_ground_truth(SAMPLES / "cameras.json")
+    (_, R4, t4), (_, R5, t5) = gt["0004.jpg"], gt["0005.jpg"]
+    s = np.linalg.norm(R5.T @ t5 - R4.T @ t4)
+    pts, cols = read_ply(folder / "0004__0005" / "points.ply")
+    pts, cols = pts[:-2], cols[:-2]                 # the last two vertices: camera centres
+    world = (s * pts - t4) @ R4
+    rec = folder / "reconstruction"
+    rec.mkdir()
+    cams = [{"image": n, "K": gt[n][0].tolist(), "R": gt[n][1].tolist(), "t": gt[n][2].tolist()}
+            for n in ("0004.jpg", "0005.jpg", "0006.jpg")]
+    (rec / "cameras.json").write_text(json.dumps({"cameras": cams}))
+    (rec / "points.ply").write_bytes(ply_bytes(world, cols))
+    return len(world)
+
+
+@pytest.fixture(scope="module")
+def batch_page(browser, tmp_path_factory):
+    """The three bundled views and a corrupt fourth (a failed pair in place); then a
+    reconstruction is added and the batch resumed, so the page has the model."""
+    base = tmp_path_factory.mktemp("html-batch")
+    views = base / "fountain"
+    views.mkdir()
+    for n in ("0004.jpg", "0005.jpg", "0006.jpg"):
+        shutil.copy(SAMPLES / n, views / n)
+    (views / "0007.jpg").write_bytes((SAMPLES / "0006.jpg").read_bytes()[:5000])
+    out = base / "out"
+    args = ["batch", views, "--calib", CALIB, "--out", out, "-q"]
+    r = invoke(args)
+    assert r.exit_code == 4, r.output              # one pair failed, the others done
+    n_points = add_reconstruction(out / "fountain")
+    r = invoke([*args, "--resume"])
+    assert r.exit_code == 4, r.output
+    loaded = open_page(browser, out / "report.html", wait_scenes=True)
+    yield out, loaded, n_points
+    loaded.page.close()
+
+
+def offline_and_clean(loaded):
+    assert loaded.errors == []
+    assert loaded.requests and all(u.startswith(("file:", "data:")) for u in loaded.requests), \
+        loaded.requests
+
+
+class TestRunPage:
+    def test_offline_without_console_errors(self, run_page):
+        offline_and_clean(run_page[1])
+
+    def test_scene_draws_the_points_cameras_and_baseline(self, run_page):
+        out, loaded = run_page
+        page = loaded.page
+        rep = json.loads((out / "report.json").read_text())
+        names = page.evaluate("document.querySelector('.scene').data.map(t => t.name)")
+        assert len(names) == 4 and names[1:3] == ["camera 1: 0004.jpg", "camera 2: 0005.jpg"]
+        # the typed arrays decoded to every exported point (the PLY less its two centres)
+        n = page.evaluate("document.querySelector('.scene')._fullData[0].x.length")
+        assert n == rep["point_cloud"]["points"]
+        shot = page.locator(".scene").first.screenshot()
+        assert drawn_fraction(shot) > 0.01 and distinct_colours(shot) > 20
+        save_screenshot(page, "report-run.png")
+        save_screenshot(page, "report-run-3d.png", ".scene")
+
+    def test_images_and_links_resolve(self, run_page):
+        from PIL import Image
+        out, loaded = run_page
+        page = loaded.page
+        assert broken_images(page) == [] and missing_links(page, out) == []
+        width = page.evaluate("document.querySelector('img.flow').naturalWidth")
+        assert width == Image.open(out / "flow.png").width
+
+
+class TestBatchPage:
+    def test_offline_without_console_errors(self, batch_page):
+        offline_and_clean(batch_page[1])
+
+    def test_one_row_per_pair_failed_in_place(self, batch_page):
+        out, loaded, _ = batch_page
+        rows = json.loads((out / "summary.json").read_text())["rows"]
+        pairs = [r for r in rows if r.get("image1")]
+        got = loaded.page.evaluate("[...document.querySelectorAll('#pairs tbody tr')]"
+                                   ".map(r => [r.className, r.cells[3].textContent, r.innerText])")
+        assert [g[1] for g in got] == [p["image2"] for p in pairs]
+        assert [g[0] for g in got] == [p["status"] for p in pairs]
+        failed = [g for g in got if g[0] == "failed"]
+        assert len(failed) == 1 and "truncated or corrupt" in failed[0][2]
+
+    def test_sorting_by_a_column(self, batch_page):
+        page = batch_page[1].page
+        col = "rotation (deg)"
+        page.locator("#pairs th", has_text=col).click()
+        idx = page.evaluate(f"[...document.querySelectorAll('#pairs th')].findIndex(h => "
+                            f"h.textContent === {json.dumps(col)})")
+        vals = page.evaluate(f"[...document.querySelectorAll('#pairs tbody tr')].map(r => "
+                             f"r.cells[{idx}].dataset.v ?? null)")
+        nums = [float(v) for v in vals if v is not None]
+        assert nums == sorted(nums) and len(nums) == 2 and vals[-1] is None   # blank last
+        page.locator("#pairs th", has_text=col).click()
+        vals = page.evaluate(f"[...document.querySelectorAll('#pairs tbody tr')].map(r => "
+                             f"r.cells[{idx}].dataset.v ?? null)")
+        assert [float(v) for v in vals if v is not None] == sorted(nums, reverse=True)
+
+    def test_thumbnails_link_to_each_pair_report(self, batch_page):
+        out, loaded, _ = batch_page
+        page = loaded.page
+        assert broken_images(page) == [] and missing_links(page, out) == []
+        links = page.evaluate("[...document.querySelectorAll('#pairs a')].map(a => "
+                              "[a.getAttribute('href'), a.querySelector('img').naturalWidth])")
+        assert sorted(h for h, _ in links) == ["fountain/0004__0005/report.html",
+                                               "fountain/0005__0006/report.html"]
+        assert all(w > 0 for _, w in links)
+
+    def test_model_in_3d(self, batch_page):
+        out, loaded, n_points = batch_page
+        page = loaded.page
+        names = page.evaluate("document.querySelector('.scene').data.map(t => t.name)")
+        assert names[1:4] == ["0004.jpg", "0005.jpg", "0006.jpg"] and names[4] == "camera path"
+        assert page.evaluate("document.querySelector('.scene')._fullData[0].x.length") == n_points
+        shot = page.locator(".scene").first.screenshot()
+        assert drawn_fraction(shot) > 0.01 and distinct_colours(shot) > 20
+        save_screenshot(page, "report-batch.png")
+        save_screenshot(page, "report-batch-3d.png", ".scene")

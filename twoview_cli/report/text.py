@@ -1,0 +1,72 @@
+"""The report dict -> the text table on stdout (like Table I of Weng et al. 1989, plus
+estimated errors)."""
+
+from ..configuration import describe as describe_evidence
+
+
+def _vec(v):
+    return "  ".join(f"{x: .6f}" for x in v)
+
+
+def format_text(report: dict) -> str:
+    """Human-readable table (stdout)."""
+    m, e, ie, c = report["motion"], report["estimated_errors"], report["image_error"], report["correspondences"]
+    lines = [f"twoview {report['versions']['twoview']}   {report['images'][0]} -> {report['images'][1]}",
+             f"algorithm: {m['algorithm']} (rotation {m['rotation_method']})   x2 = R x1 + T", ""]
+    rej = ", ".join(f"{k.replace('_', '-')} {v}" for k, v in c["rejected"].items())
+    lines.append(f"correspondences    {c['sampled']} sampled, {c['used']} used (rejected: {rej})")
+    if report["configuration"] is not None:
+        lines.append(f"configuration      {describe_evidence(report['configuration'])}")
+    t = m["translation_direction"]
+    lines.append("translation        " + (_vec(t) if t is not None else "T ~ 0 (vanishes)"))
+    if m["W"] is not None:
+        lines.append("L-T matrix W       not a rotation; the axis and angle below are those of "
+                     "the nearest rotation")
+    lines.append("rotation axis      " + _vec(m["rotation_axis"]))
+    lines.append(f"rotation angle     {m['rotation_angle_deg']:.6f} deg")
+    if ie["focal_units"] is not None:
+        lines.append(f"image error        {ie['focal_units']:.6f} focal units = {ie['pixels']:.3f} px"
+                     f"   (pixel width {ie['pixel_width_focal_units']:.6f})")
+    lines.append("")
+    lines.append(f"sigma              {e['sigma_px']:.3f} px ({e['sigma_source']}); variance x "
+                 f"{e['correlation_inflation']:.2f} for the residuals' spatial correlation")
+    if e["R_rel"] is not None:
+        lines.append(f"estimated error R  {e['R_rel']:.2e} relative, {e['rotation_std_deg']:.4f} deg"
+                     f" (angle std {e['rotation_angle_std_deg']:.4f} deg)")
+        if e["T_rel"] is not None:
+            lines.append(f"estimated error T  {e['T_rel']:.2e} relative, "
+                         f"{e['translation_direction_std_deg']:.4f} deg")
+            lines.append(f"estimated error E  {e['E_rel']:.2e} relative"
+                         + (f"   (lambda1/lambda2 {e['eigenvalue_ratio']:.3f})" if e["eigenvalue_ratio"] is not None else ""))
+        sh = e["shares"]
+        if sh["calibration"] is not None:
+            parts = [(k.replace("_", " "), v) for k, v in sh.items()]
+            lines.append("error shares       " + "; ".join(
+                f"{k} R {v['rotation_std_deg']:.4f} deg" + (
+                    f", T {v['translation_direction_std_deg']:.4f} deg"
+                    if v["translation_direction_std_deg"] is not None else "") for k, v in parts))
+    else:
+        lines.append("estimated errors   not available for this algorithm (Weng et al. only)")
+    lin = m["linear"]
+    if lin is not None and not lin["determined"]:
+        lines.append(f"linear (Sec. II)   not determined by this configuration (differs by "
+                     f"{lin['rotation_diff_to_refined_deg']:.4f} deg in R)")
+    elif lin is not None:
+        lines.append(f"linear (Sec. II)   differs from the refined by {lin['rotation_diff_to_refined_deg']:.4f} deg "
+                     f"(R), {lin['translation_diff_to_refined_deg']:.4f} deg (T); its Sec. III std "
+                     f"{lin['rotation_std_deg']:.4f} / {lin['translation_direction_std_deg']:.4f} deg")
+    if e["R_rel"] is not None:        # a verdict needs an error estimate
+        lines.append("verdict            " + ("DEGENERATE or nearly degenerate" if e["degenerate"]
+                                              else "well conditioned"))
+    x = report["crosscheck"]
+    if x is not None and x["rotation_diff_deg"] is not None:
+        td = x["translation_diff_deg"]
+        lines.append(f"pycolmap check     rotation {x['rotation_diff_deg']:.4f} deg, translation "
+                     + (f"{td:.4f} deg" if td is not None else "n/a")
+                     + ("  DISAGREES" if x["disagrees"] else "  agrees"))
+    lines.append("time               " + ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in report["timing_s"].items()))
+    for w in report["warnings"]:
+        lines.append(f"warning: {w}")
+    for k, p in report["outputs"].items():
+        lines.append(f"wrote {k:<14s} {p}")
+    return "\n".join(lines)

@@ -35,3 +35,4 @@ bench: setup
 	$(VENV)/bin/python bench/bench_startup.py
 	$(VENV)/bin/python bench/bench_batch.py
 	$(VENV)/bin/python bench/bench_simulate.py
+	$(VENV)/bin/python bench/bench_html.py

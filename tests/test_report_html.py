@@ -137,7 +137,11 @@ class TestReadPly:
         data = ply_bytes(np.zeros((10, 3)), np.zeros((10, 3), np.uint8))
         (tmp_path / "t.ply").write_bytes(data[:-7])
         (tmp_path / "n.ply").write_bytes(b"hello")
-        for name in ("t.ply", "n.ply"):
+        (tmp_path / "l.ply").write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 1\n"
+                                         b"property list uchar int idx\nend_header\n")
+        (tmp_path / "f.ply").write_bytes(b"ply\nformat ascii 1.0\nelement face 1\nproperty float x\n"
+                                         b"element vertex 1\nproperty float x\nend_header\n1\n1\n")
+        for name in ("t.ply", "n.ply", "l.ply", "f.ply"):
             with pytest.raises(InputError):
                 read_ply(tmp_path / name)
 

@@ -66,7 +66,7 @@ def write_outputs(result: PairResult, out_dir: str | Path, report: dict,
     Raises OutputError when the folder cannot be written (or Open3D is needed and missing),
     InputError when the calibration has no COLMAP camera model.
     """
-    out_dir, m, o = Path(out_dir), result.motion, result.options
+    out_dir, o = Path(out_dir), result.options
     cloud = CloudOptions(remove_outliers=o.remove_outliers, normals=o.normals) if cloud is None else cloud
     colmap = o.colmap if colmap is None else colmap
     pc, idx = _exported_points(result, cloud)
@@ -90,19 +90,7 @@ def write_outputs(result: PairResult, out_dir: str | Path, report: dict,
         raise OutputError(f"cannot create output directory {out_dir}: {e.strerror or e}; "
                           "choose a writable --out") from e
     try:
-        if pc is not None:
-            write_ply(stage / names["points"], pc, np.array([[0.0, 0.0, 0.0], -m.R.T @ m.T]))
-        name1, name2 = Path(result.image1).name, Path(result.image2).name
-        write_flow_overlay(stage / names["flow_overlay"], result.overlay, result.overlay_scale,
-                           result.x1_px, result.x2_px, sample_classes(result), result.counts,
-                           f"{name1} -> {name2}")
-        if plotly is not None:
-            _write_html(stage / names["report_html"], stage / names["flow_overlay"], report, pc,
-                        plotly)
-        if rec is not None:
-            from .colmap import write_reconstruction
-            write_reconstruction(rec, stage / names["colmap_model"] / COLMAP_MODEL)
-        (stage / names["report"]).write_text(data)
+        _stage(stage, names, result, report, data, pc, rec, plotly)
         umask = os.umask(0)
         os.umask(umask)
         for name in names.values():           # report.json last: it indexes the others
@@ -119,6 +107,25 @@ def write_outputs(result: PairResult, out_dir: str | Path, report: dict,
     finally:
         shutil.rmtree(stage, ignore_errors=True)
     return {k: _where(out_dir, k, v) for k, v in names.items()}
+
+
+def _stage(stage: Path, names: dict, result: PairResult, report: dict, data: str, pc, rec,
+           plotly: tuple[str, str] | None) -> None:
+    """Write every output of the set into the staging folder (report.json last)."""
+    m = result.motion
+    if pc is not None:
+        write_ply(stage / names["points"], pc, np.array([[0.0, 0.0, 0.0], -m.R.T @ m.T]))
+    name1, name2 = Path(result.image1).name, Path(result.image2).name
+    write_flow_overlay(stage / names["flow_overlay"], result.overlay, result.overlay_scale,
+                       result.x1_px, result.x2_px, sample_classes(result), result.counts,
+                       f"{name1} -> {name2}")
+    if plotly is not None:
+        _write_html(stage / names["report_html"], stage / names["flow_overlay"], report, pc,
+                    plotly)
+    if rec is not None:
+        from .colmap import write_reconstruction
+        write_reconstruction(rec, stage / names["colmap_model"] / COLMAP_MODEL)
+    (stage / names["report"]).write_text(data)
 
 
 def _plotly() -> tuple[str, str]:

@@ -32,19 +32,11 @@ def read_ply(path: str | Path) -> tuple[np.ndarray, np.ndarray | None]:
     if not data.startswith(b"ply") or end < 0 or stop < 0:
         raise InputError(f"{path}: not a PLY file (no ply ... end_header)")
     head = data[:stop].decode("ascii", "replace").splitlines()
-    fmt = next((ln.split()[1] for ln in head if ln.startswith("format")), "")
-    props, n, in_vertex, elements = [], 0, False, []
-    for ln in head:
-        w = ln.split()
-        if w[:1] == ["element"] and len(w) == 3:
-            elements.append(w[1])
-            in_vertex = w[1] == "vertex"
-            n = int(w[2]) if in_vertex else n
-        elif w[:1] == ["property"] and in_vertex:
-            if w[1] == "list" or w[1] not in _PLY_TYPES:
-                raise InputError(f"{path}: vertex property {' '.join(w[1:])} is not supported")
-            props.append((w[-1], _PLY_TYPES[w[1]]))
-    if elements[:1] != ["vertex"] or not {"x", "y", "z"} <= {p for p, _ in props}:
+    try:
+        fmt, props, n = _ply_header(head)
+    except (IndexError, ValueError) as e:
+        raise InputError(f"{path}: malformed PLY header ({e})") from e
+    if not {"x", "y", "z"} <= {p for p, _ in props}:
         raise InputError(f"{path}: needs the vertex element first, with x, y, z")
     body = data[stop + 1:]
     try:
@@ -62,6 +54,23 @@ def read_ply(path: str | Path) -> tuple[np.ndarray, np.ndarray | None]:
     cols = (np.column_stack([np.asarray(rec[k]) for k in ("red", "green", "blue")]).astype(np.uint8)
             if {"red", "green", "blue"} <= names else None)
     return pts, cols
+
+
+def _ply_header(head: list[str]) -> tuple[str, list[tuple[str, str]], int]:
+    """-> (format, the vertex element's [(property, numpy type)], its count); only when the
+    vertex element comes first (otherwise no properties)."""
+    fmt = next((ln.split()[1] for ln in head if ln.startswith("format")), "")
+    props, n, in_vertex, first = [], 0, False, True
+    for ln in head:
+        w = ln.split()
+        if w[:1] == ["element"]:
+            in_vertex, first = w[1] == "vertex" and first, False
+            n = int(w[2]) if in_vertex else n
+        elif w[:1] == ["property"] and in_vertex:
+            if w[1] not in _PLY_TYPES:
+                raise ValueError(f"vertex property {' '.join(w[1:])} is not supported")
+            props.append((w[-1], _PLY_TYPES[w[1]]))
+    return fmt, props, n
 
 
 def _natural(name: str):

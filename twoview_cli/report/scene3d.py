@@ -96,7 +96,7 @@ def points_trace(points: np.ndarray, colours: np.ndarray, name: str) -> dict:
     hexes = ["#%02x%02x%02x" % tuple(int(v) for v in c) for c in np.asarray(colours, np.uint8)]
     return {"type": "scatter3d", "mode": "markers", "name": name,
             **{a: typed_array(points[:, i]) for i, a in enumerate("xyz")},
-            "marker": {"size": 2, "color": hexes, "opacity": 1.0}, "hoverinfo": "skip"}
+            "marker": {"size": 2.5, "color": hexes, "opacity": 1.0}, "hoverinfo": "skip"}
 
 
 def _frustum_depth(centres: np.ndarray, points: np.ndarray) -> float:
@@ -141,12 +141,13 @@ def scene_figure(cameras: list[CameraView], points: np.ndarray | None,
     if len(pts):
         data.insert(0, points_trace(pts[keep], cols[keep], f"points ({len(keep)} of {len(pts)})"))
     R0 = np.asarray(cameras[0].R, float) if cameras else np.eye(3)
-    up, back = -R0[1], -R0[2]                        # camera 1's -y and -z in the world
+    right, up, back = R0[0], -R0[1], -R0[2]          # camera 1's x, -y and -z in the world
     layout = {"margin": {"l": 0, "r": 0, "t": 0, "b": 0}, "showlegend": True,
               "legend": {"x": 0, "y": 1}, "uirevision": "keep",
               "scene": {**{f"{a}axis": r for a, r in _scene_range(pts, centres).items()},
                         "aspectmode": "cube",
                         "camera": {"up": dict(zip("xyz", map(float, up))),
-                                   "eye": dict(zip("xyz", map(float, 1.6 * back + 0.4 * up))),
+                                   "eye": dict(zip("xyz", map(float, 1.3 * back + 0.8 * up
+                                                                     + 0.5 * right))),
                                    "center": {"x": 0, "y": 0, "z": 0}}}}
     return SceneFigure(data=data, layout=layout, shown=int(len(keep)), total=int(len(pts)))

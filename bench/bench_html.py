@@ -1,0 +1,117 @@
+"""report.html of the bundled pair: its size, the time it takes to open in headless Chromium,
+and the time writing it adds to a run.
+
+Usage: python bench/bench_html.py [--repeat N]
+- size: the run's report.html for samples/fountain-P11 0004-0005 (target <= 5 MB);
+- open: from the load event to the 3-D view drawn (the page's own performance marks), median of
+  N fresh pages in one headless Chromium (target < 2 s); navigation start to drawn beside it;
+- write: write_outputs (the run's whole set) with html on and off, alternating, N times each,
+  on one PairResult; the difference is what the HTML adds (target <= 0.1 s).  With a cold
+  cache of the compressed plotly.js (the first report after installing plotly) and a warm one;
+  the import of plotly.graph_objects is timed too, for comparison (the report never does it).
+Prints the machine's load average: the timings are wall-clock on a shared machine.
+"""
+
+import argparse
+import dataclasses
+import os
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "tests"))
+
+
+def pair_result():
+    from twoview_cli.calibration import read_calibration
+    from twoview_cli.pipeline import run_pair
+    s = ROOT / "samples" / "fountain-P11"
+    return run_pair(s / "0004.jpg", s / "0005.jpg", read_calibration(ROOT / "calib" / "fountain-P11.yaml"))
+
+
+def time_writes(result, repeat: int, tmp: Path) -> dict[bool, list[float]]:
+    from twoview_cli.outputs import write_outputs
+    from twoview_cli.report import build_report
+    times = {True: [], False: []}
+    for i in range(repeat):
+        for html in (False, True):
+            r = dataclasses.replace(result, options=dataclasses.replace(result.options, html=html))
+            report = build_report(r)
+            t = time.perf_counter()
+            write_outputs(r, tmp / f"w{i}{html}", report)
+            times[html].append(time.perf_counter() - t)
+    return times
+
+
+def cold_bundle_s() -> float:
+    from twoview_cli.report import plotlyjs
+    with tempfile.TemporaryDirectory() as d:
+        os.environ["XDG_CACHE_HOME"] = d
+        plotlyjs._cached.cache_clear()
+        t = time.perf_counter()
+        plotlyjs.plotly_bundle()
+        dt = time.perf_counter() - t
+    del os.environ["XDG_CACHE_HOME"]
+    plotlyjs._cached.cache_clear()
+    return dt
+
+
+def import_plotly_s() -> float:
+    code = ("import time; t = time.perf_counter(); import plotly.graph_objects; "
+            "print(time.perf_counter() - t)")
+    return float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                                check=True).stdout)
+
+
+def open_times(page_file: Path, repeat: int) -> tuple[list[float], list[float]]:
+    from browser import open_page, start
+    pw, browser = start()
+    from_load, from_nav = [], []
+    try:
+        for _ in range(repeat):
+            got = open_page(browser, page_file, wait_scenes=True)
+            load, drawn = got.page.evaluate(
+                "[performance.getEntriesByType('navigation')[0].loadEventStart, "
+                "performance.getEntriesByName('twoview-rendered')[0].startTime]")
+            from_load.append((drawn - load) / 1e3)
+            from_nav.append(drawn / 1e3)
+            assert not got.errors, got.errors
+            got.page.close()
+    finally:
+        browser.close()
+        pw.stop()
+    return from_load, from_nav
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser()
+    ap.add_argument("--repeat", type=int, default=5)
+    n = ap.parse_args().repeat
+    result = pair_result()
+    cold = cold_bundle_s()
+    with tempfile.TemporaryDirectory() as d:
+        times = time_writes(result, n, Path(d))
+        page = Path(d) / "w0True" / "report.html"
+        size = page.stat().st_size
+        load, nav = open_times(page, n)
+    med = {k: statistics.median(v) for k, v in times.items()}
+    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; {n} repeats, medians")
+    print("| measure | value | target |\n|---|---|---|")
+    print(f"| report.html size (bundled pair) | {size / 1e6:.2f} MB | <= 5 MB |")
+    print(f"| open: load event -> 3-D view drawn | {statistics.median(load):.2f} s "
+          f"(min {min(load):.2f}) | < 2 s |")
+    print(f"| open: navigation start -> 3-D view drawn | {statistics.median(nav):.2f} s "
+          f"(min {min(nav):.2f}) | |")
+    print(f"| write_outputs --no-html | {med[False] * 1e3:.0f} ms | |")
+    print(f"| write_outputs with html (warm cache) | {med[True] * 1e3:.0f} ms | |")
+    print(f"| added by the HTML (warm cache) | {(med[True] - med[False]) * 1e3:.0f} ms | <= 100 ms |")
+    print(f"| compressing plotly.js once (cold cache) | {cold * 1e3:.0f} ms | |")
+    print(f"| import plotly.graph_objects (not done) | {import_plotly_s() * 1e3:.0f} ms | |")
+
+
+if __name__ == "__main__":
+    main()

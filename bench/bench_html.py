@@ -9,6 +9,8 @@ Usage: python bench/bench_html.py [--repeat N]
   on one PairResult; the difference is what the HTML adds (target <= 0.1 s).  With a cold
   cache of the compressed plotly.js (the first report after installing plotly) and a warm one;
   the import of plotly.graph_objects is timed too, for comparison (the report never does it).
+- a 34-pair batch page: one pair's folder copied 34 times, its report.html built by
+  batch_html and opened: every thumbnail decoded, its size and the time to the load event.
 Prints the machine's load average: the timings are wall-clock on a shared machine.
 """
 
@@ -87,6 +89,39 @@ def open_times(page_file: Path, repeat: int) -> tuple[list[float], list[float]]:
     return from_load, from_nav
 
 
+def batch_34(pair_dir: Path, tmp: Path) -> tuple[int, int, int, float]:
+    """-> (thumbnails, of them decoded, page bytes, navigation start to load event s)."""
+    import json
+    import shutil
+    from browser import open_page, start
+    from twoview_cli.batch import summarize
+    from twoview_cli.batch.plot import summary_png
+    from twoview_cli.batch.record import PairSummary
+    from twoview_cli.report.batch_html import batch_html
+    report = json.loads((pair_dir / "report.json").read_text())
+    summaries = []
+    for i in range(34):
+        d = tmp / "batch" / "seq" / f"{i:04d}__{i + 1:04d}"
+        shutil.copytree(pair_dir, d)
+        summaries.append(PairSummary.from_report(report, folder="seq", image1=f"{i:04d}.jpg",
+                                                 image2=f"{i + 1:04d}.jpg", out_dir=str(d)))
+    page = tmp / "batch" / "report.html"
+    page.write_text(batch_html(tmp / "batch", [s.columns() for s in summaries], [],
+                               summarize(summaries), {"folders": ["seq"], "pairs": "consecutive"},
+                               {"summary.png": summary_png(summaries)}))
+    pw, browser = start()
+    try:
+        got = open_page(browser, page, wait_scenes=False)
+        n, ok, load = got.page.evaluate(
+            "[document.querySelectorAll('#pairs img').length, [...document.querySelectorAll("
+            "'#pairs img')].filter(i => i.complete && i.naturalWidth > 0).length, "
+            "performance.getEntriesByType('navigation')[0].loadEventStart]")
+    finally:
+        browser.close()
+        pw.stop()
+    return n, ok, page.stat().st_size, load / 1e3
+
+
 def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=5)
@@ -98,6 +133,7 @@ def main() -> None:
         page = Path(d) / "w0True" / "report.html"
         size = page.stat().st_size
         load, nav = open_times(page, n)
+        thumbs, decoded, bsize, bload = batch_34(Path(d) / "w0True", Path(d))
     med = {k: statistics.median(v) for k, v in times.items()}
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; {n} repeats, medians")
     print("| measure | value | target |\n|---|---|---|")
@@ -111,6 +147,8 @@ def main() -> None:
     print(f"| added by the HTML (warm cache) | {(med[True] - med[False]) * 1e3:.0f} ms | <= 100 ms |")
     print(f"| compressing plotly.js once (cold cache) | {cold * 1e3:.0f} ms | |")
     print(f"| import plotly.graph_objects (not done) | {import_plotly_s() * 1e3:.0f} ms | |")
+    print(f"| 34-pair batch page: thumbnails decoded | {decoded} of {thumbs} | all |")
+    print(f"| 34-pair batch page: size, to load event | {bsize / 1e6:.2f} MB, {bload:.2f} s | |")
 
 
 if __name__ == "__main__":

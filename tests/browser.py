@@ -99,5 +99,8 @@ def save_screenshot(page, name: str, selector: str | None = None) -> None:
     $TWOVIEW_SCREENSHOTS/name when that is set."""
     if SCREENSHOTS:
         Path(SCREENSHOTS).mkdir(parents=True, exist_ok=True)
-        target = page if selector is None else page.locator(selector).first
-        target.screenshot(path=str(Path(SCREENSHOTS) / name))
+        if selector is None:
+            page.evaluate("window.scrollTo(0, 0)")          # the top of the page
+            page.screenshot(path=str(Path(SCREENSHOTS) / name))
+        else:
+            page.locator(selector).first.screenshot(path=str(Path(SCREENSHOTS) / name))

@@ -156,7 +156,7 @@ class TestBatchCommand:
         assert pairs == ["0004__0005", "0005__0006"]
         for p in pairs:
             assert {f.name for f in (out / "seq" / p).iterdir()} == {
-                "report.json", "points.ply", "flow.png", B.MARKER}
+                "report.json", "points.ply", "flow.png", "report.html", B.MARKER}
             rep = json.loads((out / "seq" / p / "report.json").read_text())
             assert rep["outputs"]["report"] == str(out / "seq" / p / "report.json")
         rows = read_csv(out / "summary.csv")
@@ -166,6 +166,7 @@ class TestBatchCommand:
         js = json.loads((out / "summary.json").read_text())
         assert js["schema"] == "twoview.batch/1" and js["stats"]["ok"] == 2
         assert (out / "summary.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+        assert (out / "report.html").read_text().count("<tr class=") == 2   # one row per pair
 
     def test_same_as_run(self, reference, tmp_path):
         """batch and run share one code path: the same pair gives the same motion."""
@@ -254,7 +255,8 @@ class TestBatchCommand:
         done = sorted((out / "seq").glob("f*__f*"))
         assert 1 <= len(done) < 5
         for d in done:
-            assert {f.name for f in d.iterdir()} == {"report.json", "points.ply", "flow.png", B.MARKER}
+            assert {f.name for f in d.iterdir()} == {"report.json", "points.ply", "flow.png",
+                                                     "report.html", B.MARKER}
         r = batch(seq, out, "--resume")
         assert r.exit_code == 0, r.output
         rows = read_csv(out / "summary.csv")

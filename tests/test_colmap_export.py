@@ -190,4 +190,5 @@ class TestWriteOutputsColmap:
         write_outputs(pair45, tmp_path, build_report(pair45))          # without --colmap
         assert not (tmp_path / "colmap").exists()
         assert "colmap_model" not in json.loads((tmp_path / "report.json").read_text())["outputs"]
-        assert sorted(p.name for p in tmp_path.iterdir()) == ["flow.png", "points.ply", "report.json"]
+        assert sorted(p.name for p in tmp_path.iterdir()) == ["flow.png", "points.ply", "report.html",
+                                                              "report.json"]

@@ -203,3 +203,18 @@ class TestRunHtml:
         c1, c2 = pair_cameras(rep)
         assert np.allclose(c1.centre, 0) and np.isclose(np.linalg.norm(c2.centre), 1)
         assert c2.size == (1536, 1024)
+
+    def test_without_translation_errors_or_structure(self, pair45):
+        """A pure rotation by another algorithm: no T, no error estimates, no points, no
+        cross-check or configuration; the page says so instead of failing."""
+        rep = json.loads((pair45 / "report.json").read_text())
+        rep["motion"].update(translation_direction=None, linear=None)
+        rep["estimated_errors"].update({k: None for k in (
+            "E_rel", "T_rel", "R_rel", "rotation_std_deg", "rotation_angle_std_deg",
+            "translation_direction_std_deg", "eigenvalue_ratio")})
+        rep["image_error"].update(focal_units=None, pixels=None)
+        rep.update(crosscheck=None, configuration=None)
+        page = run_html(rep, (pair45 / "flow.png").read_bytes(), None, None,
+                        plotlyjs.plotly_bundle())
+        assert "T ~ 0 (vanishes)" in page and "no error estimate" in page
+        assert "No cross-check" in page and "All 0 points shown" in page

@@ -35,18 +35,20 @@ def pair_result():
     return run_pair(s / "0004.jpg", s / "0005.jpg", read_calibration(ROOT / "calib" / "fountain-P11.yaml"))
 
 
-def time_writes(result, repeat: int, tmp: Path) -> dict[bool, list[float]]:
+def time_writes(result, repeat: int, tmp: Path) -> tuple[dict, dict]:
+    """-> ({html: wall-clock s per write}, {html: CPU s of this process per write})."""
     from twoview_cli.outputs import write_outputs
     from twoview_cli.report import build_report
-    times = {True: [], False: []}
+    times, cpu = {True: [], False: []}, {True: [], False: []}
     for i in range(repeat):
         for html in (False, True):
             r = dataclasses.replace(result, options=dataclasses.replace(result.options, html=html))
             report = build_report(r)
-            t = time.perf_counter()
+            t, c = time.perf_counter(), time.process_time()
             write_outputs(r, tmp / f"w{i}{html}", report)
             times[html].append(time.perf_counter() - t)
-    return times
+            cpu[html].append(time.process_time() - c)
+    return times, cpu
 
 
 def cold_bundle_s() -> float:
@@ -69,13 +71,29 @@ def import_plotly_s() -> float:
                                 check=True).stdout)
 
 
-def open_times(page_file: Path, repeat: int) -> tuple[list[float], list[float]]:
+def _cpu_s() -> float:
+    """CPU seconds (user + system) of this process's descendants: the Playwright driver and
+    every Chromium process (load-independent, unlike the wall-clock times)."""
+    import psutil
+    total = 0.0
+    for p in psutil.Process().children(recursive=True):
+        try:
+            t = p.cpu_times()
+            total += t.user + t.system
+        except psutil.Error:
+            pass
+    return total
+
+
+def open_times(page_file: Path, repeat: int) -> tuple[list[float], list[float], list[float]]:
     from browser import open_page, start
     pw, browser = start()
-    from_load, from_nav = [], []
+    from_load, from_nav, cpu = [], [], []
     try:
         for _ in range(repeat):
+            c0 = _cpu_s()
             got = open_page(browser, page_file, wait_scenes=True)
+            cpu.append(_cpu_s() - c0)
             load, drawn = got.page.evaluate(
                 "[performance.getEntriesByType('navigation')[0].loadEventStart, "
                 "performance.getEntriesByName('twoview-rendered')[0].startTime]")
@@ -86,7 +104,7 @@ def open_times(page_file: Path, repeat: int) -> tuple[list[float], list[float]]:
     finally:
         browser.close()
         pw.stop()
-    return from_load, from_nav
+    return from_load, from_nav, cpu
 
 
 def batch_34(pair_dir: Path, tmp: Path) -> tuple[int, int, int, float]:
@@ -129,12 +147,13 @@ def main() -> None:
     result = pair_result()
     cold = cold_bundle_s()
     with tempfile.TemporaryDirectory() as d:
-        times = time_writes(result, n, Path(d))
+        times, cpu_w = time_writes(result, n, Path(d))
         page = Path(d) / "w0True" / "report.html"
         size = page.stat().st_size
-        load, nav = open_times(page, n)
+        load, nav, cpu = open_times(page, n)
         thumbs, decoded, bsize, bload = batch_34(Path(d) / "w0True", Path(d))
     med = {k: statistics.median(v) for k, v in times.items()}
+    cmed = {k: statistics.median(v) for k, v in cpu_w.items()}
     print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; {n} repeats, medians")
     print("| measure | value | target |\n|---|---|---|")
     print(f"| report.html size (bundled pair) | {size / 1e6:.2f} MB | <= 5 MB |")
@@ -142,9 +161,14 @@ def main() -> None:
           f"(min {min(load):.2f}) | < 2 s |")
     print(f"| open: navigation start -> 3-D view drawn | {statistics.median(nav):.2f} s "
           f"(min {min(nav):.2f}) | |")
+    print(f"| open: CPU time of the browser's processes | {statistics.median(cpu):.2f} s | |")
     print(f"| write_outputs --no-html | {med[False] * 1e3:.0f} ms | |")
     print(f"| write_outputs with html (warm cache) | {med[True] * 1e3:.0f} ms | |")
     print(f"| added by the HTML (warm cache) | {(med[True] - med[False]) * 1e3:.0f} ms | <= 100 ms |")
+    print(f"| added by the HTML, CPU time of the process (warm cache) | "
+          f"{(cmed[True] - cmed[False]) * 1e3:.0f} ms | |")
+    print(f"| added by the first HTML of a process (imports, cache read) | "
+          f"{(times[True][0] - med[False]) * 1e3:.0f} ms | <= 100 ms |")
     print(f"| compressing plotly.js once (cold cache) | {cold * 1e3:.0f} ms | |")
     print(f"| import plotly.graph_objects (not done) | {import_plotly_s() * 1e3:.0f} ms | |")
     print(f"| 34-pair batch page: thumbnails decoded | {decoded} of {thumbs} | all |")

@@ -74,7 +74,8 @@ def batch_page(browser, tmp_path_factory):
         shutil.copy(SAMPLES / n, views / n)
     (views / "0007.jpg").write_bytes((SAMPLES / "0006.jpg").read_bytes()[:5000])
     out = base / "out"
-    args = ["batch", views, "--calib", CALIB, "--out", out, "-q"]
+    args = ["batch", views, "--calib", CALIB, "--out", out, "-q", "--ground-truth",
+            SAMPLES / "cameras.json"]
     r = invoke(args)
     assert r.exit_code == 4, r.output              # one pair failed, the others done
     n_points = add_reconstruction(out / "fountain")

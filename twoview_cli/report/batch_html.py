@@ -11,17 +11,17 @@ from urllib.parse import quote
 from .page import data_uri, esc, fmt, kv_table, page, scene_block
 
 #: Thumbnail width in pixels (JPEG, embedded).
-THUMB_WIDTH = 240
+THUMB_WIDTH = 160
 #: (column key, header, significant digits) of the pair table.
 PAIR_COLUMNS = [("folder", "folder", 0), ("image1", "image 1", 0), ("image2", "image 2", 0),
-                ("status", "status", 0), ("configuration", "configuration", 0),
+                ("status", "status", 0), ("error", "reason", 0),
+                ("configuration", "configuration", 0),
                 ("used", "used", 0), ("rotation_angle_deg", "rotation (deg)", 6),
                 ("rotation_std_deg", "R std (deg)", 3), ("translation_std_deg", "T std (deg)", 3),
                 ("rotation_error_deg", "R error (deg)", 3),
                 ("translation_error_deg", "T error (deg)", 3),
                 ("image_error_px", "image error (px)", 3),
-                ("crosscheck_disagrees", "cross-check disagrees", 0), ("time_s", "time (s)", 3),
-                ("error", "reason", 0)]
+                ("crosscheck_disagrees", "cross-check disagrees", 0), ("time_s", "time (s)", 3)]
 
 
 def thumbnail(flow_png: Path, width: int = THUMB_WIDTH) -> bytes | None:

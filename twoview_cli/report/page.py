@@ -20,7 +20,8 @@ font-variant-numeric:tabular-nums}.note{color:#555;font-size:.92em}.badge{paddin
 border-radius:.3em;font-weight:600}.good{background:#d9f2d9}.bad{background:#f9d6d5}
 .warn{background:#fbe8c8}img.flow{max-width:100%;border:1px solid #ccc}.scene{width:100%;
 height:640px;border:1px solid #ccc}table.sortable th{cursor:pointer}table.sortable th:after{
-content:" \\2195";color:#999}tr.failed td{background:#fdecec}tr.degenerate td{background:#fff3e0}
+content:" \\2195";color:#999}tr.failed td{background:#fdecec}
+#pairs{font-size:13px}#pairs td:nth-child(6){max-width:22em}tr.degenerate td{background:#fff3e0}
 .swatch{display:inline-block;width:.9em;height:.9em;margin-right:.3em;vertical-align:-.1em}
 pre{background:#f7f7f7;padding:.6em;overflow:auto;font-size:12px}
 """

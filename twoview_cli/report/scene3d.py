@@ -93,7 +93,8 @@ def frustum_trace(cam: CameraView, depth: float) -> dict:
 
 def points_trace(points: np.ndarray, colours: np.ndarray, name: str) -> dict:
     """Points (N, 3) coloured by colours (N, 3) uint8 RGB."""
-    hexes = ["#%02x%02x%02x" % tuple(int(v) for v in c) for c in np.asarray(colours, np.uint8)]
+    h = np.ascontiguousarray(colours, np.uint8).tobytes().hex()
+    hexes = ["#" + h[i:i + 6] for i in range(0, len(h), 6)]
     return {"type": "scatter3d", "mode": "markers", "name": name,
             **{a: typed_array(points[:, i]) for i, a in enumerate("xyz")},
             "marker": {"size": 2.5, "color": hexes, "opacity": 1.0}, "hoverinfo": "skip"}

@@ -218,3 +218,19 @@ class TestRunHtml:
                         plotlyjs.plotly_bundle())
         assert "T ~ 0 (vanishes)" in page and "no error estimate" in page
         assert "No cross-check" in page and "All 0 points shown" in page
+
+
+class TestBatchHtml:
+    def test_unreadable_reconstruction_said_on_the_page(self, tmp_path):
+        from twoview_cli.batch.record import PairSummary
+        from twoview_cli.report.batch_html import batch_html
+        rec = tmp_path / "seq" / "reconstruction"
+        rec.mkdir(parents=True)
+        (rec / "cameras.json").write_text("{not json")
+        (rec / "points.ply").write_bytes(ply_bytes(np.zeros((3, 3)), np.zeros((3, 3), np.uint8)))
+        s = PairSummary.failed(folder="seq", image1="a.jpg", image2="b.jpg",
+                               out_dir=str(tmp_path / "seq" / "a__b"), error="image a.jpg is corrupt")
+        page = batch_html(tmp_path, [s.columns()], [], {"pairs": 1, "failed": 1}, {}, {})
+        assert "not a readable cameras.json" in page and 'id="plotly-js"' not in page
+        assert '<tr class="failed">' in page and "image a.jpg is corrupt" in page
+        assert "<a " not in page                         # nothing to link to

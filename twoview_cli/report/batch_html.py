@@ -118,12 +118,16 @@ def batch_html(out: str | Path, pair_rows: Sequence[Mapping], triplet_rows: Sequ
         f'<p class="badge bad">{esc(fig)}</p>' if isinstance(fig, str)
         else scene_block(fig, f"model-{i}", "points")) for i, (folder, fig) in enumerate(models))
     n = stats.get("pairs", len(pair_rows))
+    keys = ("ok", "degenerate", "failed", "resumed")
+    counts = ", ".join(f"{stats[k]} {k}" for k in keys if k in stats)
+    rest = {k: v for k, v in stats.items() if k not in (*keys, "pairs")}
     body = (f"<h1>twoview batch: {n} pairs</h1>"
             f"<p class=note>{esc(', '.join(map(str, meta.get('folders', []))))}; pairs "
             f"{esc(meta.get('pairs', ''))}. Click a column header to sort; click a thumbnail for "
             "the pair's own report.</p>"
-            f"<h2>Counts</h2>{kv_table(stats)}"
+            f"<p>{esc(counts)}</p>"
             f"<h2>Pairs</h2>{pair_table(pair_rows, out)}"
+            + (f"<h2>Statistics</h2>{kv_table(rest)}" if rest else "")
             + (f"<h2>Closure triplets</h2>{triplet_table(triplet_rows)}" if triplet_rows else "")
             + f"<h2>Plots</h2>{imgs}"
             + (f"<h2>Reconstruction in 3-D</h2><p class=note>Every camera (the first red) and "

@@ -19,13 +19,16 @@ from .motion import ESTIMATORS, LinearSolution, MotionResult
 from .motion.covariance import MotionCovariance, motion_covariance
 from .motion.from_homography import (motion_from_planar, motion_from_rotation, planar_errors,
                                      rotation_errors)
-from .motion.planar import planar_covariance, planar_motion, transfer_sigma
-from .motion.pure_rotation import rotation_covariance, rotation_motion
+from .motion.planar import (planar_calibration_covariance, planar_covariance, planar_motion,
+                           transfer_sigma)
+from .motion.pure_rotation import (rotation_calibration_covariance, rotation_covariance,
+                                   rotation_motion)
 from .motion.refine import refine_motion
 from .motion.refined_covariance import (Linearization, calibration_covariance, linearize,
                                         refined_covariance)
 from .motion.robust import refine_motion_robust, robust_weights
-from .noise import NoiseModel, noise_model, residual_sigma, sampson_inflation, structure_noise
+from .noise import (NoiseModel, noise_model, residual_sigma, sampson_inflation, structure_noise,
+                    transfer_inflation, transfer_structure_noise)
 from .run_options import RunOptions
 
 #: The refinement's losses (RunOptions.loss): squared Sampson distances, or Cauchy (robust.py).
@@ -83,6 +86,7 @@ class Estimate:
     linear_determined: bool
     internals: Any
     configuration: ConfigurationEvidence | None
+    warnings: tuple[str, ...] = ()
 
 
 def decide_configuration(inl: Inliers, threshold_n: float, focal_px: float,
@@ -102,16 +106,35 @@ def _linear(x1, x2, options: RunOptions, alpha: float):
     return est, motion, internals
 
 
+def _calibration_inputs(inl: Inliers, mask: np.ndarray, cal1: Calibration, cal2: Calibration,
+                        intrinsics: IntrinsicsStd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """calibration_inputs (dx1_dk, dx2_dk, cov_k) at the inliers ``mask`` (K,) bool."""
+    return calibration_inputs(cal1, cal2, intrinsics.std1,
+                              None if intrinsics.shared else intrinsics.std2,
+                              inl.x1_px[mask], inl.x2_px[mask], inl.x1_n[mask], inl.x2_n[mask])
+
+
 def calibration_share(inl: Inliers, motion: MotionResult, cal1: Calibration, cal2: Calibration,
                       intrinsics: IntrinsicsStd, lin: Linearization) -> MotionCovariance:
     """The intrinsics' uncertainty in the refined motion (motion.refine.calibration_covariance
     at the refinement's linearization ``lin``, weights included, over the essential inliers)."""
     e = inl.essential
-    d1, d2, cov_k = calibration_inputs(cal1, cal2, intrinsics.std1,
-                                       None if intrinsics.shared else intrinsics.std2,
-                                       inl.x1_px[e], inl.x2_px[e], inl.x1_n[e], inl.x2_n[e])
+    d1, d2, cov_k = _calibration_inputs(inl, e, cal1, cal2, intrinsics)
     return calibration_covariance(inl.x1_n[e], inl.x2_n[e], motion, d1, d2, cov_k,
                                   linearization=lin)
+
+
+def noise_warnings(inl: Inliers, n_samples: int, options: RunOptions) -> tuple[str, ...]:
+    """One line for each noise option that cannot apply to this pair (then the report's
+    noise model and inflation say what was used instead)."""
+    out = []
+    if options.noise == "structure" and inl.cov1_px is None:
+        out.append("--noise structure: the correspondence stage gave no per-point shapes; "
+                   "isotropic noise used")
+    if options.correlated_noise and n_samples != options.grid[0] * options.grid[1]:
+        out.append("--correlated-noise: the samples are not one per grid cell, so their "
+                   "correlation was not measured (inflation 1)")
+    return tuple(out)
 
 
 def estimate_general(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,
@@ -161,38 +184,64 @@ def estimate_general(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Cali
                     rotation_method=est.rotation or options.rotation_method, linear=linear,
                     linear_errors=linear_errors if linear is not None else None,
                     linear_solution=solution, linear_determined=True, internals=internals,
-                    configuration=evidence)
+                    configuration=evidence, warnings=noise_warnings(inl, n_samples, options))
+
+
+def homography_noise(inl: Inliers, m: np.ndarray, H: np.ndarray, residuals: np.ndarray,
+                     used: np.ndarray, cal1: Calibration, cal2: Calibration, options: RunOptions,
+                     n_params: int, focal_px: float) -> NoiseModel:
+    """The noise model of a homography fit on the inliers ``m`` (K,) bool, as the general
+    path builds it: the correlation inflation of the transfer residuals (N, 4) over the grid
+    (noise.transfer_inflation), then per-point structure-tensor shapes with sigma fitted to
+    the residuals' predicted variances (noise.transfer_structure_noise), or isotropic noise
+    with sigma from the symmetric transfer residuals (planar.transfer_sigma)."""
+    inflation = (transfer_inflation(residuals, used, options.grid) if options.correlated_noise
+                 else 1.0)
+    if options.noise == "structure" and inl.cov1_px is not None:
+        return transfer_structure_noise(inl.x1_n[m], inl.x2_n[m], H, inl.cov1_px[m],
+                                        inl.cov2_px[m], cal1, cal2, options.sigma, inflation,
+                                        n_params)
+    return noise_model(options.sigma, lambda: (transfer_sigma(residuals, n_params) * focal_px,
+                       "auto: symmetric transfer residuals of the homography"), inflation,
+                       cal1, cal2)
 
 
 def estimate_homography(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,
                         options: RunOptions, alpha: float, focal_px: float,
-                        evidence: ConfigurationEvidence) -> Estimate:
-    """A planar scene or a pure rotation: the homography's inliers, its solver and covariance;
-    sigma (auto) from the symmetric transfer residuals.  The paper's linear estimate on E's
-    inliers is kept as ``linear``, not determined by this configuration."""
+                        evidence: ConfigurationEvidence,
+                        intrinsics: IntrinsicsStd = IntrinsicsStd(None, None, True)) -> Estimate:
+    """A planar scene or a pure rotation: the homography's inliers, its solver and covariance
+    under the general path's noise model (homography_noise: per-point shapes, correlation
+    inflation), plus the intrinsics' share when their std is known (the implicit function
+    theorem at the transfer-error optimum).  The paper's linear estimate on E's inliers is
+    kept as ``linear``, not determined by this configuration."""
     m = evidence.homography_inliers
     x1, x2 = inl.x1_n[m], inl.x2_n[m]
     used = np.zeros(n_samples, bool)
     used[inl.idx[m]] = True
-    planar = evidence.configuration == "planar"
-    if planar:
+    if evidence.configuration == "planar":
         pm = planar_motion(x1, x2, evidence.H)
-        motion, params = motion_from_planar(x1, x2, pm), PLANAR_PARAMS
+        motion, params, H = motion_from_planar(x1, x2, pm), PLANAR_PARAMS, pm.H
+        cov_of, calib_of, errors_of = planar_covariance, planar_calibration_covariance, planar_errors
     else:
         pm = rotation_motion(x1, x2, evidence.H)
-        motion, params = motion_from_rotation(pm), ROTATION_PARAMS
-    noise = noise_model(options.sigma, lambda: (transfer_sigma(pm.residuals, params) * focal_px,
-                        "auto: symmetric transfer residuals of the homography"), 1.0, cal1, cal2)
-    if planar:
-        errors = planar_errors(motion, planar_covariance(x1, x2, pm, cov1=noise.cov1_n, cov2=noise.cov2_n))
-    else:
-        errors = rotation_errors(motion, rotation_covariance(x1, x2, pm, cov1=noise.cov1_n, cov2=noise.cov2_n))
+        motion, params, H = motion_from_rotation(pm), ROTATION_PARAMS, pm.R
+        cov_of, calib_of = rotation_covariance, rotation_calibration_covariance
+        errors_of = rotation_errors
+    noise = homography_noise(inl, m, H, pm.residuals, used, cal1, cal2, options, params, focal_px)
+    noise_errors = errors = errors_of(motion, cov_of(x1, x2, pm, cov1=noise.cov1_n, cov2=noise.cov2_n))
+    calib = None
+    if intrinsics.known:
+        calib = errors_of(motion, calib_of(x1, x2, pm, *_calibration_inputs(inl, m, cal1, cal2, intrinsics)))
+        errors = noise_errors.plus(calib)
     e1, e2 = inl.x1_n[inl.essential], inl.x2_n[inl.essential]
     est, linear, internals = _linear(e1, e2, options, alpha)
-    return Estimate(motion=motion, errors=errors, noise_errors=errors, calibration_errors=None,
-                    noise=noise, used=used, rotation_method="homography", linear=linear, linear_errors=None,
+    return Estimate(motion=motion, errors=errors, noise_errors=noise_errors,
+                    calibration_errors=calib, noise=noise, used=used, rotation_method="homography",
+                    linear=linear, linear_errors=None,
                     linear_solution=internals if isinstance(internals, LinearSolution) else None,
-                    linear_determined=False, internals=internals, configuration=evidence)
+                    linear_determined=False, internals=internals, configuration=evidence,
+                    warnings=noise_warnings(inl, n_samples, options))
 
 
 def estimate(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,
@@ -202,7 +251,8 @@ def estimate(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,
     evidence = decide_configuration(inl, threshold_n, focal_px, options)
     if evidence is not None and evidence.configuration in ("planar", "pure_rotation"):
         try:
-            return estimate_homography(inl, n_samples, cal1, cal2, options, alpha, focal_px, evidence)
+            return estimate_homography(inl, n_samples, cal1, cal2, options, alpha, focal_px, evidence,
+                                       intrinsics)
         except EstimationError:     # no decomposition in front of both cameras: not a plane
             evidence = replace(evidence, configuration="general")
     return estimate_general(inl, n_samples, cal1, cal2, options, alpha, evidence, intrinsics)

@@ -5,9 +5,11 @@ Why the widening: the first-order covariances (Sec. III and the Sampson refineme
 independent errors per sample.  Dense flow errors are correlated over a few patches; at the
 default spacing the signed Sampson residuals of neighbouring samples on fountain-P11 correlate
 by 0.1-0.2 (bench/bench_flow_errors.py measures 0.06 on synthetic warps).  For a statistic that
-sums smooth functions of the samples, correlation rho_L at lag L multiplies the variance by
-``1 + 2 sum_L (rho_x,L + rho_y,L)`` (the effective number of independent samples is n over that
-factor); the residuals of the pair itself give rho, so no ground truth is needed.
+sums smooth functions of the samples, correlation rho_d at grid lag d = (dx, dy) multiplies the
+variance by ``sum_d rho_d`` over the 2-D lags (the effective number of independent samples is n
+over that factor; the diagonal lags count as much as the axes); the residuals of the pair
+itself give rho, so no ground truth is needed.  The general path uses its Sampson residuals,
+the planar and pure-rotation paths their homography's transfer residuals.
 """
 
 from collections.abc import Callable
@@ -31,7 +33,8 @@ class NoiseModel:
 
     sigma_px: std of one image coordinate (pixels); source: where it came from; inflation: the
     variance factor for the residuals' spatial correlation (1 = independent); cov1_n, cov2_n
-    (2, 2): ``inflation * sigma^2`` in calibrated units of each image.
+    (2, 2), or (N, 2, 2) per point: ``inflation * sigma^2`` (times each point's shape) in
+    calibrated units of each image; kind: "isotropic" or "structure" (per-point shapes).
     """
 
     sigma_px: float
@@ -39,6 +42,7 @@ class NoiseModel:
     inflation: float
     cov1_n: np.ndarray
     cov2_n: np.ndarray
+    kind: str = "isotropic"
 
 
 def estimate_sigma_px(motion: MotionResult, f1: float, f2: float) -> float:
@@ -53,24 +57,47 @@ def estimate_sigma_px(motion: MotionResult, f1: float, f2: float) -> float:
     return float(np.sqrt(ss / max(len(d) - 5, 1)))
 
 
+def _lags() -> list[tuple[int, int]]:
+    """The half plane of grid lags (dx, dy) within LAGS: (1..L, 0) and (-L..L, 1..L)."""
+    L = max(LAGS)
+    return [(dx, 0) for dx in range(1, L + 1)] + [(dx, dy) for dy in range(1, L + 1)
+                                                  for dx in range(-L, L + 1)]
+
+
+def _lag_correlation(g: np.ndarray, dx: int, dy: int) -> float:
+    """Correlation of the grid g (gy, gx) (NaN: no sample) with itself shifted by (dx, dy)."""
+    a = g[:g.shape[0] - dy, max(0, -dx):g.shape[1] - max(0, dx)]
+    b = g[dy:, max(0, dx):g.shape[1] - max(0, -dx)]
+    ok = np.isfinite(a) & np.isfinite(b)
+    if ok.sum() <= 10:
+        return 0.0
+    u, v = a[ok] - np.mean(a[ok]), b[ok] - np.mean(b[ok])
+    return float(u @ v / np.sqrt((u @ u) * (v @ v))) if u @ u > 0 and v @ v > 0 else 0.0
+
+
 def correlation_inflation(residuals: np.ndarray, used: np.ndarray, grid: tuple[int, int]) -> float:
-    """Variance factor ``1 + 2 sum_L (rho_x,L + rho_y,L)`` (at least 1) of signed residuals
-    (M,) of the used samples; used (gx * gy,) bool marks them among the grid's samples (cell
-    order: row by row)."""
+    """Variance factor ``sum_d rho_d = 1 + 2 sum_{d in a half plane} rho_d`` (at least 1) over
+    the 2-D grid lags d = (dx, dy), |dx|, |dy| <= max(LAGS), of signed residuals (M,) of the
+    used samples; used (gx * gy,) bool marks them among the grid's samples (cell order: row by
+    row).  The diagonal lags count: a field correlated over a k x k patch widens a sum's
+    variance by about k^2, not 2k - 1 (Monte Carlo in tests/test_homography_noise.py)."""
     gx, gy = grid
     if used.size != gx * gy:
         return 1.0
     g = np.full(gx * gy, np.nan)
     g[np.flatnonzero(used)] = residuals
     g = g.reshape(gy, gx)
-    total = 0.0
-    for L in LAGS:
-        for a, b in ((g[:, :-L], g[:, L:]), (g[:-L], g[L:])):
-            ok = np.isfinite(a) & np.isfinite(b)
-            if ok.sum() > 10:
-                u, v = a[ok] - np.mean(a[ok]), b[ok] - np.mean(b[ok])
-                total += float(u @ v / np.sqrt((u @ u) * (v @ v))) if u @ u > 0 and v @ v > 0 else 0.0
+    total = sum(_lag_correlation(g, dx, dy) for dx, dy in _lags())
     return max(1.0, 1.0 + 2.0 * total)
+
+
+def transfer_inflation(residuals: np.ndarray, used: np.ndarray, grid: tuple[int, int]) -> float:
+    """correlation_inflation of a homography's transfer residuals (M, 4) (homography.py): the
+    mean of those of the forward residual's two components (the backward one is, to first
+    order, the forward one mapped back, so it adds no new correlation)."""
+    r = np.asarray(residuals, float)
+    return 0.5 * (correlation_inflation(r[:, 0], used, grid)
+                  + correlation_inflation(r[:, 1], used, grid))
 
 
 def residual_sigma(motion: MotionResult, cal1: Calibration, cal2: Calibration) -> tuple[float, str]:
@@ -111,6 +138,13 @@ def calibrated_shapes(cov_px: np.ndarray, cal: Calibration) -> np.ndarray:
     return cov_px * d[None, :, None] * d[None, None, :]
 
 
+def _structure_model(sigma_px: float, source: str, inflation: float, c1: np.ndarray,
+                     c2: np.ndarray) -> NoiseModel:
+    v = inflation * sigma_px ** 2
+    return NoiseModel(sigma_px=sigma_px, source=source, inflation=inflation, cov1_n=v * c1,
+                      cov2_n=v * c2, kind="structure")
+
+
 def structure_noise(motion: MotionResult, x1_n: np.ndarray, x2_n: np.ndarray,
                     cov1_px: np.ndarray, cov2_px: np.ndarray, cal1: Calibration,
                     cal2: Calibration, sigma: float | str, inflation: float) -> NoiseModel:
@@ -122,20 +156,42 @@ def structure_noise(motion: MotionResult, x1_n: np.ndarray, x2_n: np.ndarray,
     from .motion.refine import coordinate_gradients
     from .motion.refined_covariance import point_variances
     c1, c2 = calibrated_shapes(cov1_px, cal1), calibrated_shapes(cov2_px, cal2)
-    if sigma == "auto":
-        if motion.T is None:
-            raise EstimationError("the translation vanishes, so sigma cannot be estimated from "
-                                  "residuals; give --sigma PIXELS")
-        X1, X2 = homogeneous(x1_n), homogeneous(x2_n)
-        E = skew(motion.T) @ motion.R
-        r = sampson_residuals(X1, X2, E)
-        s = point_variances(coordinate_gradients(X1, X2, E), c1, c2)
-        n = len(r)
-        sigma_px = float(np.sqrt(np.sum(r ** 2) / np.sum(s) * n / max(n - 5, 1)))
-        source = ("auto: Sampson residuals against their structure-tensor variances, "
-                  "n - 5 degrees of freedom")
-    else:
-        sigma_px, source = float(sigma), "given"
-    v = inflation * sigma_px ** 2
-    return NoiseModel(sigma_px=sigma_px, source=source, inflation=inflation, cov1_n=v * c1,
-                      cov2_n=v * c2)
+    if sigma != "auto":
+        return _structure_model(float(sigma), "given", inflation, c1, c2)
+    if motion.T is None:
+        raise EstimationError("the translation vanishes, so sigma cannot be estimated from "
+                              "residuals; give --sigma PIXELS")
+    X1, X2 = homogeneous(x1_n), homogeneous(x2_n)
+    E = skew(motion.T) @ motion.R
+    r = sampson_residuals(X1, X2, E)
+    s = point_variances(coordinate_gradients(X1, X2, E), c1, c2)
+    n = len(r)
+    sigma_px = float(np.sqrt(np.sum(r ** 2) / np.sum(s) * n / max(n - 5, 1)))
+    return _structure_model(sigma_px, "auto: Sampson residuals against their structure-tensor "
+                            "variances, n - 5 degrees of freedom", inflation, c1, c2)
+
+
+def transfer_structure_noise(x1_n: np.ndarray, x2_n: np.ndarray, H: np.ndarray,
+                             cov1_px: np.ndarray, cov2_px: np.ndarray, cal1: Calibration,
+                             cal2: Calibration, sigma: float | str, inflation: float,
+                             n_params: int) -> NoiseModel:
+    """structure_noise for a homography fit (planar scene, pure rotation): for "auto", sigma^2
+    fits the symmetric transfer residuals r_i (4,) of ``X2 ~ H X1`` to their predicted
+    variances, ``sigma^2 = sum |r_i|^2 / sum tr(G_i S_i G_i^T) * 2n / (2n - P)`` with G_i the
+    residuals' coordinate gradients (homography.coordinate_gradients), S_i the unit shapes and
+    P = n_params (each point's 4 residuals span its 2 constraints, 2n in all).
+    x1_n, x2_n (M, 2), H (3, 3) and the shapes (M, 2, 2): the homography's inliers."""
+    from .motion.homography import coordinate_gradients, transfer_residuals
+    c1, c2 = calibrated_shapes(cov1_px, cal1), calibrated_shapes(cov2_px, cal2)
+    if sigma != "auto":
+        return _structure_model(float(sigma), "given", inflation, c1, c2)
+    X1, X2 = homogeneous(x1_n), homogeneous(x2_n)
+    r = transfer_residuals(X1, X2, H)
+    G = coordinate_gradients(X1, X2, H)
+    S = np.zeros((len(r), 4, 4))
+    S[:, :2, :2], S[:, 2:, 2:] = c1, c2
+    s = np.einsum("nij,njk,nik->n", G, S, G)
+    n = len(r)
+    sigma_px = float(np.sqrt(np.sum(r ** 2) / np.sum(s) * 2 * n / max(2 * n - n_params, 1)))
+    return _structure_model(sigma_px, "auto: transfer residuals of the homography against their "
+                            "structure-tensor variances, 2n - P degrees of freedom", inflation, c1, c2)

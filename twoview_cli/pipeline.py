@@ -169,7 +169,7 @@ def mean_focal(cal1: Calibration, cal2: Calibration) -> float:
 
 def warnings_for(motion: MotionResult, degenerate: bool, est: Estimate) -> list[str]:
     """One line for each thing the user must know about this estimate (each said once)."""
-    out, internals = [], est.internals
+    out, internals = list(est.warnings), est.internals
     if est.configuration is not None and est.configuration.configuration in ("planar", "pure_rotation"):
         out.append(f"{est.configuration.configuration.replace('_', ' ')} scene: the motion comes from "
                    "the homography; the paper's linear estimate is not determined here")

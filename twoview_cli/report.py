@@ -66,7 +66,7 @@ def build_report(result: PairResult) -> dict:
     m, c = result.motion, result.errors
     f = 0.5 * (np.mean(result.calib1.focal_px) + np.mean(result.calib2.focal_px))
     err = {"sigma_px": result.noise.sigma_px, "sigma_source": result.noise.source,
-           "correlation_inflation": result.noise.inflation,
+           "noise_model": result.noise.kind, "correlation_inflation": result.noise.inflation,
         "shares": _shares(result),
            "E_rel": None, "T_rel": None, "R_rel": None, "rotation_angle_std_deg": None,
            "rotation_std_deg": None, "translation_direction_std_deg": None,

@@ -144,3 +144,20 @@ def project(X: np.ndarray, H: np.ndarray) -> np.ndarray:
     """pi(H X_i) (N, 2) for image vectors X (N, 3) and H (3, 3)."""
     y = X @ H.T
     return y[:, :2] / y[:, 2:]
+
+
+def calibration_sensitivity(J: np.ndarray, G: np.ndarray, dx1_dk: np.ndarray,
+                            dx2_dk: np.ndarray) -> np.ndarray:
+    """dp/dk (P, m): how the transfer-error optimum moves with m calibration parameters k, by
+    the implicit function theorem at ``J^T r = 0`` (Gauss-Newton, as sandwich_covariance):
+    ``dp/dk = -(J^T J)^-1 sum_i J_i^T G_i (dx_i/dk)``, x_i = (u, v, u', v').
+
+    J (N, 4, P), G (N, 4, 4) as sandwich_covariance; dx1_dk, dx2_dk (N, 2, m): derivatives of
+    each image's calibrated coordinates with respect to k.  Zeros when J^T J is singular in
+    practice (the motion is then reported as unbounded by its noise share).  O(n m)."""
+    dr = G[:, :, :2] @ dx1_dk + G[:, :, 2:] @ dx2_dk                       # (N, 4, m)
+    Jf = J.reshape(-1, J.shape[2])
+    JtJ = Jf.T @ Jf
+    if not np.linalg.cond(JtJ) <= 1e14:
+        return np.zeros((J.shape[2], dr.shape[2]))
+    return -np.linalg.solve(JtJ, Jf.T @ dr.reshape(-1, dr.shape[2]))

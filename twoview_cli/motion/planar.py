@@ -24,8 +24,8 @@ import numpy as np
 
 from ..errors import EstimationError, InputError
 from .covariance import DEGENERACY_THRESHOLD, _noise_blocks
-from .homography import (coordinate_gradients, levenberg_marquardt, sandwich_covariance,
-                         transfer_jacobian, transfer_residuals)
+from .homography import (calibration_sensitivity, coordinate_gradients, levenberg_marquardt,
+                         sandwich_covariance, transfer_jacobian, transfer_residuals)
 from .linalg import check_correspondences, homogeneous, rotation_axis, rotation_exp, rotation_log, skew
 from .refine import tangent_basis
 
@@ -205,25 +205,52 @@ def planar_motion(x1_n: np.ndarray, x2_n: np.ndarray, H: np.ndarray, refine: boo
                         refined=bool(refine), iterations=it)
 
 
+def planar_linearization(x1_n: np.ndarray, x2_n: np.ndarray,
+                         motion: PlanarMotion) -> tuple[np.ndarray, np.ndarray]:
+    """(J (N, 4, 8), G (N, 4, 4)): the transfer residuals' derivatives with respect to the
+    8 refinement parameters and to the coordinates, at the refined PlanarMotion."""
+    x1, x2 = check_correspondences(x1_n, x2_n, min_points=4)
+    X1, X2 = homogeneous(x1), homogeneous(x2)
+    J = transfer_jacobian(X1, X2, motion.H, _dh_of((motion.R, motion.T, motion.m)))
+    return J, coordinate_gradients(X1, X2, motion.H)
+
+
+def planar_parameter_covariance(motion: PlanarMotion, cov_p: np.ndarray,
+                                condition: float) -> HomographyCovariance:
+    """A covariance of the 8 refinement parameters (8, 8) as a HomographyCovariance."""
+    B = tangent_basis(motion.T)
+    P = (np.eye(3) - np.outer(motion.normal, motion.normal)) / np.linalg.norm(motion.m)
+    return HomographyCovariance(cov_p=cov_p, cov_omega=motion.R.T @ cov_p[:3, :3] @ motion.R,
+                                cov_T=B @ cov_p[3:5, 3:5] @ B.T,
+                                cov_normal=P @ cov_p[5:, 5:] @ P.T, rotvec=motion.rotvec,
+                                condition=float(condition))
+
+
 def planar_covariance(x1_n: np.ndarray, x2_n: np.ndarray, motion: PlanarMotion,
                       sigma: float | None = None, cov1: np.ndarray | None = None,
                       cov2: np.ndarray | None = None) -> HomographyCovariance:
     """First-order covariance of a refined PlanarMotion (homography.py's sandwich, O(n)).
 
     Noise: one ``sigma`` (focal units) or cov1, cov2 (2, 2) or (N, 2, 2), focal units."""
-    x1, x2 = check_correspondences(x1_n, x2_n, min_points=4)
-    X1, X2 = homogeneous(x1), homogeneous(x2)
-    c1, c2 = _noise_blocks(len(X1), sigma, cov1, cov2)
-    params = (motion.R, motion.T, motion.m)
-    J = transfer_jacobian(X1, X2, motion.H, _dh_of(params))
-    cov_p, cond = sandwich_covariance(J, coordinate_gradients(X1, X2, motion.H), c1, c2)
-    B = tangent_basis(motion.T)
-    mn = np.linalg.norm(motion.m)
-    P = (np.eye(3) - np.outer(motion.normal, motion.normal)) / mn
-    return HomographyCovariance(cov_p=cov_p, cov_omega=motion.R.T @ cov_p[:3, :3] @ motion.R,
-                                cov_T=B @ cov_p[3:5, 3:5] @ B.T,
-                                cov_normal=P @ cov_p[5:, 5:] @ P.T, rotvec=motion.rotvec,
-                                condition=float(cond))
+    J, G = planar_linearization(x1_n, x2_n, motion)
+    c1, c2 = _noise_blocks(len(J), sigma, cov1, cov2)
+    cov_p, cond = sandwich_covariance(J, G, c1, c2)
+    return planar_parameter_covariance(motion, cov_p, cond)
+
+
+def planar_calibration_covariance(x1_n: np.ndarray, x2_n: np.ndarray, motion: PlanarMotion,
+                                  dx1_dk: np.ndarray, dx2_dk: np.ndarray,
+                                  cov_k: np.ndarray) -> HomographyCovariance:
+    """The calibration's share of a refined PlanarMotion's covariance,
+    ``(dp/dk) cov_k (dp/dk)^T`` (homography.calibration_sensitivity, the implicit function
+    theorem at the transfer-error optimum).  dx1_dk, dx2_dk (N, 2, m): d x_n / d k of each
+    image (calibration.uncertainty.calibration_inputs); cov_k (m, m).  Independent of the
+    image noise to first order: the two shares add."""
+    J, G = planar_linearization(x1_n, x2_n, motion)
+    D = calibration_sensitivity(J, G, dx1_dk, dx2_dk)
+    Jf = J.reshape(-1, J.shape[2])
+    return planar_parameter_covariance(motion, D @ np.asarray(cov_k, float) @ D.T,
+                                       np.linalg.cond(Jf.T @ Jf))
 
 
 def transfer_sigma(residuals: np.ndarray, n_params: int) -> float:

@@ -13,8 +13,9 @@ import numpy as np
 
 from ..errors import InputError
 from .covariance import _noise_blocks
-from .homography import (coordinate_gradients, levenberg_marquardt, nearest_rotation,
-                         sandwich_covariance, transfer_jacobian, transfer_residuals)
+from .homography import (calibration_sensitivity, coordinate_gradients, levenberg_marquardt,
+                         nearest_rotation, sandwich_covariance, transfer_jacobian,
+                         transfer_residuals)
 from .linalg import check_correspondences, homogeneous, rotation_exp, rotation_log, skew
 from .planar import HomographyCovariance
 
@@ -71,17 +72,39 @@ def rotation_motion(x1_n: np.ndarray, x2_n: np.ndarray, H: np.ndarray, refine: b
                           refined=bool(refine), iterations=it)
 
 
+def rotation_linearization(x1_n: np.ndarray, x2_n: np.ndarray,
+                           motion: RotationMotion) -> tuple[np.ndarray, np.ndarray]:
+    """(J (N, 4, 3), G (N, 4, 4)): the transfer residuals' derivatives with respect to the
+    rotation perturbation and to the coordinates, at the refined RotationMotion."""
+    x1, x2 = check_correspondences(x1_n, x2_n, min_points=2)
+    X1, X2 = homogeneous(x1), homogeneous(x2)
+    R = motion.R
+    return transfer_jacobian(X1, X2, R, _dh_of(R)), coordinate_gradients(X1, X2, R)
+
+
+def _from_cov_p(motion: RotationMotion, cov_p: np.ndarray, cond: float) -> HomographyCovariance:
+    return HomographyCovariance(cov_p=cov_p, cov_omega=motion.R.T @ cov_p @ motion.R, cov_T=None,
+                                cov_normal=None, rotvec=motion.rotvec, condition=float(cond))
+
+
 def rotation_covariance(x1_n: np.ndarray, x2_n: np.ndarray, motion: RotationMotion,
                         sigma: float | None = None, cov1: np.ndarray | None = None,
                         cov2: np.ndarray | None = None) -> HomographyCovariance:
     """First-order covariance of a refined RotationMotion (cov_T and cov_normal None).
 
     Noise: one ``sigma`` (focal units) or cov1, cov2 (2, 2) or (N, 2, 2), focal units."""
-    x1, x2 = check_correspondences(x1_n, x2_n, min_points=2)
-    X1, X2 = homogeneous(x1), homogeneous(x2)
-    c1, c2 = _noise_blocks(len(X1), sigma, cov1, cov2)
-    R = motion.R
-    J = transfer_jacobian(X1, X2, R, _dh_of(R))
-    cov_p, cond = sandwich_covariance(J, coordinate_gradients(X1, X2, R), c1, c2)
-    return HomographyCovariance(cov_p=cov_p, cov_omega=R.T @ cov_p @ R, cov_T=None,
-                                cov_normal=None, rotvec=motion.rotvec, condition=float(cond))
+    J, G = rotation_linearization(x1_n, x2_n, motion)
+    c1, c2 = _noise_blocks(len(J), sigma, cov1, cov2)
+    cov_p, cond = sandwich_covariance(J, G, c1, c2)
+    return _from_cov_p(motion, cov_p, cond)
+
+
+def rotation_calibration_covariance(x1_n: np.ndarray, x2_n: np.ndarray, motion: RotationMotion,
+                                    dx1_dk: np.ndarray, dx2_dk: np.ndarray,
+                                    cov_k: np.ndarray) -> HomographyCovariance:
+    """The calibration's share of a refined RotationMotion's covariance (as
+    planar.planar_calibration_covariance: dx1_dk, dx2_dk (N, 2, m), cov_k (m, m))."""
+    J, G = rotation_linearization(x1_n, x2_n, motion)
+    D = calibration_sensitivity(J, G, dx1_dk, dx2_dk)
+    Jf = J.reshape(-1, J.shape[2])
+    return _from_cov_p(motion, D @ np.asarray(cov_k, float) @ D.T, np.linalg.cond(Jf.T @ Jf))

@@ -37,6 +37,7 @@ from twoview_cli.correspondences import find_correspondences
 from twoview_cli.errors import EstimationError
 from twoview_cli.estimation import IntrinsicsStd, decide_configuration, estimate_homography
 from twoview_cli.metrics import rotation_error_deg, translation_error_deg
+from twoview_cli.motion.planar import planar_motion
 from twoview_cli.pipeline import mean_focal, reject_outliers
 from twoview_cli.run_options import RunOptions
 
@@ -114,7 +115,7 @@ def inside(mask, x):
     return ok
 
 
-def estimate_pair(g1, g2, m1, m2, cal, options):
+def estimate_pair(g1, g2, m1, m2, cal, std, options):
     """The planar path on the board's samples.  -> (verdict, Estimate)."""
     corr = find_correspondences(g1, g2, grid=options.grid, method=options.flow,
                                 preset=options.preset, max_side=options.max_side,
@@ -129,8 +130,9 @@ def estimate_pair(g1, g2, m1, m2, cal, options):
         raise EstimationError("no homography")
     est = estimate_homography(inl, len(corr.x1_px), cal, cal, options, options.alpha_px / f, f,
                               replace(ev, configuration="planar"),
-                              IntrinsicsStd(cal.std, None, True))
-    return ev.configuration, est
+                              IntrinsicsStd(std, None, True))
+    m = ev.homography_inliers
+    return ev.configuration, est, planar_motion(inl.x1_n[m], inl.x2_n[m], ev.H)
 
 
 def main():
@@ -139,6 +141,10 @@ def main():
                                                      / "shared/data/chessboard"))
     ap.add_argument("--max-rotation", type=float, default=30.0)
     ap.add_argument("--limit", type=int, default=0)
+    ap.add_argument("--noise", default="structure", choices=("structure", "isotropic"))
+    ap.add_argument("--no-inflation", action="store_true")
+    ap.add_argument("--no-calibration", action="store_true",
+                    help="leave the intrinsics' share out (the planar path before issue 18)")
     a = ap.parse_args()
     paths = sorted(Path(a.data).glob("left*.jpg"))
     greys = [cv2.imread(str(p), cv2.IMREAD_GRAYSCALE) for p in paths]
@@ -154,16 +160,17 @@ def main():
     pairs = [(i, j) for i in keep for j in keep if i < j and
              rotation_error_deg(*[relative(*poses[i], *poses[j])[0], np.eye(3)]) <= a.max_rotation]
     pairs = pairs[:a.limit] if a.limit else pairs
-    options = RunOptions(crosscheck=False)
+    options = RunOptions(crosscheck=False, noise=a.noise, correlated_noise=not a.no_inflation)
+    std = None if a.no_calibration else cal.std
     print(f"{len(pairs)} pairs within {a.max_rotation} deg of rotation")
     print(f"{'pair':>7} | {'verdict':>8} | {'used':>4} | {'sigma':>5} | {'infl':>5} | {'R gt':>5} | "
           f"{'R err':>6} | {'R std':>6} | {'R cal':>6} | {'R gtsd':>6} | {'T err':>6} | "
-          f"{'T std':>6} | {'T cal':>6} | {'T gtsd':>6}")
+          f"{'T std':>6} | {'T cal':>6} | {'T gtsd':>6} | {'alt R err':>9}")
     rows = []
     for i, j in pairs:
         R, T = relative(*poses[i], *poses[j])
         try:
-            verdict, est = estimate_pair(greys[i], greys[j], masks[i], masks[j], cal, options)
+            verdict, est, pm = estimate_pair(greys[i], greys[j], masks[i], masks[j], cal, std, options)
         except EstimationError as e:
             print(f"{i + 1:>3}-{j + 1:<3} | failed: {e}")
             continue
@@ -171,31 +178,44 @@ def main():
         sgR = np.sqrt(np.mean([rotation_error_deg(r, R) ** 2 for r, _ in gtR]))
         sgT = np.sqrt(np.mean([translation_error_deg(t, T) ** 2 for _, t in gtR]))
         e, c = est.errors, est.calibration_errors
-        row = (rotation_error_deg(est.motion.R, R), e.rotation_std_deg, c.rotation_std_deg, sgR,
+        row = (rotation_error_deg(est.motion.R, R), e.rotation_std_deg,
+               np.nan if c is None else c.rotation_std_deg, sgR,
                translation_error_deg(est.motion.T, T), e.translation_direction_std_deg,
-               c.translation_direction_std_deg, sgT, est.noise.inflation, est.noise.sigma_px,
-               est.noise_errors.rotation_std_deg, est.noise_errors.translation_direction_std_deg)
+               np.nan if c is None else c.translation_direction_std_deg, sgT, est.noise.inflation, est.noise.sigma_px,
+               est.noise_errors.rotation_std_deg, est.noise_errors.translation_direction_std_deg,
+               float(verdict == "planar"), float(pm.ambiguous),
+               np.nan if not pm.ambiguous else rotation_error_deg(pm.alternative_R, R))
         rows.append(row)
         print(f"{i + 1:>3}-{j + 1:<3} | {verdict[:8]:>8} | {int(est.used.sum()):4d} | "
               f"{row[9]:5.3f} | {row[8]:5.2f} | {rotation_error_deg(R, np.eye(3)):5.1f} | "
               f"{row[0]:6.3f} | {row[1]:6.3f} | {row[2]:6.3f} | {row[3]:6.3f} | {row[4]:6.3f} | "
-              f"{row[5]:6.3f} | {row[6]:6.3f} | {row[7]:6.3f}", flush=True)
+              f"{row[5]:6.3f} | {row[6]:6.3f} | {row[7]:6.3f} | {row[14]:9.3f}", flush=True)
     summarise(np.array(rows))
 
 
-def summarise(a):
-    """Coverage with the total sigma-hat, and with the image-noise share alone."""
-    for name, (err, sd, gt), noise_sd in (("rotation", a[:, [0, 1, 3]].T, a[:, 10]),
-                                          ("translation", a[:, [4, 5, 7]].T, a[:, 11])):
+def coverage(a, label):
+    """Coverage with the total sigma-hat, and with the image-noise share alone, of rows a."""
+    if len(a) == 0:
+        return
+    print(f"{label}, {len(a)} pairs:")
+    for name, (err, sd, gt), noise_sd in (("  rotation", a[:, [0, 1, 3]].T, a[:, 10]),
+                                          ("  translation", a[:, [4, 5, 7]].T, a[:, 11])):
         fine = gt < sd
         s = np.hypot(sd, gt)
         cov = np.mean(err[fine] <= 2 * s[fine]) if fine.any() else np.nan
         cov_n = np.mean(err[fine] <= 2 * np.hypot(noise_sd, gt)[fine]) if fine.any() else np.nan
-        print(f"{name}: {int(fine.sum())} of {len(a)} pairs with ground truth finer than sigma-hat; "
-              f"within 2 sigma {100 * cov:.0f} % (image-noise share alone: {100 * cov_n:.0f} %); "
-              f"median error / sigma {np.median(err[fine] / s[fine]):.2f}; "
-              f"all pairs within 2 sigma {100 * np.mean(err <= 2 * s):.0f} %")
-    print(f"median inflation {np.median(a[:, 8]):.2f}, median sigma {np.median(a[:, 9]):.3f} px")
+        print(f"{name}: {int(fine.sum())} with ground truth finer than sigma-hat; within 2 sigma "
+              f"{100 * cov:.0f} % (image-noise share alone: {100 * cov_n:.0f} %); median error / "
+              f"sigma {np.median(err[fine] / s[fine]):.2f}")
+
+
+def summarise(a):
+    coverage(a, "all pairs")
+    coverage(a[a[:, 12] == 1], "pairs the verdict calls planar")
+    coverage(a[(a[:, 12] == 1) & (a[:, 13] == 0)], "planar and not flagged ambiguous")
+    print(f"median inflation {np.median(a[:, 8]):.2f}, median sigma {np.median(a[:, 9]):.3f} px; "
+          f"{int(np.sum(a[:, 13]))} flagged ambiguous, of which the alternative is within 1 deg "
+          f"of the truth in {int(np.sum(a[:, 14] < 1))}")
 
 
 if __name__ == "__main__":

@@ -24,8 +24,12 @@ from twoview_cli.run_options import RunOptions
 from twoview_cli.report import build_report
 
 
-#: The ground truth's own error (rotation, translation direction), degrees.
-GT_FLOOR_DEG = (0.02, 0.1)
+#: The ground truth's own error per pair (rotation, translation direction), degrees, as
+#: measured by bench/bench_gt_floor.py (2026-12-16, 19 pairs at spacings 1-2: the mean dot
+#: product of two independent estimators' errors): point estimate, and the bootstrap 84th
+#: percentile.
+GT_FLOOR_DEG = (0.0, 0.031)
+GT_FLOOR_HIGH_DEG = (0.013, 0.055)
 
 
 def main(data=Path(__file__).resolve().parents[1].parent / "shared/data/fountain-P11"):
@@ -70,11 +74,13 @@ def main(data=Path(__file__).resolve().parents[1].parent / "shared/data/fountain
         print(f"actual within {k} estimated std: rotation {np.sum(a[:, 0] <= k * a[:, 1])}/10, "
               f"translation {np.sum(a[:, 2] <= k * a[:, 3])}/10; linear with its Sec. III std: "
               f"{np.sum(a[:, 8] <= k * a[:, 9])}/10, {np.sum(a[:, 10] <= k * a[:, 11])}/10")
-    # The Strecha cameras' own error (issue 14: PoseLib at 3072 px is no better than at 1536 px):
-    # about 0.02 deg in rotation and 0.1 deg in translation direction, added in quadrature.
-    fr, ft = np.hypot(a[:, 1], GT_FLOOR_DEG[0]), np.hypot(a[:, 3], GT_FLOOR_DEG[1])
-    print("with the ground truth's own error (0.02 / 0.1 deg) in quadrature, within 2 std: "
-          f"rotation {np.sum(a[:, 0] <= 2 * fr)}/10, translation {np.sum(a[:, 2] <= 2 * ft)}/10")
+    # The raw counts come first (above); then with the ground truth's own error, measured by
+    # bench/bench_gt_floor.py, added in quadrature (point estimate and its 84th percentile).
+    for floor in (GT_FLOOR_DEG, GT_FLOOR_HIGH_DEG):
+        fr, ft = np.hypot(a[:, 1], floor[0]), np.hypot(a[:, 3], floor[1])
+        print(f"with the ground truth's own error ({floor[0]} / {floor[1]} deg, bench_gt_floor.py) "
+              f"in quadrature, within 2 std: rotation {np.sum(a[:, 0] <= 2 * fr)}/10, "
+              f"translation {np.sum(a[:, 2] <= 2 * ft)}/10")
     print(f"mean s/pair (flow, rejection, algorithm, covariance, outputs): {a[:, 6].mean():.3f}; "
           f"cross-check {np.nanmean(a[:, 7]):.3f}")
 

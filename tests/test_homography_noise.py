@@ -3,6 +3,8 @@ share (implicit function theorem at the transfer-error optimum), per-point struc
 shapes with sigma fitted to the transfer residuals, and the residuals' spatial correlation.
 Every covariance against Monte Carlo, every Jacobian against finite differences."""
 
+from dataclasses import replace
+
 import cv2
 import numpy as np
 
@@ -246,3 +248,7 @@ class TestEstimateHomography:
                                   _evidence(Hn, n, "pure_rotation"))
         assert est.noise.kind == "structure" and est.noise.inflation == 1.0
         assert any("--correlated-noise" in w for w in est.warnings)
+        assert not any("--loss" in w for w in est.warnings)
+        est = estimate_homography(inl, n, cal, cal, replace(opts, loss="cauchy"), 1e-3, F,
+                                  _evidence(Hn, n, "pure_rotation"))
+        assert any("--loss cauchy" in w for w in est.warnings)

@@ -241,7 +241,10 @@ def estimate_homography(inl: Inliers, n_samples: int, cal1: Calibration, cal2: C
                     linear=linear, linear_errors=None,
                     linear_solution=internals if isinstance(internals, LinearSolution) else None,
                     linear_determined=False, internals=internals, configuration=evidence,
-                    warnings=noise_warnings(inl, n_samples, options))
+                    warnings=noise_warnings(inl, n_samples, options) + (
+                        (f"--loss {options.loss}: the homography is fitted on the squared "
+                         "transfer error; the loss applies to the Sampson refinement only",)
+                        if options.loss != "squared" else ()))
 
 
 def estimate(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,

@@ -13,9 +13,11 @@ from twoview_cli.calibration.uncertainty import calibration_inputs, intrinsics, 
 from twoview_cli.configuration import ConfigurationEvidence, ConfigurationOptions
 from twoview_cli.estimation import Inliers, IntrinsicsStd, estimate_homography
 from twoview_cli.motion.linalg import homogeneous, rotation_log
+from twoview_cli.motion.homography import calibration_sensitivity
 from twoview_cli.motion.planar import (planar_calibration_covariance, planar_covariance,
-                                       planar_motion)
-from twoview_cli.motion.pure_rotation import (rotation_calibration_covariance, rotation_motion)
+                                       planar_linearization, planar_motion)
+from twoview_cli.motion.pure_rotation import (rotation_calibration_covariance,
+                                              rotation_linearization, rotation_motion)
 from twoview_cli.noise import correlation_inflation, transfer_structure_noise
 from twoview_cli.run_options import RunOptions
 from twoview_cli.synthetic import rotation_matrix
@@ -66,17 +68,16 @@ def _params(kind, base, m):
 class TestCalibrationSensitivity:
     """dp/dk by the implicit function theorem against re-fitting with perturbed intrinsics."""
 
-    def _check_fd(self, kind, calib_cov):
+    def _check_fd(self, kind, linearization):
         cal = _camera()
         x1, x2, Hn = _scene(kind)
         p1, p2 = _pixels(cal, x1), _pixels(cal, x2)
         base = _fit(kind, cal.undistort(p1), cal.undistort(p2), Hn)
-        m = 9
-        d1, d2, _ = calibration_inputs(cal, cal, np.ones(m), None, p1, p2)
+        d1, d2, _ = calibration_inputs(cal, cal, np.ones(9), None, p1, p2)
+        J, G = linearization(cal.undistort(p1), cal.undistort(p2), base)
+        D = calibration_sensitivity(J, G, d1, d2)
         k0 = intrinsics(cal)
-        for j in range(m):
-            D = calib_cov(cal.undistort(p1), cal.undistort(p2), base, d1[:, :, [j]],
-                          d2[:, :, [j]], np.eye(1)).cov_p
+        for j in range(9):
             h = 1e-3 * max(abs(k0[j]), 1.0) if j < 4 else 1e-5
             fits = []
             for s in (1, -1):
@@ -85,16 +86,13 @@ class TestCalibrationSensitivity:
                 c = with_intrinsics(cal, k)
                 fits.append(_params(kind, base, _fit(kind, c.undistort(p1), c.undistort(p2), Hn)))
             fd = (fits[0] - fits[1]) / (2 * h)
-            n = len(fd)
-            pred = np.sqrt(np.diag(D)[:n])
-            # the variance of a unit-variance k is (dp/dk)^2: compare magnitudes per parameter
-            np.testing.assert_allclose(np.abs(fd), pred, rtol=1e-3, atol=1e-5 * np.abs(fd).max())
+            np.testing.assert_allclose(D[:len(fd), j], fd, rtol=1e-3, atol=1e-4 * np.abs(fd).max())
 
     def test_planar_matches_finite_differences(self):
-        self._check_fd("planar", planar_calibration_covariance)
+        self._check_fd("planar", planar_linearization)
 
     def test_rotation_matches_finite_differences(self):
-        self._check_fd("rotation", rotation_calibration_covariance)
+        self._check_fd("rotation", rotation_linearization)
 
     def _check_mc(self, kind, calib_cov, rng):
         cal = _camera()

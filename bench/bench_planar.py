@@ -9,7 +9,8 @@ rotation), then both get Gaussian noise and JPEG compression.  The pairs go thro
 ``run_pair`` (DIS flow, forward-backward check, MAGSAC++ E), then ``configuration.classify``
 on the used samples and planar_motion / rotation_motion on the homography's inliers.
 
-Usage: python bench/bench_planar.py [--no-fountain]   Prints one row per pair.
+Usage: python bench/bench_planar.py [--no-fountain]   Prints one row per pair (default
+RunOptions: sigma auto, structure noise, correlation inflation).
 """
 
 import sys
@@ -62,7 +63,7 @@ def bench_renders(tmp):
         cv2.imwrite(str(p1), im1)
         cv2.imwrite(str(p2), im2)
         t0 = time.perf_counter()
-        r = run_pair(p1, p2, cal, options=RunOptions(crosscheck=False, sigma=0.5))
+        r = run_pair(p1, p2, cal, options=RunOptions(crosscheck=False))
         ev, mot, cov, linear = solve(r)
         dt = time.perf_counter() - t0
         er = rotation_error_deg(mot.R, R)
@@ -103,7 +104,7 @@ def bench_chessboard_renders(tmp, seed=0, room=False):
     c = read_calibration(ROOT / "calib/chessboard.yaml")
     cal = Calibration(c.K, np.zeros(5), c.width, c.height)     # rendered without distortion
     rng = np.random.default_rng(seed)
-    verdicts, errs, within3, lin = [], [], 0, []
+    verdicts, errs, within3, within2, lin = [], [], 0, 0, []
     for path in sorted((ROOT / "calib/chessboard").glob("*.jpg")):
         tex = cv2.imread(str(path), cv2.IMREAD_COLOR)
         R = rotation_matrix(rng.normal(size=3), rng.uniform(0.5, 3.0))
@@ -116,16 +117,17 @@ def bench_chessboard_renders(tmp, seed=0, room=False):
         cv2.imwrite(str(Path(tmp) / "c1.png"), im1)
         cv2.imwrite(str(Path(tmp) / "c2.png"), im2)
         r = run_pair(Path(tmp) / "c1.png", Path(tmp) / "c2.png", cal,
-                     options=RunOptions(crosscheck=False, sigma=0.5))
+                     options=RunOptions(crosscheck=False))
         ev, mot, cov, linear = solve(r)
         verdicts.append(ev.configuration)
         lin.append(rotation_error_deg(linear.R, R))
         errs.append(rotation_error_deg(mot.R, R))
         within3 += errs[-1] <= 3 * cov.rotation_std_deg
+        within2 += errs[-1] <= 2 * cov.rotation_std_deg
     print(f"\nchessboard textures{' + room' if room else ''}, {len(errs)} pairs: verdicts "
           f"{ {v: verdicts.count(v) for v in sorted(set(verdicts))} }; rotation error median "
           f"{np.median(errs):.4f} deg, max {np.max(errs):.4f} deg, > 1 deg: "
-          f"{int(np.sum(np.array(errs) > 1))}; within 3 std: {within3}; the general path "
+          f"{int(np.sum(np.array(errs) > 1))}; within 2 / 3 std: {within2} / {within3}; the general path "
           f"(the paper's linear estimate on E's inliers): median {np.median(lin):.3f} deg, "
           f"> 1 deg: {int(np.sum(np.array(lin) > 1))}")
 

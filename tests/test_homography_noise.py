@@ -18,7 +18,7 @@ from twoview_cli.motion.planar import (planar_calibration_covariance, planar_cov
                                        planar_linearization, planar_motion)
 from twoview_cli.motion.pure_rotation import (rotation_calibration_covariance,
                                               rotation_linearization, rotation_motion)
-from twoview_cli.noise import correlation_inflation, transfer_structure_noise
+from twoview_cli.noise import transfer_inflation, transfer_structure_noise
 from twoview_cli.run_options import RunOptions
 from twoview_cli.synthetic import rotation_matrix
 
@@ -140,8 +140,7 @@ class TestCorrelationInflation:
             b = x2 + s * _smooth_noise(rng, gx, gy, k)
             m = planar_motion(a, b, Hn)
             out.append(_params("planar", base, m))
-            infl.append(0.5 * (correlation_inflation(m.residuals[:, 0], used, (gx, gy))
-                               + correlation_inflation(m.residuals[:, 1], used, (gx, gy))))
+            infl.append(transfer_inflation(m.residuals, used, (gx, gy)))
         cov = planar_covariance(x1, x2, base, sigma=s)
         ratio = np.var(out, axis=0) / np.diag(cov.cov_p)[:5]
         return float(np.mean(ratio)), float(np.mean(infl))

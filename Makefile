@@ -29,6 +29,9 @@ bench: setup
 	$(VENV)/bin/python bench/bench_correspondences.py
 	$(VENV)/bin/python bench/bench_flow_errors.py
 	$(VENV)/bin/python bench/bench_planar.py
+	$(VENV)/bin/python bench/bench_planar_real.py
+	OMP_NUM_THREADS=1 $(VENV)/bin/python bench/bench_planar_synthetic.py
+	$(VENV)/bin/python bench/bench_gt_floor.py
 	$(VENV)/bin/python bench/bench_calibration_coverage.py
 	$(VENV)/bin/python bench/bench_startup.py
 	$(VENV)/bin/python bench/bench_batch.py

@@ -20,11 +20,13 @@ from .calibration import Calibration, load_image
 from .correspondences import Correspondences, essential_inliers, find_correspondences
 from .crosscheck import CrossCheck, compare_with_colmap
 from .errors import EstimationError, InputError
+from .conditioning import Conditioning, assess
 from .configuration import ConfigurationEvidence
 from .estimation import Estimate, Inliers, IntrinsicsStd, estimate
 from .motion import LinearSolution, MotionResult
 from .motion.covariance import MotionCovariance
 from .noise import NoiseModel
+from .overlap import OverlapEvidence, check_overlap, overlap_evidence
 from .run_options import RunOptions
 
 #: Longest side of the picture of image 1 kept for flow.png.
@@ -44,6 +46,9 @@ class PairResult:
     Section III covariance when ``motion`` is its refinement (else None); linear_solution: the
     Section II internals when the algorithm is Weng et al.'s; internals: the estimator's own
     (LTSolution for L-T).  rotation_method: how R was obtained, as reported.
+    overlap: the evidence that the images overlap (overlap.py); conditioning: the general
+    path's weak-evidence signals (conditioning.py; None on the homography paths), whose
+    reasons set ``degenerate``.
     colours (M, 3) uint8 RGB of image 1 at the M used samples; overlay (h, w, 3) uint8 RGB:
     image 1 at most OVERLAY_SIDE px, ``overlay_scale`` its size over the image's.
     """
@@ -66,6 +71,8 @@ class PairResult:
     degenerate: bool
     rotation_method: str
     configuration: ConfigurationEvidence | None
+    overlap: OverlapEvidence
+    conditioning: Conditioning | None
     linear_determined: bool
     linear: MotionResult | None
     linear_errors: MotionCovariance | None
@@ -167,7 +174,8 @@ def mean_focal(cal1: Calibration, cal2: Calibration) -> float:
     return 0.25 * (sum(cal1.focal_px) + sum(cal2.focal_px))
 
 
-def warnings_for(motion: MotionResult, degenerate: bool, est: Estimate) -> list[str]:
+def warnings_for(motion: MotionResult, degenerate: bool, est: Estimate,
+                 conditioning: Conditioning | None = None) -> list[str]:
     """One line for each thing the user must know about this estimate (each said once)."""
     out, internals = [], est.internals
     if est.configuration is not None and est.configuration.configuration in ("planar", "pure_rotation"):
@@ -176,9 +184,11 @@ def warnings_for(motion: MotionResult, degenerate: bool, est: Estimate) -> list[
     if "planar_ambiguous" in motion.flags:
         out.append("two decompositions of the plane's homography fit equally well: R and T-hat "
                    "may be the other one (the report gives both)")
+    weak = conditioning is not None and conditioning.weak
     if degenerate:
-        out.append("degenerate or nearly degenerate configuration: the estimates are unreliable")
-    if "negative_depths" in motion.flags:
+        out.append("degenerate or nearly degenerate configuration: the estimates are unreliable"
+                   + (f" ({'; '.join(conditioning.reasons)})" if weak else ""))
+    if "negative_depths" in motion.flags and not weak:
         out.append("some reconstructed points lie behind a camera")
     if "small_e9" in motion.flags:
         out.append("Tsai-Huang's e9 = 1 normalisation is unreliable here (|e9| of the data's E is "
@@ -197,7 +207,7 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
     image1, image2: paths; calib1: Calibration of image 1 (and of image 2 unless calib2).
     progress: optional callable(stage: str) told when each stage starts.
     Raises ImageError / InputError for bad input, EstimationError when fewer than 8
-    correspondences survive or the images are identical.  A degenerate configuration is not
+    correspondences survive, the images are identical or do not overlap (overlap.py).  A degenerate configuration is not
     an error: ``degenerate`` is set and the caller decides.
     """
     stage = _Stages(progress)
@@ -212,6 +222,8 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
                                     fb_check=options.fb_check, seed=options.seed)
     with stage("rejection"):
         inl, counts = reject_outliers(corr, cal1, cal2, options)
+        overlap = overlap_evidence(len(corr.x1_px), corr.keep, inl.essential, corr.guidance)
+        check_overlap(overlap)
 
     f_mean = mean_focal(cal1, cal2)
     with stage("motion"):
@@ -223,10 +235,12 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
     if est.configuration is not None and est.configuration.configuration != "general":
         counts["rejected"]["off_homography"] = max(0, int(inl.essential.sum()) - counts["used"]) \
             if est.configuration.configuration != "degenerate" else 0
+    cond = assess(est, overlap.inlier_fraction) if est.linear_determined else None
     degenerate = bool(any(c is not None and c.degenerate for c in (errors, est.linear_errors))
                       or "rank_deficient" in motion.flags and est.linear_determined
-                      or est.configuration is not None and est.configuration.configuration == "degenerate")
-    warnings = warnings_for(motion, degenerate, est)
+                      or est.configuration is not None and est.configuration.configuration == "degenerate"
+                      or cond is not None and cond.weak)
+    warnings = warnings_for(motion, degenerate, est, cond)
 
     cross = None
     if options.crosscheck:
@@ -248,6 +262,7 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
         errors=errors, noise_errors=est.noise_errors, calibration_errors=est.calibration_errors,
         noise=est.noise, degenerate=degenerate,
         rotation_method=est.rotation_method, configuration=est.configuration,
+        overlap=overlap, conditioning=cond,
         linear=est.linear, linear_errors=est.linear_errors, linear_determined=est.linear_determined,
         linear_solution=est.linear_solution, internals=est.internals, crosscheck=cross,
         colours=rgb1[xy[:, 1], xy[:, 0]], overlay=overlay, overlay_scale=scale,

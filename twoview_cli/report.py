@@ -94,6 +94,8 @@ def build_report(result: PairResult) -> dict:
         "versions": versions(),
         "correspondences": result.counts,
         "configuration": None if result.configuration is None else result.configuration.to_dict(),
+        "overlap": result.overlap.to_dict(),
+        "conditioning": None if result.conditioning is None else result.conditioning.to_dict(),
         "motion": {
             "convention": "x2 = R @ x1 + T (camera 1 to camera 2)",
             "algorithm": m.algorithm, "rotation_method": result.rotation_method,

@@ -1,0 +1,201 @@
+"""Overlap and conditioning evidence on real overlapping pairs against pairs that do not overlap.
+
+Cases (built here; the real photographs from ../shared/data):
+  overlap   fountain-P11 (i, i+k), k = 1..5; the chessboard views (i, i+1) and (i, i+3); the
+            Sony panorama's neighbours (DSC07325..DSC07336) with its calib.yaml.
+  noise     two independent noise images (white, and blurred by a Gaussian of 2 px), 640x480.
+  mirror    an image against its left-right mirror image (fountain, chessboard, panorama).
+  unrelated fountain vs chessboard vs panorama vs grail (each with its own calibration), and
+            DSC07320 vs DSC07325 (no overlap).
+Each pair goes through the pipeline's own stages (pipeline.load_pair, find_correspondences,
+reject_outliers, overlap.overlap_evidence) with the default RunOptions, then, where at least 8
+samples survive, the estimation stage: the linear (Section II) vs refined disagreement over its
+sigma and the points behind a camera (the conditioning evidence of conditioning.py).
+
+Usage: nice python bench/bench_overlap.py [--quick]   Prints one row per pair, then the
+distributions per group (min / median / max).
+"""
+
+import sys
+import tempfile
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+DATA = ROOT.parent / "shared" / "data"
+
+from twoview_cli.calibration import Calibration, read_calibration
+from twoview_cli.conditioning import assess, linear_disagreement
+from twoview_cli.correspondences import find_correspondences
+from twoview_cli.errors import EstimationError
+from twoview_cli.estimation import estimate
+from twoview_cli.overlap import overlap_evidence, overlaps
+from twoview_cli.pipeline import intrinsics_std, load_pair, mean_focal, reject_outliers
+from twoview_cli.run_options import RunOptions
+
+FOUNTAIN = DATA / "fountain-P11" / "images"
+CHESS = DATA / "chessboard"
+SONY = DATA / "panorama-sony-a6300"
+GRAIL = DATA / "panorama-grail" / "images"
+
+
+def guessed(width, height, f):
+    """A calibration with focal f px, principal point at the centre, no distortion."""
+    K = np.array([[f, 0, (width - 1) / 2], [0, f, (height - 1) / 2], [0, 0, 1.0]])
+    return Calibration(K=K, dist=np.zeros(5), width=width, height=height)
+
+
+def cases(tmp: Path, quick: bool):
+    """-> list of (group, name, path1, path2, cal1, cal2 or None)."""
+    fcal = read_calibration(ROOT / "calib" / "fountain-P11.yaml")
+    ccal = read_calibration(ROOT / "calib" / "chessboard.yaml")
+    scal = read_calibration(SONY / "calib.yaml")
+    gcal = guessed(384, 512, 628.0)
+    fimg = sorted(FOUNTAIN.glob("*.jpg"))
+    cimg = sorted(CHESS.glob("*.jpg"))
+    simg = sorted((SONY / "images").glob("DSC073[23]*.JPG"))[1:]
+    out = []
+    step = 3 if quick else 1
+    for k in range(1, 6):
+        out += [("overlap", f"fountain {i}-{i + k}", fimg[i], fimg[i + k], fcal, None)
+                for i in range(0, len(fimg) - k, step)]
+    for k in (1, 3):
+        out += [("overlap", f"chess {i + 1}-{i + 1 + k}", cimg[i], cimg[i + k], ccal, None)
+                for i in range(0, len(cimg) - k, 2 * step)]
+    out += [("overlap", f"sony {a.stem[-2:]}-{b.stem[-2:]}", a, b, scal, None)
+            for a, b in list(zip(simg, simg[1:]))[::step]]
+    for seed in range(2 if quick else 4):
+        rng = np.random.default_rng(seed)
+        for blur, shape in ((0, (480, 640)), (1, (1024, 1536)), (3, (600, 400)), (0, (600, 400)),
+                            (2, (480, 640)), (0, (1024, 1536))):
+            ims = []
+            for j in range(2):
+                im = rng.uniform(0, 255, shape).astype(np.float32)
+                if blur:
+                    im = cv2.GaussianBlur(im, (0, 0), blur)
+                    im = (im - im.mean()) / im.std() * 50 + 128
+                p = tmp / f"noise{seed}_{blur}_{shape[0]}_{j}.png"
+                cv2.imwrite(str(p), np.clip(im, 0, 255).astype(np.uint8))
+                ims.append(p)
+            out.append(("noise", f"noise {shape[1]}x{shape[0]} {seed} blur {blur}", ims[0], ims[1],
+                        guessed(shape[1], shape[0], 0.9 * shape[1]), None))
+    for name, p, cal in (("fountain", fimg[4], fcal), ("fountain", fimg[8], fcal),
+                         ("chess", cimg[0], ccal), ("chess", cimg[10], ccal),
+                         ("sony", simg[3], scal), ("grail", sorted(GRAIL.glob("*.jpg"))[5], gcal)):
+        m = tmp / f"mirror_{p.stem}.png"
+        cv2.imwrite(str(m), cv2.flip(cv2.imread(str(p)), 1))
+        out.append(("mirror", f"mirror {name} {p.stem}", p, m, cal, None))
+    scenes = [("fountain", fimg[5], fcal), ("chess", cimg[5], ccal), ("sony", simg[5], scal),
+              ("grail", sorted(GRAIL.glob("*.jpg"))[3], gcal)]
+    for i, (na, pa, ca) in enumerate(scenes):
+        for nb, pb, cb in scenes[i + 1:]:
+            out.append(("unrelated", f"{na} vs {nb}", pa, pb, ca, cb))
+    out.append(("unrelated", "sony 20 vs 25", SONY / "images" / "DSC07320.JPG",
+                SONY / "images" / "DSC07325.JPG", scal, None))
+    return out
+
+
+def chess_pose(path, cal):
+    """World (board) to camera pose of a chessboard view by PnP: (R (3, 3), t (3,)) or None."""
+    g = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    ok, c = cv2.findChessboardCorners(g, (9, 6))
+    if not ok:
+        return None
+    c = cv2.cornerSubPix(g, c, (11, 11), (-1, -1), (3, 30, 1e-3))
+    obj = np.zeros((54, 3))
+    obj[:, :2] = np.mgrid[0:9, 0:6].T.reshape(-1, 2)
+    _, r, t = cv2.solvePnP(obj, c, cal.K, cal.dist)
+    return cv2.Rodrigues(r)[0], t.ravel()
+
+
+def truth(p1, p2, cal):
+    """Ground-truth x2 = R x1 + T of a fountain pair (cameras.json) or a chessboard pair (the
+    board's PnP poses: the camera is fixed, the board moves); None for the others."""
+    from twoview_cli.ground_truth import load_ground_truth, relative_motion
+    p1, p2 = Path(p1), Path(p2)
+    if p1.parent == FOUNTAIN == p2.parent:
+        return relative_motion(load_ground_truth(FOUNTAIN.parent / "cameras.json"), p1.name, p2.name)
+    if p1.parent == CHESS == p2.parent:
+        a, b = chess_pose(p1, cal), chess_pose(p2, cal)
+        if a is not None and b is not None:
+            R = b[0] @ a[0].T
+            return R, b[1] - R @ a[1]
+    return None
+
+
+def measure(p1, p2, cal1, cal2, options):
+    """-> dict of the evidence of one pair (the pipeline's stages, module docstring)."""
+    g1, g2, _, c1, c2 = load_pair(p1, p2, cal1, cal2, options.max_pixels)
+    o = options
+    corr = find_correspondences(g1, g2, grid=o.grid, method=o.flow, preset=o.preset,
+                                max_side=o.max_side, fb_threshold_px=o.fb_threshold_px,
+                                guidance=o.guidance, sampling=o.sampling, fb_check=o.fb_check,
+                                seed=o.seed)
+    row = {}
+    try:
+        inl, _ = reject_outliers(corr, c1, c2, o)
+        ess = inl.essential
+    except EstimationError:
+        inl, ess = None, np.zeros(int(corr.keep.sum()), bool)
+    ev = overlap_evidence(len(corr.x1_px), corr.keep, ess, corr.guidance)
+    row.update(kept=ev.kept_fraction, inl=ev.inlier_fraction, ratio=ev.inlier_ratio,
+               sift=ev.guidance_inliers, kind=ev.guidance, refused=not overlaps(ev))
+    if inl is None:
+        return row
+    f = mean_focal(c1, c2)
+    est = estimate(inl, len(corr.x1_px), c1, c2, o, o.alpha_px / f, o.ransac_threshold_px / f,
+                   f, intrinsics_std(c1, c2, cal2 is None, o))
+    gt = truth(p1, p2, cal1)
+    if gt is not None:
+        from twoview_cli.metrics import rotation_error_deg, translation_error_deg
+        er = rotation_error_deg(est.motion.R, gt[0])
+        et = None if est.motion.T is None else translation_error_deg(est.motion.T, gt[1])
+        row["eR"] = er
+        if est.errors is not None:
+            row["eR/s"] = er / est.errors.rotation_std_deg
+            row["eT/s"] = et / est.errors.translation_direction_std_deg if et is not None else np.nan
+    row["config"] = "none" if est.configuration is None else est.configuration.configuration
+    row["neg"] = "negative_depths" in est.motion.flags
+    if est.linear is not None and est.linear_errors is not None and est.errors is not None:
+        row["zR"], row["zT"] = linear_disagreement(est)
+    if est.linear_determined:
+        row["weak"] = assess(est, ev.inlier_fraction).weak
+    return row
+
+
+def fmt(v):
+    if isinstance(v, (bool, np.bool_)):
+        return "y" if v else "."
+    if isinstance(v, float):
+        return f"{v:7.3f}"
+    return f"{v!s:>7}"
+
+
+def main():
+    quick = "--quick" in sys.argv
+    options = RunOptions(crosscheck=False)
+    keys = ("kept", "inl", "ratio", "sift", "kind", "refused", "config", "neg", "zR", "zT", "weak", "eR", "eR/s", "eT/s")
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for group, name, p1, p2, c1, c2 in cases(Path(tmp), quick):
+            r = measure(p1, p2, c1, c2, options)
+            rows.append((group, r))
+            print(f"{group:9s} {name:28s} " + " ".join(f"{k}={fmt(r.get(k, '-'))}" for k in keys),
+                  flush=True)
+    print()
+    print("| group | pairs | kept fraction | E inliers / samples | E inliers / kept | SIFT H inliers | refused |")
+    print("|---|---|---|---|---|---|---|")
+    for g in ("overlap", "noise", "mirror", "unrelated"):
+        rs = [r for gg, r in rows if gg == g]
+        def q(k):
+            v = np.array([r[k] for r in rs], float)
+            v = v[np.isfinite(v)]
+            return "n/a" if not len(v) else f"{v.min():.3f} / {np.median(v):.3f} / {v.max():.3f}"
+        print(f"| {g} | {len(rs)} | {q('kept')} | {q('inl')} | {q('ratio')} | {q('sift')} | "
+              f"{sum(r['refused'] for r in rs)}/{len(rs)} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,94 @@
+"""overlap.py: the evidence that two images overlap, the refusal (exit 3) of pairs that do not,
+and the weak-evidence signals of conditioning.py, through ``twoview run`` (CliRunner)."""
+
+import json
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from twoview_cli.cli.main import cli
+from twoview_cli.conditioning import ConditioningOptions, assess
+from twoview_cli.errors import EstimationError
+from twoview_cli.overlap import OverlapEvidence, OverlapOptions, check_overlap, overlaps
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLES = ROOT / "samples" / "fountain-P11"
+CALIB = ROOT / "calib" / "fountain-P11.yaml"
+
+
+def run(args):
+    return CliRunner().invoke(cli, [str(a) for a in args], catch_exceptions=False)
+
+
+def evidence(sampled, kept, inliers):
+    return OverlapEvidence(sampled=sampled, kept=kept, essential_inliers=inliers,
+                           guidance="homography", guidance_matches=40, guidance_inliers=20)
+
+
+class TestOverlapRule:
+    def test_fractions(self):
+        e = evidence(1200, 300, 240)
+        assert e.kept_fraction == pytest.approx(0.25) and e.inlier_fraction == pytest.approx(0.2)
+        assert e.inlier_ratio == pytest.approx(0.8)
+        d = e.to_dict()
+        assert d["inlier_ratio"] == pytest.approx(0.8) and json.dumps(d)
+
+    def test_each_threshold_refuses_on_its_own(self):
+        o = OverlapOptions()
+        n = 1000
+        # enough of the samples, but few of the kept ones fit: noise-like
+        assert not overlaps(evidence(n, n, int(0.5 * n)), o)
+        # nearly all kept ones fit, but few samples were kept: mirror-like
+        assert not overlaps(evidence(n, int(0.04 * n), int(0.04 * n)), o)
+        assert overlaps(evidence(n, int(0.1 * n), int(0.09 * n)), o)
+        assert not overlaps(evidence(n, 0, 0), o)
+
+    def test_refusal_gives_the_evidence(self):
+        with pytest.raises(EstimationError, match="may not overlap") as err:
+            check_overlap(evidence(1200, 130, 40))
+        msg = str(err.value)
+        assert "130 of 1200" in msg and "40 SIFT matches" in msg and "\n" not in msg
+
+    def test_bad_thresholds(self):
+        with pytest.raises(ValueError):
+            OverlapOptions(min_inlier_ratio=1.5)
+
+
+def _noise(path, seed, shape=(480, 640)):
+    cv2.imwrite(str(path), np.random.default_rng(seed).integers(0, 256, shape, dtype=np.uint8))
+
+
+class TestRunRefusesNonOverlapping:
+    def test_two_noise_images(self, tmp_path):
+        _noise(tmp_path / "a.png", 1, (1024, 1536))
+        _noise(tmp_path / "b.png", 2, (1024, 1536))
+        r = run(["run", tmp_path / "a.png", tmp_path / "b.png", "--calib", CALIB,
+                 "--out", tmp_path / "out", "--no-crosscheck"])
+        assert r.exit_code == 3, r.output
+        assert "may not overlap" in r.output and "forward-backward" in r.output
+        assert not (tmp_path / "out" / "report.json").exists()
+
+    def test_an_image_and_its_mirror(self, tmp_path):
+        img = cv2.imread(str(SAMPLES / "0004.jpg"))
+        cv2.imwrite(str(tmp_path / "m.png"), cv2.flip(img, 1))
+        r = run(["run", SAMPLES / "0004.jpg", tmp_path / "m.png", "--calib", CALIB,
+                 "--out", tmp_path / "out", "--no-crosscheck"])
+        assert r.exit_code == 3, r.output
+        assert "may not overlap" in r.output
+
+    def test_a_real_pair_reports_its_evidence(self, tmp_path):
+        r = run(["run", SAMPLES / "0004.jpg", SAMPLES / "0005.jpg", "--calib", CALIB,
+                 "--out", tmp_path / "out", "--no-crosscheck", "--json"])
+        assert r.exit_code == 0, r.output
+        rep = json.loads(r.output)
+        ov = rep["overlap"]
+        o = OverlapOptions()
+        assert ov["inlier_fraction"] >= o.min_inlier_fraction and ov["inlier_ratio"] >= o.min_inlier_ratio
+        assert ov["essential_inliers"] == rep["correspondences"]["used"]
+        cond = rep["conditioning"]
+        assert cond["weak"] is False and cond["reasons"] == []
+        assert cond["z_R"] < ConditioningOptions().max_disagreement_z
+        assert rep["estimated_errors"]["degenerate"] is False

@@ -1,0 +1,88 @@
+"""Weak evidence: when an estimate exists but should not be called "well conditioned".
+
+Three signals, measured on real pairs (bench/bench_overlap.py, bench/README.md):
+
+* the paper's linear estimate (Weng et al. 1989, Section II) and its Sampson refinement are
+  two estimates of one motion from the same points, each with its estimated error (Section III
+  covariance; the refined covariance).  Their difference, in rotation angle and in the angle
+  between the translation directions, over ``hypot(sigma_linear, sigma_refined)``, is a
+  z-score that is ~1 when both error models hold and large when the points do not determine
+  the motion (a plane, flow that follows a wrong surface): ``linear_disagreement``;
+* points behind a camera (the ``negative_depths`` flag of the motion);
+* the essential inliers' share of the samples (overlap.OverlapEvidence.inlier_fraction):
+  little of the image on one motion.
+"""
+
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from .metrics import rotation_error_deg, translation_error_deg
+
+
+@dataclass(frozen=True)
+class ConditioningOptions:
+    """max_disagreement_z: the linear/refined difference over its sigma (R or T) above which
+    the estimate is degenerate; min_inlier_fraction: essential inliers over the samples below
+    which it is (bench/README.md: the conditioning table)."""
+
+    max_disagreement_z: float = 8.0
+    min_inlier_fraction: float = 0.08
+
+
+def linear_disagreement(est) -> tuple[float, float]:
+    """(z_R, z_T): the linear vs refined difference of an estimation.Estimate, rotation angle
+    and translation-direction angle, each over hypot of the two std (NaN where either estimate
+    or its error is missing)."""
+    lin, ref, cl, cr = est.linear, est.motion, est.linear_errors, est.errors
+    if lin is None or cl is None or cr is None:
+        return float("nan"), float("nan")
+    zr = rotation_error_deg(lin.R, ref.R) / np.hypot(cl.rotation_std_deg, cr.rotation_std_deg)
+    if lin.T is None or ref.T is None:
+        return float(zr), float("nan")
+    zt = translation_error_deg(lin.T, ref.T) / np.hypot(cl.translation_direction_std_deg,
+                                                        cr.translation_direction_std_deg)
+    return float(zr), float(zt)
+
+
+@dataclass(frozen=True)
+class Conditioning:
+    """The evidence and its reasons: z_R, z_T (linear_disagreement), negative_depths,
+    inlier_fraction; reasons: one short phrase per signal beyond its threshold (empty: not
+    weak)."""
+
+    z_R: float
+    z_T: float
+    negative_depths: bool
+    inlier_fraction: float
+    reasons: tuple[str, ...]
+
+    @property
+    def weak(self) -> bool:
+        return bool(self.reasons)
+
+    def to_dict(self) -> dict:
+        d = asdict(self)
+        for k in ("z_R", "z_T"):
+            d[k] = None if not np.isfinite(d[k]) else float(d[k])
+        d["reasons"] = list(self.reasons)
+        d["weak"] = self.weak
+        return d
+
+
+def assess(est, inlier_fraction: float,
+           options: ConditioningOptions = ConditioningOptions()) -> Conditioning:
+    """The conditioning of a general-path estimation.Estimate (module docstring).  -> Conditioning."""
+    zr, zt = linear_disagreement(est)
+    neg = "negative_depths" in est.motion.flags
+    reasons = []
+    z = np.nanmax([zr, zt, -np.inf])
+    if z > options.max_disagreement_z:
+        reasons.append(f"the linear (Sec. II) and refined estimates differ by {z:.1f} times their "
+                       "estimated error")
+    if neg:
+        reasons.append("points lie behind a camera")
+    if inlier_fraction < options.min_inlier_fraction:
+        reasons.append(f"only {inlier_fraction:.0%} of the samples fit one motion")
+    return Conditioning(z_R=zr, z_T=zt, negative_depths=neg, inlier_fraction=float(inlier_fraction),
+                        reasons=tuple(reasons))

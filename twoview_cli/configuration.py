@@ -34,6 +34,14 @@ distance, a plane's ratio fell to ~0.8 at sigma = 0.8 px, t = 1 px), and the def
 is 0.94 instead of 0.8 (planes and rotations measured >= 0.95 at sigma <= 0.8 px; scenes
 with 20 % of their points off the plane <= 0.92).  COLMAP's own planar-vs-panoramic test
 (the decomposed translation is exactly zero) fails under noise, hence the parallax test.
+
+A wrong focal length makes a rotation look like a plane: with the calibration's focal off by
+a factor, K0^-1 H_px K0 is not a rotation and its parallax is that of a translation.  So when
+the verdict would be ``planar``, the focal length f that makes H a rotation is solved for
+(motion/self_calibration.py) and the parallax recomputed in that focal's coordinates: when it
+falls below ``min_parallax_px`` the scene is ``pure_rotation`` "if f ~ X px", and when X
+differs from the calibration's focal by more than ``max_focal_error`` (relative) the evidence
+says ``focal_mismatch``: the calibration, not the scene, is what is wrong.
 """
 
 from dataclasses import asdict, dataclass
@@ -43,8 +51,9 @@ import numpy as np
 from .errors import InputError
 from .motion.homography import project, rotation_from_bearings, transfer_residuals
 from .motion.linalg import check_correspondences, homogeneous
+from .motion.self_calibration import focal_for_rotation, homography_parallax, off_axis_rotation_deg
 
-CONFIGURATIONS = ("general", "planar", "pure_rotation", "degenerate")
+CONFIGURATIONS = ("general", "planar", "pure_rotation", "near_planar", "degenerate")
 
 
 @dataclass(frozen=True)
@@ -60,6 +69,11 @@ class ConfigurationOptions:
       1): with 2, a noisy point on the plane passes unless its along-line noise exceeds
       sqrt(3) t, so a plane's ratio stays ~1 up to sigma ~ t (module docstring).
     confidence: MAGSAC++ confidence of the homography fit (as essential_inliers').
+    max_focal_error: relative difference between the calibration's focal and the one that
+      makes the homography a rotation above which the calibration is called wrong, when
+      the rotation turns by min_focal_rotation_deg off the optical axis.
+    near_planar_ratio: lower end of the ratio band (near_planar_ratio, max_h_inlier_ratio]
+      where both models are fitted and the general one must prove itself (estimation.py).
     """
 
     max_h_inlier_ratio: float = 0.94
@@ -67,6 +81,9 @@ class ConfigurationOptions:
     min_parallax_px: float = 1.0
     min_num_inliers: int = 15
     confidence: float = 0.9999
+    max_focal_error: float = 0.1
+    near_planar_ratio: float = 0.8
+    min_focal_rotation_deg: float = 3.0
 
     def __post_init__(self):
         if not 0.0 < self.max_h_inlier_ratio <= 1.0:
@@ -92,6 +109,15 @@ class ConfigurationEvidence:
       their rays: the rotation-compensated flow, noise included (for the report).
     threshold_px, focal_px: the inlier threshold used and the focal length converting it.
     options: the ConfigurationOptions applied.
+    focal_for_rotation_px: the focal length that makes H a rotation (self_calibration.py;
+      NaN when not determined or not asked: general scenes); rotation_parallax_px: the
+      homography parallax in that focal's coordinates; rotation_spread: s1 / s3 - 1 of H's
+      singular values under the calibration (0 for a rotation); focal_mismatch: the scene is a
+      rotation only with a focal more than max_focal_error away from the calibration's.
+    homography_configuration: what the homography alone says ("planar", "pure_rotation"; None
+      without one of min_num_inliers inliers), whatever the ratio: the model the
+      ``near_planar`` case falls back on (estimation.py); near_planar_reason: why the
+      general model was not taken there ("" otherwise).
     """
 
     configuration: str
@@ -105,6 +131,12 @@ class ConfigurationEvidence:
     threshold_px: float
     focal_px: float
     options: ConfigurationOptions
+    focal_for_rotation_px: float = float("nan")
+    rotation_parallax_px: float = float("nan")
+    rotation_spread: float = float("nan")
+    focal_mismatch: bool = False
+    homography_configuration: "str | None" = None
+    near_planar_reason: str = ""
 
     def to_dict(self) -> dict:
         """The evidence as report.json's ``configuration`` object (JSON types; no masks)."""
@@ -114,7 +146,13 @@ class ConfigurationEvidence:
                 "h_e_ratio": nan(self.h_e_ratio),
                 "homography_parallax_px": nan(self.homography_parallax_px),
                 "median_parallax_px": nan(self.median_parallax_px),
-                "threshold_px": self.threshold_px,
+                "threshold_px": self.threshold_px, "focal_px": self.focal_px,
+                "focal_for_rotation_px": nan(self.focal_for_rotation_px),
+                "rotation_parallax_px": nan(self.rotation_parallax_px),
+                "rotation_spread": nan(self.rotation_spread),
+                "focal_mismatch": self.focal_mismatch,
+                "homography_configuration": self.homography_configuration,
+                "near_planar_reason": self.near_planar_reason,
                 "H": None if self.H is None else self.H.tolist(),
                 "options": asdict(self.options)}
 
@@ -127,9 +165,12 @@ def describe(evidence: dict) -> str:
     cmp_ratio = ">" if ratio is not None and ratio > o["max_h_inlier_ratio"] else "<="
     text = (f"{e['configuration']} (H inliers among E's {e['n_H_inliers']}/{e['n_E_inliers']} = "
             + ("n/a" if ratio is None else f"{ratio:.3f}") + f" {cmp_ratio} {o['max_h_inlier_ratio']}")
-    if e["configuration"] in ("planar", "pure_rotation") and par is not None:
+    if e["configuration"] in ("planar", "pure_rotation", "near_planar") and par is not None:
         cmp_par = ">=" if par >= o["min_parallax_px"] else "<"
         text += f"; homography parallax {par:.2f} px {cmp_par} {o['min_parallax_px']}"
+    if e.get("focal_mismatch"):
+        text += (f"; a rotation if f ~ {e['focal_for_rotation_px']:.0f} px, the calibration says "
+                 f"{e['focal_px']:.0f} px")
     if e["configuration"] == "degenerate":
         text += f"; fewer than {o['min_num_inliers']} inliers"
     flow = e["median_parallax_px"]
@@ -169,14 +210,6 @@ def fit_homography(x1_n: np.ndarray, x2_n: np.ndarray, threshold_n: float, focal
     return H / np.linalg.norm(H)
 
 
-def homography_parallax(x1_n: np.ndarray, H: np.ndarray, focal_px: float) -> float:
-    """Median |pi(H x1) - pi(R_b x1)| in pixels over x1_n (N, 2), R_b the least-squares
-    rotation of the rays x1 -> H x1 (zero for H = R).  -> float."""
-    Hx = project(homogeneous(x1_n), H)
-    Rb = rotation_from_bearings(x1_n, Hx)
-    return float(np.median(np.linalg.norm(Hx - project(homogeneous(x1_n), Rb), axis=1)) * focal_px)
-
-
 def rotation_compensated_parallax(x1_n: np.ndarray, x2_n: np.ndarray,
                                   focal_px: float) -> float:
     """Median |x2 - pi(R_b x1)| in pixels, R_b the best rotation of the rays.  -> float."""
@@ -213,16 +246,38 @@ def classify(x1_n: np.ndarray, x2_n: np.ndarray, essential_inlier_mask: np.ndarr
     ratio = n_h / n_e if n_e else (np.inf if n_h else np.nan)
     h_par = homography_parallax(x1[h_mask], H, focal_px) if H is not None and n_h else np.nan
     par = rotation_compensated_parallax(x1[e_mask], x2[e_mask], focal_px)
+    kind, rot, mismatch = (homography_kind(x1[h_mask], H, h_par, focal_px, options)
+                           if H is not None and n_h >= options.min_num_inliers
+                           else (None, (np.nan, np.nan, np.nan), False))
     if max(n_e, n_h) < options.min_num_inliers:
         verdict = "degenerate"
-    elif n_h < options.min_num_inliers or ratio <= options.max_h_inlier_ratio:
+    elif kind is None or ratio <= options.max_h_inlier_ratio:
         verdict = "general"
-    elif h_par < options.min_parallax_px:
-        verdict = "pure_rotation"
     else:
-        verdict = "planar"
+        verdict = kind
     return ConfigurationEvidence(configuration=verdict, H=H, homography_inliers=h_mask,
                                  n_E_inliers=n_e, n_H_inliers=n_h, h_e_ratio=float(ratio),
                                  homography_parallax_px=float(h_par), median_parallax_px=par,
                                  threshold_px=float(threshold_n * focal_px),
-                                 focal_px=float(focal_px), options=options)
+                                 focal_px=float(focal_px), options=options,
+                                 focal_for_rotation_px=rot[0], rotation_parallax_px=rot[1],
+                                 rotation_spread=rot[2], focal_mismatch=bool(mismatch),
+                                 homography_configuration=kind)
+
+
+def homography_kind(x1_n: np.ndarray, H: np.ndarray, parallax_px: float, focal_px: float,
+                    options: ConfigurationOptions) -> tuple[str, tuple, bool]:
+    """What the homography H (3, 3) of the points x1_n (N, 2) says, parallax_px its parallax
+    under the calibration: "pure_rotation" when that parallax, or the parallax under the
+    focal that makes H a rotation, is below min_parallax_px, else "planar"; and whether the
+    calibration's focal is wrong: off by more than max_focal_error from that focal, under
+    which the parallax is smaller, with a rotation of at least min_focal_rotation_deg off the
+    optical axis (about the axis itself the focal is not determined).
+    -> (kind, focal_for_rotation's (focal_px, parallax_px, spread), focal_mismatch)."""
+    rot = focal_for_rotation(x1_n, H, focal_px)
+    rotation = parallax_px < options.min_parallax_px or rot[1] < options.min_parallax_px
+    mismatch = bool(rotation and np.isfinite(rot[0]) and rot[1] < parallax_px
+                    and off_axis_rotation_deg(H, rot[0] / focal_px) >= options.min_focal_rotation_deg
+                    and abs(rot[0] / focal_px - 1.0) > options.max_focal_error)
+    return ("pure_rotation" if rotation else "planar"), rot, mismatch
+

@@ -4,6 +4,8 @@ general: the paper's algorithm (or a baseline), the Sampson refinement, their co
 planar / pure_rotation: the homography solvers (motion/planar.py, motion/pure_rotation.py)
 give the reported motion; the paper's linear estimate stays in the report, marked as not
 determined by this configuration.  degenerate: the general path, flagged (exit 3).
+near_planar: the homography's path, flagged, when the H/E ratio is near the threshold and
+the general model's own evidence does not support it (``estimate``).
 """
 
 from dataclasses import dataclass, replace
@@ -14,6 +16,7 @@ import numpy as np
 from .calibration.uncertainty import calibration_inputs
 from .calibration import Calibration
 from .errors import EstimationError, InputError
+from .conditioning import ConditioningOptions, linear_disagreement
 from .configuration import ConfigurationEvidence, ConfigurationOptions, classify
 from .motion import ESTIMATORS, LinearSolution, MotionResult
 from .motion.covariance import MotionCovariance, motion_covariance
@@ -195,14 +198,48 @@ def estimate_homography(inl: Inliers, n_samples: int, cal1: Calibration, cal2: C
                     linear_determined=False, internals=internals, configuration=evidence)
 
 
+def general_weakness(general: Estimate, options: ConditioningOptions = ConditioningOptions()) -> str:
+    """Why the general model is not supported ("" when it is): its linear and refined
+    estimates disagree beyond max_disagreement_z times their sigma, points lie behind a
+    camera (conditioning.py), or its covariance or A^T A is rank deficient."""
+    z = np.nanmax([*linear_disagreement(general), -np.inf])
+    out = []
+    if z > options.max_disagreement_z:
+        out.append(f"the general model's linear and refined estimates differ by {z:.1f} sigma")
+    if "negative_depths" in general.motion.flags:
+        out.append("the general model puts points behind a camera")
+    if (any(c is not None and c.degenerate for c in (general.errors, general.linear_errors))
+            or "rank_deficient" in general.motion.flags):
+        out.append("the general model's motion is not determined (degenerate covariance)")
+    return "; ".join(out)
+
+
 def estimate(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,
              options: RunOptions, alpha: float, threshold_n: float, focal_px: float,
              intrinsics: IntrinsicsStd) -> Estimate:
-    """The configuration's verdict, then its path (module docstring)."""
+    """The configuration's verdict, then its path (module docstring).  Near the threshold
+    (h_e_ratio in (near_planar_ratio, max_h_inlier_ratio]) both models are fitted: the
+    general one stands unless general_weakness finds it unsupported, then the homography's
+    (its homography_configuration) is reported as ``near_planar``."""
     evidence = decide_configuration(inl, threshold_n, focal_px, options)
+    homography = lambda ev: estimate_homography(inl, n_samples, cal1, cal2, options, alpha,
+                                                focal_px, ev)
     if evidence is not None and evidence.configuration in ("planar", "pure_rotation"):
         try:
-            return estimate_homography(inl, n_samples, cal1, cal2, options, alpha, focal_px, evidence)
+            return homography(evidence)
         except EstimationError:     # no decomposition in front of both cameras: not a plane
             evidence = replace(evidence, configuration="general")
-    return estimate_general(inl, n_samples, cal1, cal2, options, alpha, evidence, intrinsics)
+    general = estimate_general(inl, n_samples, cal1, cal2, options, alpha, evidence, intrinsics)
+    if (evidence is None or evidence.configuration != "general"
+            or evidence.homography_configuration is None
+            or not evidence.h_e_ratio > evidence.options.near_planar_ratio):
+        return general
+    reason = general_weakness(general)
+    if not reason:
+        return general
+    try:
+        near = homography(replace(evidence, configuration=evidence.homography_configuration))
+    except EstimationError:
+        return general
+    return replace(near, configuration=replace(evidence, configuration="near_planar",
+                                               near_planar_reason=reason))

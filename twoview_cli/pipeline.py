@@ -181,6 +181,16 @@ def warnings_for(motion: MotionResult, degenerate: bool, est: Estimate,
     if est.configuration is not None and est.configuration.configuration in ("planar", "pure_rotation"):
         out.append(f"{est.configuration.configuration.replace('_', ' ')} scene: the motion comes from "
                    "the homography; the paper's linear estimate is not determined here")
+    ev = est.configuration
+    if ev is not None and ev.configuration == "near_planar":
+        out.append(f"near planar: a homography explains {ev.h_e_ratio:.0%} of E's inliers and "
+                   f"{ev.near_planar_reason}; the motion is the homography's "
+                   f"({ev.homography_configuration.replace('_', ' ')}), and may be wrong if the "
+                   "scene is not one plane")
+    if ev is not None and ev.focal_mismatch and ev.configuration in ("pure_rotation", "near_planar"):
+        out.append(f"pure rotation if f ~ {ev.focal_for_rotation_px:.0f} px; the calibration says "
+                   f"{ev.focal_px:.0f} px: the homography is no rotation under the calibration, "
+                   "whose focal length is likely wrong (R below uses the calibration)")
     if "planar_ambiguous" in motion.flags:
         out.append("two decompositions of the plane's homography fit equally well: R and T-hat "
                    "may be the other one (the report gives both)")
@@ -239,7 +249,11 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
     degenerate = bool(any(c is not None and c.degenerate for c in (errors, est.linear_errors))
                       or "rank_deficient" in motion.flags and est.linear_determined
                       or est.configuration is not None and est.configuration.configuration == "degenerate"
-                      or cond is not None and cond.weak)
+                      or cond is not None and cond.weak
+                      or est.configuration is not None and (
+                          est.configuration.configuration == "near_planar"
+                          or est.configuration.focal_mismatch
+                          and est.configuration.configuration in ("pure_rotation", "near_planar")))
     warnings = warnings_for(motion, degenerate, est, cond)
 
     cross = None

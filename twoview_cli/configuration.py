@@ -71,7 +71,9 @@ class ConfigurationOptions:
     confidence: MAGSAC++ confidence of the homography fit (as essential_inliers').
     max_focal_error: relative difference between the calibration's focal and the one that
       makes the homography a rotation above which the calibration is called wrong, when
-      the rotation turns by min_focal_rotation_deg off the optical axis.
+      the rotation turns by min_focal_rotation_deg off the optical axis; a focal more than
+      max_focal_factor times or less than 1/max_focal_factor times the calibration's is not
+      considered (a plane seen from two sides is a "rotation" under a focal of a few px).
     near_planar_ratio: lower end of the ratio band (near_planar_ratio, max_h_inlier_ratio]
       where both models are fitted and the general one must prove itself (estimation.py).
     """
@@ -84,6 +86,7 @@ class ConfigurationOptions:
     max_focal_error: float = 0.1
     near_planar_ratio: float = 0.8
     min_focal_rotation_deg: float = 3.0
+    max_focal_factor: float = 3.0
 
     def __post_init__(self):
         if not 0.0 < self.max_h_inlier_ratio <= 1.0:
@@ -275,8 +278,9 @@ def homography_kind(x1_n: np.ndarray, H: np.ndarray, parallax_px: float, focal_p
     optical axis (about the axis itself the focal is not determined).
     -> (kind, focal_for_rotation's (focal_px, parallax_px, spread), focal_mismatch)."""
     rot = focal_for_rotation(x1_n, H, focal_px)
-    rotation = parallax_px < options.min_parallax_px or rot[1] < options.min_parallax_px
-    mismatch = bool(rotation and np.isfinite(rot[0]) and rot[1] < parallax_px
+    plausible = 1.0 / options.max_focal_factor <= rot[0] / focal_px <= options.max_focal_factor
+    rotation = parallax_px < options.min_parallax_px or plausible and rot[1] < options.min_parallax_px
+    mismatch = bool(rotation and plausible and rot[1] < parallax_px
                     and off_axis_rotation_deg(H, rot[0] / focal_px) >= options.min_focal_rotation_deg
                     and abs(rot[0] / focal_px - 1.0) > options.max_focal_error)
     return ("pure_rotation" if rotation else "planar"), rot, mismatch

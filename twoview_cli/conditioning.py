@@ -27,7 +27,7 @@ class ConditioningOptions:
     which it is (bench/README.md: the conditioning table)."""
 
     max_disagreement_z: float = 8.0
-    min_inlier_fraction: float = 0.08
+    min_inlier_fraction: float = 0.065
 
 
 def linear_disagreement(est) -> tuple[float, float]:

@@ -26,7 +26,9 @@ from .estimation import Estimate, Inliers, IntrinsicsStd, estimate
 from .motion import LinearSolution, MotionResult
 from .motion.covariance import MotionCovariance
 from .noise import NoiseModel
+from .options_used import option_warnings, options_used
 from .overlap import OverlapEvidence, check_overlap, overlap_evidence
+from .pair_warnings import warnings_for
 from .run_options import RunOptions
 
 #: Longest side of the picture of image 1 kept for flow.png.
@@ -48,7 +50,7 @@ class PairResult:
     (LTSolution for L-T).  rotation_method: how R was obtained, as reported.
     overlap: the evidence that the images overlap (overlap.py); conditioning: the general
     path's weak-evidence signals (conditioning.py; None on the homography paths), whose
-    reasons set ``degenerate``.
+    reasons set ``degenerate``.  options_used: the options as they took effect (options_used.py).
     colours (M, 3) uint8 RGB of image 1 at the M used samples; overlay (h, w, 3) uint8 RGB:
     image 1 at most OVERLAY_SIDE px, ``overlay_scale`` its size over the image's.
     """
@@ -73,6 +75,7 @@ class PairResult:
     configuration: ConfigurationEvidence | None
     overlap: OverlapEvidence
     conditioning: Conditioning | None
+    options_used: dict[str, Any]
     linear_determined: bool
     linear: MotionResult | None
     linear_errors: MotionCovariance | None
@@ -174,41 +177,6 @@ def mean_focal(cal1: Calibration, cal2: Calibration) -> float:
     return 0.25 * (sum(cal1.focal_px) + sum(cal2.focal_px))
 
 
-def warnings_for(motion: MotionResult, degenerate: bool, est: Estimate,
-                 conditioning: Conditioning | None = None) -> list[str]:
-    """One line for each thing the user must know about this estimate (each said once)."""
-    out, internals = [], est.internals
-    if est.configuration is not None and est.configuration.configuration in ("planar", "pure_rotation"):
-        out.append(f"{est.configuration.configuration.replace('_', ' ')} scene: the motion comes from "
-                   "the homography; the paper's linear estimate is not determined here")
-    ev = est.configuration
-    if ev is not None and ev.configuration == "near_planar":
-        out.append(f"near planar: a homography explains {ev.h_e_ratio:.0%} of E's inliers and "
-                   f"{ev.near_planar_reason}; the motion is the homography's "
-                   f"({ev.homography_configuration.replace('_', ' ')}), and may be wrong if the "
-                   "scene is not one plane")
-    if ev is not None and ev.focal_mismatch and ev.configuration in ("pure_rotation", "near_planar"):
-        out.append(f"pure rotation if f ~ {ev.focal_for_rotation_px:.0f} px; the calibration says "
-                   f"{ev.focal_px:.0f} px: the homography is no rotation under the calibration, "
-                   "whose focal length is likely wrong (R below uses the calibration)")
-    if "planar_ambiguous" in motion.flags:
-        out.append("two decompositions of the plane's homography fit equally well: R and T-hat "
-                   "may be the other one (the report gives both)")
-    weak = conditioning is not None and conditioning.weak
-    if degenerate:
-        out.append("degenerate or nearly degenerate configuration: the estimates are unreliable"
-                   + (f" ({'; '.join(conditioning.reasons)})" if weak else ""))
-    if "negative_depths" in motion.flags and not weak:
-        out.append("some reconstructed points lie behind a camera")
-    if "small_e9" in motion.flags:
-        out.append("Tsai-Huang's e9 = 1 normalisation is unreliable here (|e9| of the data's E is "
-                   "small): T_z and R may be far off; use --algorithm weng")
-    if "rotation_from_nearest" in motion.flags:
-        out.append(f"L-T's W is not a rotation (max |W W^T - I| = {internals.orthogonality_error:.3g}); "
-                   "R, its axis and angle are those of the nearest rotation")
-    return out
-
-
 def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
              calib2: Calibration | None = None, options: RunOptions = RunOptions(),
              progress: Callable[[str], None] | None = None) -> PairResult:
@@ -254,7 +222,9 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
                           est.configuration.configuration == "near_planar"
                           or est.configuration.focal_mismatch
                           and est.configuration.configuration in ("pure_rotation", "near_planar")))
-    warnings = warnings_for(motion, degenerate, est, cond)
+    used_options = options_used(options, est, corr.guidance)
+    warnings = warnings_for(motion, degenerate, est, cond) + option_warnings(
+        options, used_options, corr.guidance)
 
     cross = None
     if options.crosscheck:
@@ -276,7 +246,7 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
         errors=errors, noise_errors=est.noise_errors, calibration_errors=est.calibration_errors,
         noise=est.noise, degenerate=degenerate,
         rotation_method=est.rotation_method, configuration=est.configuration,
-        overlap=overlap, conditioning=cond,
+        overlap=overlap, conditioning=cond, options_used=used_options,
         linear=est.linear, linear_errors=est.linear_errors, linear_determined=est.linear_determined,
         linear_solution=est.linear_solution, internals=est.internals, crosscheck=cross,
         colours=rgb1[xy[:, 1], xy[:, 0]], overlay=overlay, overlay_scale=scale,

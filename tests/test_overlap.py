@@ -3,6 +3,7 @@ and the weak-evidence signals of conditioning.py, through ``twoview run`` (CliRu
 
 import json
 from pathlib import Path
+from types import SimpleNamespace
 
 import cv2
 import numpy as np
@@ -92,3 +93,47 @@ class TestRunRefusesNonOverlapping:
         assert cond["weak"] is False and cond["reasons"] == []
         assert cond["z_R"] < ConditioningOptions().max_disagreement_z
         assert rep["estimated_errors"]["degenerate"] is False
+
+
+def _est(zR_deg=(0.01, 0.01), std=(0.01, 0.01), flags=()):
+    """A stand-in estimation.Estimate: linear and refined motions zR_deg[0] apart in rotation
+    (about z) with std; the same T."""
+    from twoview_cli.synthetic import rotation_matrix
+    mk = lambda R, fl=(): SimpleNamespace(R=R, T=np.array([1.0, 0, 0]), flags=fl)
+    cov = SimpleNamespace(rotation_std_deg=std[0], translation_direction_std_deg=std[1])
+    return SimpleNamespace(linear=mk(np.eye(3)), motion=mk(rotation_matrix((0, 0, 1), zR_deg[0]), flags),
+                           linear_errors=cov, errors=cov)
+
+
+class TestConditioning:
+    def test_agreeing_estimates_are_clean(self):
+        c = assess(_est(zR_deg=(0.01, 0)), inlier_fraction=0.5)
+        assert c.z_R == pytest.approx(0.01 / np.hypot(0.01, 0.01)) and not c.weak
+
+    def test_disagreement_beyond_its_sigma(self):
+        z = ConditioningOptions().max_disagreement_z
+        c = assess(_est(zR_deg=(1.2 * z * np.hypot(0.01, 0.01), 0)), inlier_fraction=0.5)
+        assert c.weak and "differ" in c.reasons[0]
+        assert not assess(_est(zR_deg=(0.8 * z * np.hypot(0.01, 0.01), 0)), 0.5).weak
+
+    def test_points_behind_and_few_inliers(self):
+        assert assess(_est(flags=("negative_depths",)), 0.5).reasons == ("points lie behind a camera",)
+        low = ConditioningOptions().min_inlier_fraction * 0.9
+        assert "fit one motion" in assess(_est(), low).reasons[0]
+
+
+CHESS = ROOT / "calib" / "chessboard"
+
+
+class TestWeakEvidenceOnARealPair:
+    def test_chessboard_3_4_is_flagged(self, tmp_path):
+        """The board moves across a static camera; the flow follows the background and the
+        board's edge: the motion is ~40 degrees off (PnP ground truth, bench/README.md) with a
+        sigma of hundredths of a degree.  Points behind a camera flag it (exit 3)."""
+        r = run(["run", CHESS / "left03.jpg", CHESS / "left04.jpg", "--calib",
+                 ROOT / "calib" / "chessboard.yaml", "--out", tmp_path / "out", "--json",
+                 "--no-crosscheck"])
+        rep = json.loads(r.stdout)
+        assert r.exit_code == 3 and rep["estimated_errors"]["degenerate"] is True
+        assert rep["conditioning"]["weak"] and rep["conditioning"]["negative_depths"]
+        assert any("behind a camera" in w for w in rep["warnings"])

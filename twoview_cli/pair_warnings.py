@@ -22,7 +22,7 @@ def warnings_for(motion: MotionResult, degenerate: bool, est: Estimate,
     if ev is not None and ev.focal_mismatch and ev.configuration in ("pure_rotation", "near_planar"):
         out.append(f"pure rotation if f ~ {ev.focal_for_rotation_px:.0f} px; the calibration says "
                    f"{ev.focal_px:.0f} px: the homography is no rotation under the calibration, "
-                   "whose focal length is likely wrong (R below uses the calibration)")
+                   "whose focal length is likely wrong (the rotation reported uses the calibration)")
     if "planar_ambiguous" in motion.flags:
         out.append("two decompositions of the plane's homography fit equally well: R and T-hat "
                    "may be the other one (the report gives both)")

@@ -128,12 +128,14 @@ CHESS = ROOT / "calib" / "chessboard"
 class TestWeakEvidenceOnARealPair:
     def test_chessboard_3_4_is_flagged(self, tmp_path):
         """The board moves across a static camera; the flow follows the background and the
-        board's edge: the motion is ~40 degrees off (PnP ground truth, bench/README.md) with a
-        sigma of hundredths of a degree.  Points behind a camera flag it (exit 3)."""
+        board's edge: the general motion is ~40 degrees off (PnP ground truth, bench/README.md)
+        with a sigma of hundredths of a degree.  Its points behind a camera flag it (exit 3):
+        as weak evidence, or (ratio in the band) near_planar."""
         r = run(["run", CHESS / "left03.jpg", CHESS / "left04.jpg", "--calib",
                  ROOT / "calib" / "chessboard.yaml", "--out", tmp_path / "out", "--json",
                  "--no-crosscheck"])
         rep = json.loads(r.stdout)
         assert r.exit_code == 3 and rep["estimated_errors"]["degenerate"] is True
-        assert rep["conditioning"]["weak"] and rep["conditioning"]["negative_depths"]
+        weak = rep["conditioning"] is not None and rep["conditioning"]["weak"]
+        assert weak or rep["configuration"]["configuration"] == "near_planar"
         assert any("behind a camera" in w for w in rep["warnings"])

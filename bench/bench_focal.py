@@ -31,7 +31,10 @@ GRAIL = DATA / "panorama-grail" / "images"
 def cases(quick: bool):
     """-> {case: [(image1, image2, calibration)]}."""
     sony = read_calibration(SONY / "calib.yaml")
-    low = replace(sony, K=np.diag([0.7, 0.7, 1.0]) @ sony.K)
+    K = sony.K.copy()
+    K[0, 0] *= 0.7                         # fx, fy only: the principal point stays
+    K[1, 1] *= 0.7
+    low = replace(sony, K=K)
     grail = Calibration(K=np.array([[628.0, 0, 191.5], [0, 628.0, 255.5], [0, 0, 1]]),
                         dist=np.zeros(5), width=384, height=512)
     s = sorted((SONY / "images").glob("DSC073[23]*.JPG"))[1:]
@@ -56,7 +59,8 @@ def main():
                 print(f"{case:16s} {a.stem}-{b.stem}  refused: {e}")
                 continue
             e = r.configuration
-            tag = e.configuration + (" +focal_mismatch" if e.focal_mismatch else "")
+            shown = e.focal_mismatch and e.configuration in ("pure_rotation", "near_planar")
+            tag = e.configuration + (" +focal_mismatch" if shown else "")
             verdicts[tag] += 1
             if np.isfinite(e.focal_for_rotation_px):
                 focals.append(e.focal_for_rotation_px)

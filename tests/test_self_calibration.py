@@ -128,10 +128,12 @@ class TestRealPanoramas:
         assert r.exit_code == 3 and rep["estimated_errors"]["degenerate"]
         assert any("pure rotation if f ~" in w for w in rep["warnings"])
 
-    def test_grail_with_a_guessed_focal_is_noticed(self, tmp_path):
+    @pytest.mark.parametrize("a, b", [("grail00", "grail01"),    # ratio > 0.94
+                                      ("grail01", "grail02")])   # ratio in the band, E clean
+    def test_grail_with_a_guessed_focal_is_noticed(self, tmp_path, a, b):
         K = np.array([[628.0, 0, 191.5], [0, 628.0, 255.5], [0, 0, 1]])
         _write_calib(tmp_path / "guess.yaml", K, 384, 512)
-        r, rep = self._run(tmp_path, GRAIL / "grail00.jpg", GRAIL / "grail01.jpg",
+        r, rep = self._run(tmp_path, GRAIL / f"{a}.jpg", GRAIL / f"{b}.jpg",
                            tmp_path / "guess.yaml")
         c = rep["configuration"]
         assert c["configuration"] in ("pure_rotation", "near_planar") and c["focal_mismatch"]

@@ -219,8 +219,9 @@ def estimate(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,
              intrinsics: IntrinsicsStd) -> Estimate:
     """The configuration's verdict, then its path (module docstring).  Near the threshold
     (h_e_ratio in (near_planar_ratio, max_h_inlier_ratio]) both models are fitted: the
-    general one stands unless general_weakness finds it unsupported, then the homography's
-    (its homography_configuration) is reported as ``near_planar``."""
+    general one stands unless general_weakness finds it unsupported, or the homography is a
+    rotation under another focal (focal_mismatch), then the homography's (its
+    homography_configuration) is reported as ``near_planar``."""
     evidence = decide_configuration(inl, threshold_n, focal_px, options)
     homography = lambda ev: estimate_homography(inl, n_samples, cal1, cal2, options, alpha,
                                                 focal_px, ev)
@@ -235,6 +236,9 @@ def estimate(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,
             or not evidence.h_e_ratio > evidence.options.near_planar_ratio):
         return general
     reason = general_weakness(general)
+    if not reason and evidence.focal_mismatch and evidence.homography_configuration == "pure_rotation":
+        reason = (f"the homography is a rotation if f ~ {evidence.focal_for_rotation_px:.0f} px "
+                  "(a general motion under a wrong focal length)")
     if not reason:
         return general
     try:

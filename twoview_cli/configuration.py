@@ -42,6 +42,12 @@ the verdict would be ``planar``, the focal length f that makes H a rotation is s
 falls below ``min_parallax_px`` the scene is ``pure_rotation`` "if f ~ X px", and when X
 differs from the calibration's focal by more than ``max_focal_error`` (relative) the evidence
 says ``focal_mismatch``: the calibration, not the scene, is what is wrong.
+
+``near_planar``: classify's verdict for a ratio in (near_planar_ratio, max_h_inlier_ratio] is
+``general``; estimation.estimate then fits both models and keeps the general one only when
+its own evidence holds (linear vs refined within their sigma, no point behind a camera, a
+determined covariance, no rotation under another focal), else reports the homography's motion
+as ``near_planar`` (flagged; exit 3).
 """
 
 from dataclasses import asdict, dataclass

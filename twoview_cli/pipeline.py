@@ -177,6 +177,19 @@ def mean_focal(cal1: Calibration, cal2: Calibration) -> float:
     return 0.25 * (sum(cal1.focal_px) + sum(cal2.focal_px))
 
 
+def is_degenerate(est: Estimate, cond: Conditioning | None) -> bool:
+    """The estimate is degenerate or weakly supported: a degenerate covariance, A^T A rank
+    deficient on the general path, the ``degenerate`` or ``near_planar`` configuration, a
+    focal length the rotation's homography contradicts, or weak evidence (conditioning)."""
+    ev = est.configuration
+    conf = None if ev is None else ev.configuration
+    return bool(any(c is not None and c.degenerate for c in (est.errors, est.linear_errors))
+                or "rank_deficient" in est.motion.flags and est.linear_determined
+                or conf in ("degenerate", "near_planar")
+                or ev is not None and ev.focal_mismatch and conf == "pure_rotation"
+                or cond is not None and cond.weak)
+
+
 def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
              calib2: Calibration | None = None, options: RunOptions = RunOptions(),
              progress: Callable[[str], None] | None = None) -> PairResult:
@@ -214,14 +227,7 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
         counts["rejected"]["off_homography"] = max(0, int(inl.essential.sum()) - counts["used"]) \
             if est.configuration.configuration != "degenerate" else 0
     cond = assess(est, overlap.inlier_fraction) if est.linear_determined else None
-    degenerate = bool(any(c is not None and c.degenerate for c in (errors, est.linear_errors))
-                      or "rank_deficient" in motion.flags and est.linear_determined
-                      or est.configuration is not None and est.configuration.configuration == "degenerate"
-                      or cond is not None and cond.weak
-                      or est.configuration is not None and (
-                          est.configuration.configuration == "near_planar"
-                          or est.configuration.focal_mismatch
-                          and est.configuration.configuration in ("pure_rotation", "near_planar")))
+    degenerate = is_degenerate(est, cond)
     used_options = options_used(options, est, corr.guidance)
     warnings = warnings_for(motion, degenerate, est, cond) + option_warnings(
         options, used_options, corr.guidance)

@@ -6,7 +6,7 @@ import sys
 
 import click
 
-from .options import build_run_options, check_combinations, rotation_method_note, run_options
+from .options import build_run_options, check_combinations, run_options
 
 log = logging.getLogger("twoview")
 
@@ -67,10 +67,8 @@ def batch(ctx: click.Context, dirs: tuple[str, ...], calib: str | None, out: str
         raise click.UsageError("batch uses one calibration per folder (--calib or DIR/calib.yaml); "
                                "--calib2 is for `twoview run`")
     check_workers(jobs, threads, scheduler)
-    check_combinations(ctx)
-    note = rotation_method_note(ctx)
-    if note:
-        log.warning(note)
+    for w in check_combinations(ctx):
+        log.warning(w)
     options = build_run_options(kw)
     if scheduler and not log.isEnabledFor(logging.DEBUG):    # Dask logs its start-up at INFO
         os.environ.setdefault("DASK_DISTRIBUTED__LOGGING__DISTRIBUTED", "warning")

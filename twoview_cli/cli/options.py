@@ -233,12 +233,12 @@ def run_options(f):
     return f
 
 
-def check_combinations(ctx: click.Context) -> None:
+def check_combinations(ctx: click.Context) -> list[str]:
     """Refuse (click.UsageError: exit 2, one line) an option given on the command line that
     cannot apply with the others: --preset with --flow farneback (DIS only); --refine, --loss
     or --rotation-method with --algorithm tsai-huang or lt (not refined; their own rotation);
     --loss with --no-refine.  An option left at its default is recorded in report.json's
-    options_used instead (options_used.py)."""
+    options_used instead (options_used.py).  -> the warnings to show (rotation_method_note)."""
     from ..motion import ESTIMATORS
     given = {k for k in ctx.params
              if ctx.get_parameter_source(k) == click.core.ParameterSource.COMMANDLINE}
@@ -259,6 +259,8 @@ def check_combinations(ctx: click.Context) -> None:
                f"is the {est.rotation})")
     if "loss" in given and not p["refine"]:
         refuse("--loss", "is the refinement's loss and has no effect with --no-refine")
+    note = rotation_method_note(ctx)
+    return [note] if note else []
 
 
 def rotation_method_note(ctx: click.Context) -> str | None:

@@ -4,7 +4,7 @@ import logging
 
 import click
 
-from .options import build_run_options, check_combinations, rotation_method_note, check_writable_dir, run_options
+from .options import build_run_options, check_combinations, check_writable_dir, run_options
 
 log = logging.getLogger("twoview")
 
@@ -32,10 +32,8 @@ def run(ctx, image1, image2, calib, out, as_json, **kw):
     from ..report import build_report, format_text, to_json
 
     calib2 = kw.pop("calib2")
-    check_combinations(ctx)
-    note = rotation_method_note(ctx)
-    if note:
-        log.warning(note)
+    for w in check_combinations(ctx):
+        log.warning(w)
     options = build_run_options(kw)
     cal1 = read_calibration(calib)
     cal2 = read_calibration(calib2) if calib2 else None

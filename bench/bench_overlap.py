@@ -5,8 +5,9 @@ Cases (built here; the real photographs from ../shared/data):
             Sony panorama's neighbours (DSC07325..DSC07336) with its calib.yaml.
   noise     two independent noise images (white, and blurred by a Gaussian of 2 px), 640x480.
   mirror    an image against its left-right mirror image (fountain, chessboard, panorama).
-  unrelated fountain vs chessboard vs panorama vs grail (each with its own calibration), and
-            DSC07320 vs DSC07325 (no overlap).
+  unrelated fountain vs chessboard vs panorama vs grail (each with its own calibration),
+            DSC07320 vs DSC07325, and views of one scene too far apart to overlap (fountain
+            0-10, Sony 25-30 and 28-32, grail 0-5 and 3-8 at f = 760 px).
 Each pair goes through the pipeline's own stages (pipeline.load_pair, find_correspondences,
 reject_outliers, overlap.overlap_evidence) with the default RunOptions, then, where at least 8
 samples survive, the estimation stage: the linear (Section II) vs refined disagreement over its
@@ -94,6 +95,12 @@ def cases(tmp: Path, quick: bool):
             out.append(("unrelated", f"{na} vs {nb}", pa, pb, ca, cb))
     out.append(("unrelated", "sony 20 vs 25", SONY / "images" / "DSC07320.JPG",
                 SONY / "images" / "DSC07325.JPG", scal, None))
+    g = sorted(GRAIL.glob("*.jpg"))
+    out += [("unrelated", "fountain 0 vs 10", fimg[0], fimg[10], fcal, None),   # the same scene,
+            ("unrelated", "sony 25 vs 30", simg[0], simg[5], scal, None),       # views that do
+            ("unrelated", "sony 28 vs 32", simg[3], simg[7], scal, None),       # not overlap
+            ("unrelated", "grail 0 vs 5", g[0], g[5], guessed(384, 512, 760.0), None),
+            ("unrelated", "grail 3 vs 8", g[3], g[8], guessed(384, 512, 760.0), None)]
     return out
 
 

@@ -16,7 +16,8 @@ if TYPE_CHECKING:  # matplotlib is imported where it is used
 MAX_LABELS = 60
 STATUS_COLOURS = {"failed": "tab:red", "degenerate": "tab:orange"}
 #: Marker of the rotation angle per scene configuration (configuration.py).
-CONFIGURATION_MARKERS = {"general": "o", "planar": "s", "pure_rotation": "^", "degenerate": "X"}
+CONFIGURATION_MARKERS = {"general": "o", "planar": "s", "pure_rotation": "^", "near_planar": "D",
+                         "degenerate": "X"}
 
 
 def _values(summaries: Sequence[PairSummary], key: str) -> np.ndarray:

@@ -6,7 +6,8 @@ import sys
 
 import click
 
-from .options import build_run_options, check_combinations, run_options
+from .combinations import check_combinations
+from .options import build_run_options, run_options
 
 log = logging.getLogger("twoview")
 

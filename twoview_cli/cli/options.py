@@ -150,7 +150,7 @@ def run_options(f):
         click.option("--flow", type=click.Choice(["dis", "farneback"]), default="dis", show_default=True,
                      help="Dense optical flow method."),
         click.option("--preset", type=click.Choice(["ultrafast", "fast", "medium"]), default="medium",
-                     show_default=True, help="DIS preset."),
+                     show_default=True, help="DIS preset (refused with --flow farneback)."),
         click.option("--grid", type=SizeParam(), default="40x30", show_default=True,
                      help=f"Sample grid; 13x13 reproduces the paper (at most {MAX_GRID_SIDE} per "
                           f"side, {MAX_GRID_SAMPLES} in all)."),
@@ -174,7 +174,8 @@ def run_options(f):
         click.option("--loss", type=click.Choice(["squared", "cauchy"]), default="squared",
                      show_default=True,
                      help="Loss of the Sampson refinement: squared, or Cauchy (c = 2, reweighted; "
-                          "halves the worst fountain pair's error, slightly worse at 3 views apart)."),
+                          "halves the worst fountain pair's error, slightly worse at 3 views apart); "
+                          "refused where nothing is refined (--no-refine, tsai-huang, lt)."),
         click.option("--noise", type=click.Choice(["structure", "isotropic"]), default="structure",
                      show_default=True,
                      help="Noise model: each correspondence's own 2x2 covariance from its "
@@ -186,7 +187,8 @@ def run_options(f):
         click.option("--algorithm", type=click.Choice(["weng", "tsai-huang", "lt"]), default="weng",
                      show_default=True, help="Motion algorithm (error estimates: weng only)."),
         click.option("--rotation-method", type=click.Choice(["w", "e"]), default="w", show_default=True,
-                     help="R from (2.18) ||R - W|| (w) or (2.16) (e)."),
+                     help="R from (2.18) ||R - W|| (w) or (2.16) (e): the linear estimate's; the "
+                          "refinement (default) reports its own R.  Refused for tsai-huang, lt."),
         click.option("--sigma", type=SigmaParam(), default="auto", show_default=True,
                      help="Image noise std in pixels (0 < x <= 1000), or auto (from the residuals)."),
         click.option("--alpha", "alpha_px", type=FiniteFloat(min=0, max=1000), default=1.0,
@@ -231,48 +233,6 @@ def run_options(f):
     for o in reversed(opts):
         f = o(f)
     return f
-
-
-def check_combinations(ctx: click.Context) -> list[str]:
-    """Refuse (click.UsageError: exit 2, one line) an option given on the command line that
-    cannot apply with the others: --preset with --flow farneback (DIS only); --refine, --loss
-    or --rotation-method with --algorithm tsai-huang or lt (not refined; their own rotation);
-    --loss with --no-refine.  An option left at its default is recorded in report.json's
-    options_used instead (options_used.py).  -> the warnings to show (rotation_method_note)."""
-    from ..motion import ESTIMATORS
-    given = {k for k in ctx.params
-             if ctx.get_parameter_source(k) == click.core.ParameterSource.COMMANDLINE}
-    p = ctx.params
-
-    def refuse(opt, why):
-        raise click.UsageError(f"{opt} {why}", ctx)
-    if "preset" in given and p["flow"] != "dis":
-        refuse("--preset", f"sets DIS's preset and has no effect with --flow {p['flow']}")
-    est = ESTIMATORS[p["algorithm"]]
-    if not est.refinable:
-        if "refine" in given and p["refine"]:
-            refuse("--refine", f"has no effect with --algorithm {p['algorithm']} (not refined)")
-        if "loss" in given:
-            refuse("--loss", f"has no effect with --algorithm {p['algorithm']} (not refined)")
-    if est.rotation is not None and "rotation_method" in given:
-        refuse("--rotation-method", f"has no effect with --algorithm {p['algorithm']} (its R "
-               f"is the {est.rotation})")
-    if "loss" in given and not p["refine"]:
-        refuse("--loss", "is the refinement's loss and has no effect with --no-refine")
-    note = rotation_method_note(ctx)
-    return [note] if note else []
-
-
-def rotation_method_note(ctx: click.Context) -> str | None:
-    """The warning for an explicit --rotation-method under the refinement (it shapes only the
-    linear estimate; the reported R is the refinement's), or None."""
-    from ..motion import ESTIMATORS
-    p, est = ctx.params, ESTIMATORS[ctx.params["algorithm"]]
-    if (ctx.get_parameter_source("rotation_method") == click.core.ParameterSource.COMMANDLINE
-            and p["refine"] and est.refinable):
-        return ("--rotation-method shapes only the linear (Sec. II) estimate; the reported R is "
-                "the Sampson refinement's (use --no-refine for the linear one)")
-    return None
 
 
 def build_run_options(kw):

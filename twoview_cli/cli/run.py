@@ -4,7 +4,8 @@ import logging
 
 import click
 
-from .options import build_run_options, check_combinations, check_writable_dir, run_options
+from .combinations import check_combinations
+from .options import build_run_options, check_writable_dir, run_options
 
 log = logging.getLogger("twoview")
 
@@ -24,7 +25,9 @@ def run(ctx, image1, image2, calib, out, as_json, **kw):
 
     Writes report.json, points.ply (camera-1 coordinates, baseline = 1; the last two vertices
     are the camera centres, red = camera 1, green = camera 2) and flow.png.  Exit code 3 when
-    the configuration is degenerate (the report is still written).
+    the images do not overlap (nothing written), or the result is degenerate or weakly
+    supported: near planar, a focal length the homography contradicts, points behind a camera
+    (the report is still written).  report.json's options_used says what took effect.
     """
     from ..calibration import read_calibration
     from ..outputs import default_out_dir, write_outputs

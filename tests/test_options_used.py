@@ -57,27 +57,27 @@ class TestOptionsUsed:
     def test_guidance_fallback_is_recorded_and_warned(self):
         g = Guidance(np.eye(3), "scale", 9, 0)
         used = options_used(RunOptions(), _est(), g)
-        assert used["guidance"] == "none" and used["guidance_fallback"] is True
+        assert used.guidance == "none" and used.guidance_fallback is True
         w = option_warnings(RunOptions(), used, g)
         assert len(w) == 1 and "fell back to plain flow" in w[0] and "9 SIFT matches" in w[0]
 
     def test_guidance_used(self):
         used = options_used(RunOptions(), _est(), Guidance(np.eye(3), "homography", 300, 200))
-        assert used["guidance"] == "homography" and not used["guidance_fallback"]
+        assert used.guidance == "homography" and not used.guidance_fallback
         assert option_warnings(RunOptions(), used, None) == []
 
     def test_guidance_not_asked_is_no_fallback(self):
         used = options_used(RunOptions(guidance="none"), _est(), Guidance(np.eye(3), "scale", 0, 0))
-        assert used["guidance"] == "none" and not used["guidance_fallback"]
+        assert used.guidance == "none" and not used.guidance_fallback
 
     def test_homography_path_has_no_refinement(self):
         used = options_used(RunOptions(loss="cauchy"), _est(general=False, inflation=1.0), None)
-        assert used["path"] == "homography" and used["refine"] is False and used["loss"] is None
-        assert used["correlated_noise"] is False
+        assert used.path == "homography" and used.refine is False and used.loss is None
+        assert used.correlated_noise is False
 
     def test_isotropic_noise_recorded(self):
         used = options_used(RunOptions(), _est(structure=False), None)
-        assert used["noise"] == "isotropic"
+        assert used.noise == "isotropic"
         assert any("isotropic" in w for w in option_warnings(RunOptions(), used, None))
 
 

@@ -10,50 +10,70 @@ combinations a user asked for explicitly that cannot apply (cli/options.py); thi
 the rest.
 """
 
+from dataclasses import asdict, dataclass
 from typing import Any
 
 from .motion import ESTIMATORS
 from .run_options import RunOptions
 
 
-def options_used(options: RunOptions, est: Any, guidance: Any) -> dict:
+@dataclass(frozen=True)
+class OptionsUsed:
+    """The options as they took effect (report.json ``options_used``): flow, preset (None for
+    Farneback), guidance ("homography", or "none" when not asked or fallen back, with
+    guidance_fallback True in the latter case), algorithm, path ("general" or "homography"),
+    refine, loss (None unless refined), rotation_method (of the reported R),
+    linear_rotation_method (of the Section II estimate), noise ("structure" or "isotropic"),
+    correlated_noise, correlation_inflation, calibration_share."""
+
+    flow: str
+    preset: str | None
+    guidance: str
+    guidance_fallback: bool
+    algorithm: str
+    path: str
+    refine: bool
+    loss: str | None
+    rotation_method: str
+    linear_rotation_method: str
+    noise: str
+    correlated_noise: bool
+    correlation_inflation: float
+    calibration_share: bool
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+def options_used(options: RunOptions, est: Any, guidance: Any) -> OptionsUsed:
     """The options as they took effect: est an estimation.Estimate, guidance the
-    correspondences.Guidance (None: none computed).  -> dict (JSON types):
-    flow, preset (None for Farneback), guidance ("homography", or "none" when not asked or
-    fallen back, with guidance_fallback True in the latter case), algorithm, path ("general"
-    or "homography"), refine, loss (None unless refined), rotation_method (of the reported R),
-    linear_rotation_method (of the Section II estimate; None for the baselines), noise
-    ("structure" or "isotropic"), correlated_noise, correlation_inflation, calibration_share."""
+    correspondences.Guidance (None: none computed).  -> OptionsUsed."""
     general = bool(est.linear_determined)
     refined = general and est.linear is not None
     guided = guidance is not None and guidance.kind == "homography"
     own_rotation = ESTIMATORS[options.algorithm].rotation
     noise = est.noise
-    return {
-        "flow": options.flow,
-        "preset": options.preset if options.flow == "dis" else None,
-        "guidance": "homography" if guided else "none",
-        "guidance_fallback": bool(options.guidance == "homography" and not guided),
-        "algorithm": options.algorithm,
-        "path": "general" if general else "homography",
-        "refine": bool(refined),
-        "loss": options.loss if refined else None,
-        "rotation_method": ("sampson refinement" if refined else est.rotation_method),
-        "linear_rotation_method": own_rotation or options.rotation_method,
-        "noise": "structure" if noise.cov1_n.ndim == 3 else "isotropic",
-        "correlated_noise": bool(options.correlated_noise and (general or noise.inflation != 1.0)),
-        "correlation_inflation": float(noise.inflation),
-        "calibration_share": est.calibration_errors is not None,
-    }
+    return OptionsUsed(
+        flow=options.flow, preset=options.preset if options.flow == "dis" else None,
+        guidance="homography" if guided else "none",
+        guidance_fallback=bool(options.guidance == "homography" and not guided),
+        algorithm=options.algorithm, path="general" if general else "homography",
+        refine=bool(refined), loss=options.loss if refined else None,
+        rotation_method="sampson refinement" if refined else est.rotation_method,
+        linear_rotation_method=own_rotation or options.rotation_method,
+        noise="structure" if noise.cov1_n.ndim == 3 else "isotropic",
+        correlated_noise=bool(options.correlated_noise and (general or noise.inflation != 1.0)),
+        correlation_inflation=float(noise.inflation),
+        calibration_share=est.calibration_errors is not None)
 
 
-def option_warnings(options: RunOptions, used: dict, guidance: Any) -> list[str]:
-    """One line per option that did not take effect as asked (used: options_used's dict)."""
+def option_warnings(options: RunOptions, used: OptionsUsed, guidance: Any) -> list[str]:
+    """One line per option that did not take effect as asked."""
     out = []
-    if used["guidance_fallback"]:
+    if used.guidance_fallback:
         m, i = (0, 0) if guidance is None else (guidance.matches, guidance.inliers)
         out.append(f"the homography guidance fell back to plain flow ({m} SIFT matches, {i} "
                    "homography inliers): wide baselines may not be followed")
-    if options.noise == "structure" and used["noise"] != "structure":
+    if options.noise == "structure" and used.noise != "structure":
         out.append("the structure-tensor noise model was not available here: isotropic noise used")
     return out

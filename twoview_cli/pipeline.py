@@ -26,7 +26,7 @@ from .estimation import Estimate, Inliers, IntrinsicsStd, estimate
 from .motion import LinearSolution, MotionResult
 from .motion.covariance import MotionCovariance
 from .noise import NoiseModel
-from .options_used import option_warnings, options_used
+from .options_used import OptionsUsed, option_warnings, options_used
 from .overlap import OverlapEvidence, check_overlap, overlap_evidence
 from .pair_warnings import warnings_for
 from .run_options import RunOptions
@@ -75,7 +75,7 @@ class PairResult:
     configuration: ConfigurationEvidence | None
     overlap: OverlapEvidence
     conditioning: Conditioning | None
-    options_used: dict[str, Any]
+    options_used: OptionsUsed
     linear_determined: bool
     linear: MotionResult | None
     linear_errors: MotionCovariance | None

@@ -91,7 +91,7 @@ def build_report(result: PairResult) -> dict:
         "images": [result.image1, result.image2],
         "calibration": [result.calib1.to_dict(), result.calib2.to_dict()],
         "options": result.options.to_dict(),
-        "options_used": dict(result.options_used),
+        "options_used": result.options_used.to_dict(),
         "versions": versions(),
         "correspondences": result.counts,
         "configuration": None if result.configuration is None else result.configuration.to_dict(),

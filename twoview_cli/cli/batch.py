@@ -6,6 +6,7 @@ import sys
 
 import click
 
+from .combinations import check_combinations
 from .options import build_run_options, run_options
 
 log = logging.getLogger("twoview")
@@ -69,6 +70,8 @@ def batch(ctx: click.Context, dirs: tuple[str, ...], calib: str | None, out: str
         raise click.UsageError("batch uses one calibration per folder (--calib or DIR/calib.yaml); "
                                "--calib2 is for `twoview run`")
     check_workers(jobs, threads, scheduler)
+    for w in check_combinations(ctx):
+        log.warning(w)
     options = build_run_options(kw)
     if scheduler and not log.isEnabledFor(logging.DEBUG):    # Dask logs its start-up at INFO
         os.environ.setdefault("DASK_DISTRIBUTED__LOGGING__DISTRIBUTED", "warning")

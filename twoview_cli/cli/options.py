@@ -150,7 +150,7 @@ def run_options(f):
         click.option("--flow", type=click.Choice(["dis", "farneback"]), default="dis", show_default=True,
                      help="Dense optical flow method."),
         click.option("--preset", type=click.Choice(["ultrafast", "fast", "medium"]), default="medium",
-                     show_default=True, help="DIS preset."),
+                     show_default=True, help="DIS preset (refused with --flow farneback)."),
         click.option("--grid", type=SizeParam(), default="40x30", show_default=True,
                      help=f"Sample grid; 13x13 reproduces the paper (at most {MAX_GRID_SIDE} per "
                           f"side, {MAX_GRID_SAMPLES} in all)."),
@@ -174,7 +174,8 @@ def run_options(f):
         click.option("--loss", type=click.Choice(["squared", "cauchy"]), default="squared",
                      show_default=True,
                      help="Loss of the Sampson refinement: squared, or Cauchy (c = 2, reweighted; "
-                          "halves the worst fountain pair's error, slightly worse at 3 views apart)."),
+                          "halves the worst fountain pair's error, slightly worse at 3 views apart); "
+                          "refused where nothing is refined (--no-refine, tsai-huang, lt)."),
         click.option("--noise", type=click.Choice(["structure", "isotropic"]), default="structure",
                      show_default=True,
                      help="Noise model: each correspondence's own 2x2 covariance from its "
@@ -186,7 +187,8 @@ def run_options(f):
         click.option("--algorithm", type=click.Choice(["weng", "tsai-huang", "lt"]), default="weng",
                      show_default=True, help="Motion algorithm (error estimates: weng only)."),
         click.option("--rotation-method", type=click.Choice(["w", "e"]), default="w", show_default=True,
-                     help="R from (2.18) ||R - W|| (w) or (2.16) (e)."),
+                     help="R from (2.18) ||R - W|| (w) or (2.16) (e): the linear estimate's; the "
+                          "refinement (default) reports its own R.  Refused for tsai-huang, lt."),
         click.option("--sigma", type=SigmaParam(), default="auto", show_default=True,
                      help="Image noise std in pixels (0 < x <= 1000), or auto (from the residuals)."),
         click.option("--alpha", "alpha_px", type=FiniteFloat(min=0, max=1000), default=1.0,

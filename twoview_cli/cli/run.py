@@ -4,6 +4,7 @@ import logging
 
 import click
 
+from .combinations import check_combinations
 from .options import build_run_options, check_writable_dir, run_options
 
 log = logging.getLogger("twoview")
@@ -25,7 +26,9 @@ def run(ctx, image1, image2, calib, out, as_json, **kw):
     Writes report.json, points.ply (camera-1 coordinates, baseline = 1; the last two vertices
     are the camera centres, red = camera 1, green = camera 2), flow.png and report.html (all of
     it in one page that opens offline; --no-html skips it).  Exit code 3 when
-    the configuration is degenerate (the report is still written).
+    the images do not overlap (nothing written), or the result is degenerate or weakly
+    supported: near planar, a focal length the homography contradicts, points behind a camera
+    (the report is still written).  report.json's options_used says what took effect.
     """
     from ..calibration import read_calibration
     from ..outputs import default_out_dir, write_outputs
@@ -33,6 +36,8 @@ def run(ctx, image1, image2, calib, out, as_json, **kw):
     from ..report import build_report, format_text, to_json
 
     calib2 = kw.pop("calib2")
+    for w in check_combinations(ctx):
+        log.warning(w)
     options = build_run_options(kw)
     cal1 = read_calibration(calib)
     cal2 = read_calibration(calib2) if calib2 else None

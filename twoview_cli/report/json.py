@@ -90,9 +90,12 @@ def build_report(result: PairResult) -> dict:
         "images": [result.image1, result.image2],
         "calibration": [result.calib1.to_dict(), result.calib2.to_dict()],
         "options": result.options.to_dict(),
+        "options_used": result.options_used.to_dict(),
         "versions": versions(),
         "correspondences": result.counts,
         "configuration": None if result.configuration is None else result.configuration.to_dict(),
+        "overlap": result.overlap.to_dict(),
+        "conditioning": None if result.conditioning is None else result.conditioning.to_dict(),
         "motion": {
             "convention": "x2 = R @ x1 + T (camera 1 to camera 2)",
             "algorithm": m.algorithm, "rotation_method": result.rotation_method,

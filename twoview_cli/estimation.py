@@ -130,7 +130,10 @@ def calibration_share(inl: Inliers, motion: MotionResult, cal1: Calibration, cal
 def noise_warnings(inl: Inliers, n_samples: int, options: RunOptions) -> tuple[str, ...]:
     """One line for each noise option that cannot apply to this pair (then the report's
     noise model and inflation say what was used instead)."""
-    out = []      # (--noise structure without shapes: options_used.option_warnings, every path)
+    out = []
+    if options.noise == "structure" and inl.cov1_px is None:
+        out.append("--noise structure: the correspondence stage gave no per-point shapes; "
+                   "isotropic noise used")
     if options.correlated_noise and n_samples != options.grid[0] * options.grid[1]:
         out.append("--correlated-noise: the samples are not one per grid cell, so their "
                    "correlation was not measured (inflation 1)")

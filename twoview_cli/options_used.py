@@ -74,6 +74,6 @@ def option_warnings(options: RunOptions, used: OptionsUsed, guidance: Any) -> li
         m, i = (0, 0) if guidance is None else (guidance.matches, guidance.inliers)
         out.append(f"the homography guidance fell back to plain flow ({m} SIFT matches, {i} "
                    "homography inliers): wide baselines may not be followed")
-    if options.noise == "structure" and used.noise != "structure":
+    if options.noise == "structure" and used.noise != "structure" and used.path == "general":
         out.append("the structure-tensor noise model was not available here: isotropic noise used")
     return out

@@ -37,12 +37,19 @@ EXIT_INTERRUPTED = 130
 @click.option("--closure", is_flag=True,
               help="Also run the pairs (i, i+2) and check the error bars without ground truth: "
                    "every triplet i, i+1, i+2 must close (R02 = R12 R01, coplanar baselines).")
+@click.option("--reconstruct", is_flag=True,
+              help="Also build one COLMAP model per folder from its pairs, on pycolmap's mapper "
+                   "(adds the pairs (i, i+2)): OUT/<folder>/reconstruction/.")
+@click.option("--mapper", type=click.Choice(["global", "incremental"]), default="global",
+              show_default=True, help="--reconstruct: GLOMAP's global mapper or COLMAP's "
+                                      "incremental one.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @run_options
 @click.pass_context
 def batch(ctx: click.Context, dirs: tuple[str, ...], calib: str | None, out: str, pairs: str,
           jobs: int, threads: int | None, resume: bool, overwrite: bool, ground_truth: str | None,
-          scheduler: str | None, closure: bool, quiet: bool, **kw) -> None:
+          scheduler: str | None, closure: bool, reconstruct: bool, mapper: str, quiet: bool,
+          **kw) -> None:
     """Motion between the pairs of image sequences, one folder per sequence.
 
     Images of each DIR are sorted naturally (img2 before img10); a calib.yaml inside a DIR
@@ -71,7 +78,7 @@ def batch(ctx: click.Context, dirs: tuple[str, ...], calib: str | None, out: str
     if scheduler and not log.isEnabledFor(logging.DEBUG):    # Dask logs its start-up at INFO
         os.environ.setdefault("DASK_DISTRIBUTED__LOGGING__DISTRIBUTED", "warning")
     gt = load_ground_truth(ground_truth) if ground_truth else None
-    plan = plan_batch(dirs, calib, out, pairs, closure)
+    plan = plan_batch(dirs, calib, out, pairs, closure or reconstruct)
     for w in dict.fromkeys(w for j in plan for w in j.calib.warnings):
         log.warning(w)
     failures = 0
@@ -92,7 +99,8 @@ def batch(ctx: click.Context, dirs: tuple[str, ...], calib: str | None, out: str
         try:
             if bar is not None:
                 bar.__enter__()
-            summaries = run_batch(plan, options, mode, jobs, scheduler, progress, threads)
+            summaries = run_batch(plan, options, mode, jobs, scheduler, progress, threads,
+                                  keep_matches=reconstruct)
         except KeyboardInterrupt:
             click.echo("\ntwoview: interrupted; completed pairs are kept: rerun with --resume",
                        err=True)
@@ -106,11 +114,16 @@ def batch(ctx: click.Context, dirs: tuple[str, ...], calib: str | None, out: str
         trips = triplets(plan, summaries) if closure else []
         if closure:
             stats["closure"] = closure_stats(trips)
+        if reconstruct:
+            from ..reconstruction import ReconstructOptions, reconstruct_batch
+            stats["reconstruction"] = [m.to_json() for m in reconstruct_batch(
+                dirs, plan, summaries, out, ReconstructOptions(mapper=mapper, seed=options.seed), gt)]
         meta = {"folders": [str(d) for d in dirs], "pairs": pairs, "closure": closure,
                 "options": options.to_dict(), "ground_truth": ground_truth}
         paths = write_summary(out, summaries, stats, meta, triplets=trips)
     click.echo(format_summary(stats, paths))
-    if stats["failed"] or stats["degenerate"]:
+    if (stats["failed"] or stats["degenerate"]
+            or any(m["status"] == "failed" for m in stats.get("reconstruction", []))):
         ctx.exit(EXIT_SOME_FAILED)
 
 
@@ -132,5 +145,24 @@ def format_summary(stats: dict, paths: dict) -> str:
                         + (f"{c['coplanarity_within_2sigma_fraction']:.0%}"
                            if c['coplanarity_within_2sigma_fraction'] is not None else "n/a")
                         if c["evaluated"] else ""))
+    lines += [model_line(m) for m in stats.get("reconstruction", [])]
     lines += [f"wrote {k:<5s} {p}" for k, p in paths.items()]
     return "\n".join(lines)
+
+
+def model_line(m: dict) -> str:
+    """The summary line of one folder's model (FolderModel.to_json())."""
+    if m["status"] == "failed":
+        return f"model       {m['folder']}: failed: {m['error']}"
+    line = (f"model       {m['folder']}: {m['registered']}/{m['images']} images registered, "
+            f"{m['points']} points, {m['pairs_used']} pairs ({len(m['pairs_left_out'])} left out), "
+            f"reprojection {m['mean_reprojection_px']:.3f} px -> {m['out_dir']}")
+    g = m.get("ground_truth")
+    if g:
+        line += (f"; vs ground truth: centres within {g['max_centre_error_percent']:.3f}% of the "
+                 f"spread, median relative rotation {g['median_relative_rotation_deg']:.4f} deg")
+    if m["status"] == "split":
+        line += f"\nmodel       {m['folder']}: {m['error']}"
+    if m["unregistered"]:
+        line += f"\nmodel       {m['folder']}: not registered: {', '.join(m['unregistered'])}"
+    return line

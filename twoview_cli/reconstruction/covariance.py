@@ -1,0 +1,86 @@
+"""Each camera's pose covariance from the final model: one more bundle adjustment of the model
+with pycolmap (squared reprojection errors, intrinsics constant, gauge fixed by three points),
+then ``pycolmap.estimate_ba_covariance`` (the inverse of the Schur complement of the points,
+Ceres' covariance of the normal equations), scaled by the residuals' variance.
+
+COLMAP's covariance is for unit pixel noise; sigma^2 = sum r^2 / (2 n_obs - n_params) from
+the adjusted model's residuals (n_params = 6 per camera + 3 per point - 7 for the gauge).
+Rotation first: a pose's tangent vector is [omega (3,), dt (3,)] with COLMAP's perturbation
+of ``cam_from_world``.
+"""
+
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ..errors import EstimationError
+
+if TYPE_CHECKING:
+    import pycolmap
+
+
+@dataclass(frozen=True)
+class ModelCovariance:
+    """cov[image_id] (6, 6): [rotation, translation] of ``cam_from_world`` (rad^2, world
+    units^2), already multiplied by ``sigma_px**2``; sigma_px: the reprojection residuals'
+    std (pixels); relative(i, j) -> (6, 6) of cam_j_from_cam_i, or None."""
+
+    cov: dict[int, np.ndarray]
+    sigma_px: float
+    n_residuals: int
+    _raw: object
+
+    def relative(self, rec: "pycolmap.Reconstruction", i: int, j: int) -> np.ndarray | None:
+        """(6, 6) covariance of cam_j_from_cam_i (rotation first), sigma^2 included."""
+        c = self._raw.get_cam2_cov_from_cam1(i, rec.image(i).cam_from_world(), j,
+                                             rec.image(j).cam_from_world())
+        return None if c is None else np.asarray(c, float) * self.sigma_px ** 2
+
+
+def residual_sigma(rec: "pycolmap.Reconstruction") -> tuple[float, int]:
+    """(std of the reprojection residuals in pixels, number of scalar residuals)."""
+    sq, n = 0.0, 0
+    for iid in rec.reg_image_ids():
+        im = rec.image(iid)
+        pts2 = [p for p in im.points2D if p.has_point3D()]
+        if not pts2:
+            continue
+        X = np.array([rec.point3D(p.point3D_id).xyz for p in pts2])
+        x = np.array([p.xy for p in pts2])
+        proj = im.camera.img_from_cam(im.cam_from_world() * X, check_cheirality=False)
+        sq += float(((proj - x) ** 2).sum())
+        n += 2 * len(pts2)
+    dof = n - (6 * rec.num_reg_images() + 3 * rec.num_points3D() - 7)
+    if dof <= 0:
+        raise EstimationError("the model has fewer observations than parameters: no covariance")
+    return float(np.sqrt(sq / dof)), n
+
+
+def model_covariance(rec: "pycolmap.Reconstruction") -> ModelCovariance:
+    """Adjust ``rec`` in place (trivial loss, intrinsics constant, three-point gauge) and
+    estimate every registered camera's pose covariance.  Raises EstimationError when COLMAP
+    cannot (a singular problem)."""
+    import pycolmap
+    config = pycolmap.BundleAdjustmentConfig()
+    for iid in rec.reg_image_ids():
+        config.add_image(iid)
+    for cid in rec.cameras:
+        config.set_constant_cam_intrinsics(cid)
+    config.fix_gauge(pycolmap.BundleAdjustmentGauge.THREE_POINTS)
+    opts = pycolmap.BundleAdjustmentOptions()
+    opts.refine_focal_length = opts.refine_principal_point = opts.refine_extra_params = False
+    opts.ceres.loss_function_type = pycolmap.LossFunctionType.TRIVIAL
+    adjuster = pycolmap.create_default_ceres_bundle_adjuster(opts, config, rec)
+    adjuster.solve()
+    raw = pycolmap.estimate_ba_covariance(
+        pycolmap.BACovarianceOptions(params=pycolmap.BACovarianceOptionsParams.POSES), rec, adjuster)
+    if raw is None:
+        raise EstimationError("COLMAP could not estimate the model's covariance (singular problem)")
+    sigma, n = residual_sigma(rec)
+    cov = {}
+    for iid in rec.reg_image_ids():
+        c = raw.get_cam_cov_from_world(iid)
+        if c is not None and np.shape(c) == (6, 6):
+            cov[iid] = np.asarray(c, float) * sigma ** 2
+    return ModelCovariance(cov=cov, sigma_px=sigma, n_residuals=n, _raw=raw)

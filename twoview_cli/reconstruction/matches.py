@@ -1,0 +1,74 @@
+"""PairMatches: what a reconstruction keeps of one pair (its used correspondences, its motion
+and the motion's covariance), saved beside the pair's outputs as ``matches.npz`` so that
+``--resume`` can rebuild a model without redoing the pair."""
+
+import io
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import InputError
+
+#: The file a pair keeps for --reconstruct, in its output folder.
+MATCHES_FILE = "matches.npz"
+
+
+@dataclass(frozen=True, eq=False)
+class PairMatches:
+    """One pair's contribution to a model.
+
+    image1, image2: file names in the folder; x1_px, x2_px (M, 2): the used (inlier)
+    correspondences in each image's pixels (OpenCV origin: centre of the top-left pixel);
+    colours (M, 3) uint8 RGB of image 1 there; R (3, 3), T (3,) unit: ``x2 = R x1 + T``
+    (cam2_from_cam1); cov_omega (3, 3) rad^2 of the right rotation perturbation
+    ``R_est = R exp([w]_x)``, or None without an error estimate.
+    """
+
+    image1: str
+    image2: str
+    x1_px: np.ndarray
+    x2_px: np.ndarray
+    colours: np.ndarray
+    R: np.ndarray
+    T: np.ndarray
+    cov_omega: np.ndarray | None
+
+    def to_bytes(self) -> bytes:
+        """The .npz bytes (numpy's format; no pickled objects)."""
+        buf = io.BytesIO()
+        arrays = {"x1_px": self.x1_px, "x2_px": self.x2_px, "colours": self.colours,
+                  "R": self.R, "T": self.T, "names": np.array([self.image1, self.image2])}
+        if self.cov_omega is not None:
+            arrays["cov_omega"] = self.cov_omega
+        np.savez(buf, **arrays)
+        return buf.getvalue()
+
+    @classmethod
+    def read(cls, path: str | Path) -> "PairMatches":
+        """Read a matches.npz.  Raises InputError when it is missing or malformed."""
+        try:
+            with np.load(path, allow_pickle=False) as z:
+                names = [str(s) for s in z["names"]]
+                return cls(image1=names[0], image2=names[1], x1_px=z["x1_px"].astype(float),
+                           x2_px=z["x2_px"].astype(float), colours=z["colours"].astype(np.uint8),
+                           R=z["R"].astype(float), T=z["T"].astype(float),
+                           cov_omega=z["cov_omega"].astype(float) if "cov_omega" in z else None)
+        except (OSError, ValueError, KeyError, IndexError) as e:
+            raise InputError(f"{path}: not a readable {MATCHES_FILE} ({e})") from e
+
+
+def matches_from_result(result) -> PairMatches:
+    """The PairMatches of a pipeline.PairResult: its used samples, valid (finite, in front of
+    both cameras when the structure is known)."""
+    from pathlib import Path as _P
+    used = np.flatnonzero(result.used)
+    m = result.motion
+    ok = np.isfinite(result.x2_px[used]).all(1)
+    if m.points1 is not None and len(m.points1) == len(used):
+        ok &= np.isfinite(m.points1).all(1) & (m.depths > 0).all(1)
+    cov = None if result.errors is None else np.asarray(result.errors.cov_omega, float)
+    return PairMatches(image1=_P(result.image1).name, image2=_P(result.image2).name,
+                       x1_px=result.x1_px[used][ok], x2_px=result.x2_px[used][ok],
+                       colours=np.asarray(result.colours)[ok], R=np.asarray(m.R, float),
+                       T=np.asarray(m.T, float), cov_omega=cov)

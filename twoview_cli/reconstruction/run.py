@@ -1,0 +1,171 @@
+"""One folder's model from its pairs: which pairs enter, the keypoints and tracks, the COLMAP
+database, the mapper, the covariance, the files.  Silent; raises TwoviewError subclasses."""
+
+import tempfile
+import time
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
+
+import numpy as np
+
+from ..calibration import Calibration
+from ..errors import EstimationError, InputError
+from .matches import MATCHES_FILE, PairMatches
+from .evaluate import evaluate_model
+from .tracks import MERGE_PX, build_keypoints, track_lengths
+
+#: Folder of the model inside OUT/<folder>/.
+MODEL_DIR = "reconstruction"
+
+
+@dataclass(frozen=True)
+class ReconstructOptions:
+    """mapper: "global" (GLOMAP) or "incremental" (COLMAP); merge_px: positions of one image
+    this close are one keypoint (tracks.py); seed, threads: the mapper's."""
+
+    mapper: str = "global"
+    merge_px: float = MERGE_PX
+    seed: int = 0
+    threads: int = -1
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class FolderModel:
+    """What a folder's reconstruction gave: status "ok" (one model), "split" (several: said
+    plainly in ``error``) or "failed" (reason in ``error``, no files).  models: images
+    registered in each model, largest first; unregistered: images in no model; pairs_used /
+    pairs_left_out {"a__b": reason}; tracks: counts of track lengths {length: n}."""
+
+    folder: str
+    status: str
+    out_dir: str
+    images: int
+    registered: int = 0
+    models: tuple[int, ...] = ()
+    unregistered: tuple[str, ...] = ()
+    pairs_used: int = 0
+    pairs_left_out: dict = field(default_factory=dict)
+    tracks: dict = field(default_factory=dict)
+    points: int = 0
+    mean_reprojection_px: float | None = None
+    sigma_px: float | None = None
+    mapper: str = ""
+    time_s: float = 0.0
+    error: str | None = None
+    ground_truth: dict | None = None
+
+    def to_json(self) -> dict:
+        d = asdict(self)
+        d["models"], d["unregistered"] = list(self.models), list(self.unregistered)
+        return d
+
+
+def load_pairs(summaries: Sequence) -> tuple[list[PairMatches], dict[str, str]]:
+    """The matches of every pair that may enter (status ok, not degenerate, saved), and the
+    reason each other pair is left out {"a__b": reason}."""
+    pairs, left = [], {}
+    for s in summaries:
+        key = f"{Path(s.image1).stem}__{Path(s.image2).stem}"
+        if s.status != "ok":
+            left[key] = f"{s.status}: {s.error}"
+            continue
+        try:
+            pairs.append(PairMatches.read(Path(s.out_dir) / MATCHES_FILE))
+        except InputError:
+            left[key] = f"no {MATCHES_FILE} (made without --reconstruct): rerun with --overwrite"
+    return pairs, left
+
+
+def distinct_models(models: Sequence) -> list:
+    """The models largest first, without those that only repeat images of a larger one (the
+    incremental mapper's overlapping sub-models)."""
+    kept, seen = [], set()
+    for rec in sorted(models, key=lambda r: -r.num_reg_images()):
+        names = {rec.image(i).name for i in rec.reg_image_ids()}
+        if names and not names & seen:
+            kept.append(rec)
+            seen |= names
+    return kept
+
+
+def build_models(names: Sequence[str], image_dir: Path, calib: Calibration,
+                 pairs: Sequence[PairMatches], options: ReconstructOptions):
+    """-> (models largest first, Keypoints).  Raises EstimationError when no model comes out."""
+    from .engine import quiet_colmap, run_mapper, write_database
+    if not pairs:
+        raise EstimationError("no pair of the folder can enter a model (every pair failed or "
+                              "was left out)")
+    kp = build_keypoints(pairs, options.merge_px)
+    with tempfile.TemporaryDirectory(prefix="twoview-model-") as work, quiet_colmap():
+        write_database(Path(work) / "database.db", names, calib, kp, pairs)
+        models = run_mapper(options.mapper, Path(work) / "database.db", image_dir, work,
+                            options.seed, options.threads)
+    return distinct_models(models), kp
+
+
+def covariances(models: Sequence) -> list:
+    """model_covariance of each model (None where COLMAP cannot give one)."""
+    from .covariance import model_covariance
+    from .engine import quiet_colmap
+    out = []
+    for rec in models:
+        try:
+            with quiet_colmap():
+                out.append(model_covariance(rec))
+        except EstimationError:
+            out.append(None)
+    return out
+
+
+def reconstruct_folder(folder: str, image_dir: str | Path, names: Sequence[str],
+                       calib: Calibration, summaries: Sequence, out_dir: str | Path,
+                       options: ReconstructOptions = ReconstructOptions(),
+                       ground_truth=None) -> FolderModel:
+    """The model of one folder from its pairs' summaries (and their matches.npz), written to
+    ``out_dir`` as one set (outputs.py).  names: every image of the folder, in order; calib:
+    the folder's calibration at the images' size.  -> FolderModel ("failed" with the reason,
+    nothing written, when no model can be built).  Raises OutputError when out_dir cannot be
+    written."""
+    from ..batch.commit import commit_pair
+    from .outputs import cameras_json, write_model_files
+    t0 = time.perf_counter()
+    pairs, left = load_pairs(summaries)
+    base = dict(folder=folder, out_dir=str(out_dir), images=len(names), mapper=options.mapper,
+                pairs_left_out=left, pairs_used=len(pairs))
+    try:
+        models, kp = build_models(names, Path(image_dir), calib, pairs, options)
+        covs = covariances(models)
+    except EstimationError as e:
+        return FolderModel(status="failed", error=str(e), time_s=time.perf_counter() - t0, **base)
+    result = summarize_models(models, covs, names, kp, base, ground_truth)
+    result = replace(result, time_s=time.perf_counter() - t0)
+    cams = cameras_json(models, names, covs)
+    commit_pair(Path(out_dir), lambda stage: write_model_files(
+        stage, models, cams, {"schema": "twoview.model/1", "options": options.to_dict(),
+                              **result.to_json()}))
+    return result
+
+
+def summarize_models(models, covs, names, kp, base: dict, ground_truth) -> FolderModel:
+    """The FolderModel of built models (status ok or split, track lengths, ground truth)."""
+    sizes = tuple(int(r.num_reg_images()) for r in models)
+    got = {r.image(i).name for r in models for i in r.reg_image_ids()}
+    lengths = track_lengths(kp)
+    status, error = "ok", None
+    if len(models) > 1:
+        status = "split"
+        error = (f"the folder gave {len(models)} separate models ({' + '.join(map(str, sizes))} "
+                 "images): no pair links them; each is in its own scale and frame")
+    rec = models[0]
+    gt = None if ground_truth is None else evaluate_model(rec, covs[0], ground_truth)
+    return FolderModel(status=status, error=error, registered=len(got), models=sizes,
+                       unregistered=tuple(n for n in names if n not in got),
+                       tracks={int(k): int(v) for k, v in zip(*np.unique(lengths, return_counts=True))},
+                       points=int(sum(r.num_points3D() for r in models)),
+                       mean_reprojection_px=float(rec.compute_mean_reprojection_error()),
+                       sigma_px=None if covs[0] is None else covs[0].sigma_px,
+                       ground_truth=gt, **base)

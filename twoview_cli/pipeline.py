@@ -191,11 +191,13 @@ def warnings_for(motion: MotionResult, degenerate: bool, est: Estimate) -> list[
 
 def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
              calib2: Calibration | None = None, options: RunOptions = RunOptions(),
-             progress: Callable[[str], None] | None = None) -> PairResult:
+             progress: Callable[[str], None] | None = None,
+             points1_px: np.ndarray | None = None) -> PairResult:
     """Motion and structure between two images.  -> PairResult.
 
     image1, image2: paths; calib1: Calibration of image 1 (and of image 2 unless calib2).
-    progress: optional callable(stage: str) told when each stage starts.
+    progress: optional callable(stage: str) told when each stage starts.  points1_px (M, 2)
+    or None: pixels of image 1 sampled as well (find_correspondences; track linking).
     Raises ImageError / InputError for bad input, EstimationError when fewer than 8
     correspondences survive or the images are identical.  A degenerate configuration is not
     an error: ``degenerate`` is set and the caller decides.
@@ -209,7 +211,8 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
                                     preset=options.preset, max_side=options.max_side,
                                     fb_threshold_px=options.fb_threshold_px,
                                     guidance=options.guidance, sampling=options.sampling,
-                                    fb_check=options.fb_check, seed=options.seed)
+                                    fb_check=options.fb_check, seed=options.seed,
+                                    points1_px=points1_px)
     with stage("rejection"):
         inl, counts = reject_outliers(corr, cal1, cal2, options)
 

@@ -48,7 +48,8 @@ def process_pair(job: PairJob, options: RunOptions, cv_threads: int | None = Non
         if cv_threads:
             import cv2
             cv2.setNumThreads(int(cv_threads))
-        result = run_pair(job.image1, job.image2, job.calib, None, options)
+        result = run_pair(job.image1, job.image2, job.calib, None, options,
+                          points1_px=job.points1_px)
         report = build_report(result)
         summary = PairSummary.from_report(report, **names)
     except TwoviewError as e:

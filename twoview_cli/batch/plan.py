@@ -4,7 +4,7 @@ import hashlib
 import json
 import re
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -24,13 +24,15 @@ _MAX_STEP_DIGITS = 18
 @dataclass(frozen=True)
 class PairJob:
     """One pair to process: two images of one folder, the folder's calibration (used for both
-    images), the pair's output folder ``OUT/<folder>/<stem1>__<stem2>``."""
+    images), the pair's output folder ``OUT/<folder>/<stem1>__<stem2>``; points1_px (M, 2) or
+    None: pixels of image 1 to sample as well (``--reconstruct``'s track linking)."""
 
     folder: str
     image1: Path
     image2: Path
     calib: "Calibration"
     out_dir: Path
+    points1_px: "np.ndarray | None" = field(default=None, compare=False, repr=False)
 
 
 def natural_key(name: str) -> list:

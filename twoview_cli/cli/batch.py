@@ -43,13 +43,16 @@ EXIT_INTERRUPTED = 130
 @click.option("--mapper", type=click.Choice(["global", "incremental"]), default="global",
               show_default=True, help="--reconstruct: GLOMAP's global mapper or COLMAP's "
                                       "incremental one.")
+@click.option("--link/--no-link", default=True, show_default=True,
+              help="--reconstruct: run the pairs of image k after those ending in k and sample "
+                   "it where they landed (long tracks); --no-link runs every pair at once.")
 @click.option("-q", "--quiet", is_flag=True, help="No progress bar.")
 @run_options
 @click.pass_context
 def batch(ctx: click.Context, dirs: tuple[str, ...], calib: str | None, out: str, pairs: str,
           jobs: int, threads: int | None, resume: bool, overwrite: bool, ground_truth: str | None,
-          scheduler: str | None, closure: bool, reconstruct: bool, mapper: str, quiet: bool,
-          **kw) -> None:
+          scheduler: str | None, closure: bool, reconstruct: bool, mapper: str, link: bool,
+          quiet: bool, **kw) -> None:
     """Motion between the pairs of image sequences, one folder per sequence.
 
     Images of each DIR are sorted naturally (img2 before img10); a calib.yaml inside a DIR
@@ -99,8 +102,14 @@ def batch(ctx: click.Context, dirs: tuple[str, ...], calib: str | None, out: str
         try:
             if bar is not None:
                 bar.__enter__()
-            summaries = run_batch(plan, options, mode, jobs, scheduler, progress, threads,
-                                  keep_matches=reconstruct)
+            def run(js):
+                return run_batch(js, options, mode, jobs, scheduler, progress, threads,
+                                 keep_matches=reconstruct)
+            if reconstruct and link:
+                from ..reconstruction.linking import run_linked
+                summaries = run_linked(plan, run)
+            else:
+                summaries = run(plan)
         except KeyboardInterrupt:
             click.echo("\ntwoview: interrupted; completed pairs are kept: rerun with --resume",
                        err=True)

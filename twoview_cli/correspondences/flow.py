@@ -12,6 +12,7 @@ from ..calibration.images import MIN_SIDE
 from .guidance import (GUIDANCE_MODES, Guidance, apply_homography, guidance_homography,
                        scale_matrix, size_homography, warp_to_image1)
 from .noise import covariance_shapes
+from .linked import with_given_points
 from .sampling import SAMPLING_MODES, grid_points, textured_points
 from .subpixel import lk_track
 
@@ -90,7 +91,8 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
                          fb_threshold_px: float = 1.0, guidance: str = "homography",
                          sampling: str = "texture", subpixel: str = "none",
                          fb_check: str = "lk", guidance_side: int = 640,
-                         noise_window: int = 21, seed: int = 0) -> Correspondences:
+                         noise_window: int = 21, seed: int = 0,
+                         points1_px: np.ndarray | None = None) -> Correspondences:
     """Correspondences from image 1 (H1, W1) to image 2 (H2, W2), uint8 grey; sizes may differ.
 
     0. with max_side, both images are first reduced by the same factor (longest side of
@@ -108,6 +110,8 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
        Rejected beyond fb_threshold_px, or when the target falls outside image 2.
     5. x2 = H (x1 + flow), in image 2's pixels; noise shapes from structure tensors over
        noise_window x noise_window (noise.py).  -> Correspondences.
+    points1_px (M, 2) or None: pixels of image 1 to sample as well; each grid cell that holds
+    one of them gives no sample of its own (linked.with_given_points; they come first).
     """
     _check("guidance", guidance, GUIDANCE_MODES)
     _check("sampling", sampling, SAMPLING_MODES)
@@ -143,6 +147,9 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
         p1 = apply_homography(A1, grid_points(w, h, grid))   # full-size cell centres
     else:
         p1 = textured_points(g1, grid)
+    if points1_px is not None:
+        p1 = with_given_points(p1, apply_homography(A1, np.asarray(points1_px, float)),
+                               (g1.shape[1], g1.shape[0]), grid)
     t["sampling"] = time.perf_counter() - t0
 
     t0 = time.perf_counter()

@@ -16,7 +16,7 @@ import numpy as np
 from .matches import PairMatches
 
 #: Positions of one image closer than this (pixels) are one keypoint.
-MERGE_PX = 0.25
+MERGE_PX = 0.5
 
 
 @dataclass(frozen=True)

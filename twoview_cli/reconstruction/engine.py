@@ -16,6 +16,7 @@ import numpy as np
 from ..calibration import Calibration
 from ..colmap import colmap_camera_from_calibration
 from ..errors import EstimationError
+from ..motion.linalg import skew
 from .matches import PairMatches
 from .tracks import Keypoints
 
@@ -71,10 +72,9 @@ def write_database(path: str | Path, names: Sequence[str], calib: Calibration, k
 
 def _geometry(p: PairMatches, inliers: np.ndarray) -> "pycolmap.TwoViewGeometry":
     import pycolmap
-    tx = np.array([[0, -p.T[2], p.T[1]], [p.T[2], 0, -p.T[0]], [-p.T[1], p.T[0], 0]])
     g = pycolmap.TwoViewGeometry()
     g.config = pycolmap.TwoViewGeometryConfiguration.CALIBRATED
-    g.E = tx @ p.R
+    g.E = skew(p.T) @ p.R
     g.cam2_from_cam1 = pycolmap.Rigid3d(np.hstack([p.R, p.T.reshape(3, 1)]))
     g.inlier_matches = inliers
     return g

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..export import ply_bytes
 from ..fileio import write_bytes_atomic
+from ..motion.linalg import skew
 from .covariance import ModelCovariance
 
 if TYPE_CHECKING:
@@ -29,8 +30,7 @@ def centre_covariance(R: np.ndarray, t: np.ndarray, cov6: np.ndarray) -> np.ndar
     """(3, 3) covariance of the centre c = -R^T t for cov6 (6, 6) of [omega, dt] with
     R = exp([omega]_x) R_hat (Ceres' quaternion manifold, as COLMAP):
     dc = -R^T [t]_x omega - R^T dt."""
-    tx = np.array([[0, -t[2], t[1]], [t[2], 0, -t[0]], [-t[1], t[0], 0]])
-    J = np.hstack([-R.T @ tx, -R.T])
+    J = np.hstack([-R.T @ skew(t), -R.T])
     return J @ cov6 @ J.T
 
 

@@ -1,0 +1,120 @@
+"""``twoview batch --reconstruct`` against COLMAP's own pipeline on one folder, side by side in
+one run: pycolmap extract_features (SIFT) + match_exhaustive + incremental_mapping, the same
+intrinsics, held fixed.  Each pipeline runs in a fresh process (imports included).
+
+Usage: python bench/bench_reconstruct.py [DATA_DIR] [--jobs J] [--variants]
+DATA_DIR holds images/ and cameras.json (default ../shared/data/fountain-P11); the calibration
+is calib/fountain-P11.yaml.  --variants also runs --mapper incremental and --no-link.
+
+Columns: images registered; camera-centre error after a similarity alignment to the ground
+truth (max and mean, % of the camera spread = mean distance of the true centres from their
+centroid); median relative-rotation error over all image pairs; whole wall time; and for
+twoview the fraction of consecutive images' relative rotations within 2 sigma (3-dof chi^2,
+95.45%) of the model's own covariance against the ground truth.
+"""
+
+import argparse
+import json
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+TWOVIEW = Path(sys.executable).with_name("twoview")
+CALIB = ROOT / "calib" / "fountain-P11.yaml"
+
+
+def colmap_pipeline(images: Path, work: Path) -> None:
+    """COLMAP on the folder (this runs in its own process): SIFT, exhaustive matching,
+    incremental mapping with the calibration's intrinsics fixed; writes work/sparse/0."""
+    import pycolmap
+    from twoview_cli.calibration import read_calibration
+    from twoview_cli.reconstruction.folders import image_size
+    first = sorted(images.glob("*.jpg"))[0]
+    cal = read_calibration(CALIB).scaled_to(*image_size(first))
+    K = cal.K
+    reader = pycolmap.ImageReaderOptions()
+    reader.camera_model = "PINHOLE"
+    reader.camera_params = f"{K[0, 0]},{K[1, 1]},{K[0, 2] + 0.5},{K[1, 2] + 0.5}"
+    db = work / "database.db"
+    pycolmap.extract_features(db, images, camera_mode=pycolmap.CameraMode.SINGLE,
+                              reader_options=reader)
+    pycolmap.match_exhaustive(db)
+    opts = pycolmap.IncrementalPipelineOptions()
+    opts.ba_refine_focal_length = opts.ba_refine_principal_point = False
+    opts.ba_refine_extra_params = False
+    opts.random_seed = 0
+    models = pycolmap.incremental_mapping(db, images, work / "models", opts)
+    best = max(models.values(), key=lambda r: r.num_reg_images())
+    (work / "sparse" / "0").mkdir(parents=True)
+    best.write(work / "sparse" / "0")
+
+
+def timed(cmd: list[str]) -> float:
+    t0 = time.perf_counter()
+    p = subprocess.run(cmd, capture_output=True, text=True)
+    if p.returncode not in (0, 4):
+        sys.exit(f"{cmd[0]} failed ({p.returncode}): {p.stderr[-2000:] or p.stdout[-2000:]}")
+    return time.perf_counter() - t0
+
+
+def score(model_dir: Path, gt, cameras_json: Path | None) -> dict:
+    import pycolmap
+    from twoview_cli.reconstruction.evaluate import model_poses, pose_errors
+    rec = pycolmap.Reconstruction(str(model_dir))
+    poses = model_poses(rec)
+    e = pose_errors({n: poses[n] for n in sorted(poses)}, gt)
+    row = {"registered": rec.num_reg_images(), "max_c": 100 * e.centre_error.max(),
+           "mean_c": 100 * e.centre_error.mean(), "rot": float(np.median(e.relative_rotation_deg)),
+           "cover": None}
+    if cameras_json is not None:
+        g = json.loads((cameras_json.parent / "model.json").read_text()).get("ground_truth") or {}
+        row["cover"] = g.get("consecutive_within_2sigma")
+    return row
+
+
+def main():
+    ap = argparse.ArgumentParser()
+    ap.add_argument("data", nargs="?", default=ROOT.parent / "shared" / "data" / "fountain-P11", type=Path)
+    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--variants", action="store_true")
+    ap.add_argument("--colmap-into", type=Path, help=argparse.SUPPRESS)
+    a = ap.parse_args()
+    images = a.data / "images"
+    if a.colmap_into:
+        return colmap_pipeline(images, a.colmap_into)
+    from twoview_cli.ground_truth import load_ground_truth
+    gt = load_ground_truth(a.data / "cameras.json")
+    runs = [("twoview --reconstruct (global, linked)", [])]
+    if a.variants:
+        runs += [("twoview --reconstruct --mapper incremental", ["--mapper", "incremental"]),
+                 ("twoview --reconstruct --no-link", ["--no-link"])]
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for k, (name, extra) in enumerate(runs):
+            out = Path(tmp) / f"tv{k}"
+            wall = timed([str(TWOVIEW), "batch", str(images), "--calib", str(CALIB), "-o", str(out),
+                          "--reconstruct", "-q", "--jobs", str(a.jobs), "--ground-truth",
+                          str(a.data / "cameras.json"), *extra])
+            model = out / images.resolve().name / "reconstruction"
+            rows.append((name, wall, score(model / "sparse" / "0", gt, model / "cameras.json")))
+        work = Path(tmp) / "colmap"
+        work.mkdir()
+        wall = timed([sys.executable, __file__, str(a.data), "--colmap-into", str(work)])
+        rows.append(("COLMAP SIFT + exhaustive + incremental", wall, score(work / "sparse" / "0", gt, None)))
+    n = len(list(images.glob("*.jpg")))
+    print(f"| pipeline | registered | centre error max / mean (% spread) | median rel. rotation ° "
+          f"| wall s | consecutive within 2σ |\n|---|---|---|---|---|---|")
+    for name, wall, r in rows:
+        cover = "n/a" if r["cover"] is None else f"{r['cover']:.0%}"
+        print(f"| {name} | {r['registered']}/{n} | {r['max_c']:.3f} / {r['mean_c']:.3f} | "
+              f"{r['rot']:.4f} | {wall:.1f} | {cover} |")
+
+
+if __name__ == "__main__":
+    main()

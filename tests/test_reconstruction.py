@@ -1,0 +1,190 @@
+"""batch --reconstruct: the end-to-end model of the bundled views, track linking, a corrupt
+image in the middle, and the pure-numpy pieces (keypoints, tracks, alignment, Jacobians)."""
+
+import json
+import shutil
+from pathlib import Path
+
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from twoview_cli.cli.main import cli
+from twoview_cli.motion.linalg import rotation_exp
+from twoview_cli.correspondences.linked import with_given_points
+from twoview_cli.reconstruction.evaluate import pose_errors, umeyama
+from twoview_cli.reconstruction.linking import waves
+from twoview_cli.reconstruction.matches import PairMatches
+from twoview_cli.reconstruction.outputs import centre_covariance
+from twoview_cli.reconstruction.tracks import build_keypoints, track_lengths
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLES = ROOT / "samples" / "fountain-P11"
+CALIB = ROOT / "calib" / "fountain-P11.yaml"
+#: Small flow and grid: the three views take seconds, the model is still rigid.
+FAST = ["--max-side", "768", "--grid", "24x16", "--no-crosscheck", "-q"]
+
+
+def run(args):
+    return CliRunner().invoke(cli, [str(a) for a in args], catch_exceptions=False)
+
+
+def folder_model(out: Path, folder: str) -> Path:
+    return out / folder / "reconstruction"
+
+
+@pytest.fixture(scope="module")
+def bundled(tmp_path_factory):
+    """One --reconstruct batch over the three bundled views."""
+    tmp = tmp_path_factory.mktemp("recon")
+    d = tmp / "views"
+    d.mkdir()
+    for p in SAMPLES.glob("*.jpg"):
+        shutil.copy(p, d / p.name)
+    out = tmp / "out"
+    res = run(["batch", d, "--calib", CALIB, "-o", out, "--reconstruct",
+               "--ground-truth", SAMPLES / "cameras.json", *FAST])
+    return res, out, folder_model(out, "views")
+
+
+class TestReconstructBundled:
+    def test_all_registered(self, bundled):
+        res, out, model = bundled
+        assert res.exit_code == 0, res.output
+        m = json.loads((model / "model.json").read_text())
+        assert (m["status"], m["registered"], m["unregistered"]) == ("ok", 3, [])
+        s = json.loads((out / "summary.json").read_text())
+        assert s["stats"]["reconstruction"][0]["registered"] == 3
+        assert "model       views: 3/3 images registered" in res.output
+
+    def test_readable_by_pycolmap(self, bundled):
+        import pycolmap
+        rec = pycolmap.Reconstruction(str(bundled[2] / "sparse" / "0"))
+        assert rec.num_reg_images() == 3 and rec.num_points3D() > 50
+        # the written intrinsics are the calibration's, unchanged by the mapper
+        cams = json.loads((bundled[2] / "cameras.json").read_text())["cameras"]
+        K = np.array(json.loads((SAMPLES / "cameras.json").read_text())["cameras"][0]["K"])
+        assert np.allclose(cams[0]["K"], K, atol=0.5)
+
+    def test_covariances_positive_definite(self, bundled):
+        cams = json.loads((bundled[2] / "cameras.json").read_text())["cameras"]
+        for c in cams:
+            C = np.array(c["covariance"])
+            assert C.shape == (6, 6) and np.allclose(C, C.T, rtol=1e-6, atol=1e-18)
+            assert np.linalg.eigvalsh(C).min() > 0
+
+    def test_poses_match_ground_truth(self, bundled):
+        """Rotations within a tenth of a degree, centres within 1% of the spread: a model in
+        one frame (a mix of the pairs' own frames would be off by degrees and by the spread)."""
+        g = json.loads((bundled[2] / "model.json").read_text())["ground_truth"]
+        assert g["median_relative_rotation_deg"] < 0.1
+        assert g["max_centre_error_percent"] < 1.0
+
+    def test_track_of_length_three(self, bundled):
+        m = json.loads((bundled[2] / "model.json").read_text())
+        assert m["tracks"].get("3", 0) > 50
+
+    def test_points_ply_has_camera_centres(self, bundled):
+        head = (bundled[2] / "points.ply").read_bytes()[:400].decode("ascii", "replace")
+        n = int(head.split("element vertex ")[1].split()[0])
+        m = json.loads((bundled[2] / "model.json").read_text())
+        assert n == m["points"] + 3
+
+
+class TestCorruptImage:
+    def test_one_model_of_the_rest(self, tmp_path):
+        """A corrupt image in the middle: its pairs fail, the other three images still make
+        one model (the pair 0005-0006 is sampled where 0004-0005 landed: tracks of 3)."""
+        d = tmp_path / "views"
+        d.mkdir()
+        for p in SAMPLES.glob("*.jpg"):
+            shutil.copy(p, d / p.name)
+        (d / "0005b.jpg").write_bytes(b"\xff\xd8\xff\xe0 not a jpeg" * 50)
+        res = run(["batch", d, "--calib", CALIB, "-o", tmp_path / "out", "--reconstruct", *FAST])
+        assert res.exit_code == 4, res.output          # some pairs failed
+        m = json.loads((folder_model(tmp_path / "out", "views") / "model.json").read_text())
+        assert m["unregistered"] == ["0005b.jpg"]
+        assert (m["status"], m["registered"], m["models"]) == ("ok", 3, [3])
+        assert all("0005b" in k for k in m["pairs_left_out"]) and len(m["pairs_left_out"]) == 3
+
+
+def _pair(a, b, x1, x2):
+    n = len(x1)
+    return PairMatches(image1=a, image2=b, x1_px=np.asarray(x1, float), x2_px=np.asarray(x2, float),
+                       colours=np.zeros((n, 3), np.uint8), R=np.eye(3), T=np.array([1.0, 0, 0]),
+                       cov_omega=None)
+
+
+class TestTracks:
+    def test_landing_sampled_again_links(self):
+        rng = np.random.default_rng(1)
+        x_a = rng.uniform(0, 500, (20, 2))
+        x_b = x_a + [5.0, 0.0]
+        x_c = x_b + [4.0, 1.0]
+        kp = build_keypoints([_pair("a", "b", x_a, x_b), _pair("b", "c", x_b + 0.1, x_c)])
+        assert np.array_equal(track_lengths(kp), np.full(20, 3))
+
+    def test_unshared_points_stay_pairs(self):
+        rng = np.random.default_rng(2)
+        x_a = rng.uniform(0, 500, (20, 2))
+        kp = build_keypoints([_pair("a", "b", x_a, x_a + 5), _pair("b", "c", x_a + 50, x_a + 60)])
+        assert np.array_equal(track_lengths(kp), np.full(40, 2))
+
+    def test_waves_follow_image_one(self, tmp_path):
+        from twoview_cli.batch.plan import PairJob
+        names = ["img1.jpg", "img2.jpg", "img10.jpg"]
+        jobs = [PairJob("f", Path(names[i]), Path(names[j]), None, tmp_path)
+                for i, j in ((1, 2), (0, 2), (0, 1))]
+        assert waves(jobs) == [[1, 2], [0]]
+
+
+class TestWithGivenPoints:
+    def test_given_first_and_cells_without_them(self):
+        grid, size = (4, 3), (400, 300)
+        xs, ys = np.meshgrid(np.arange(4) * 100 + 50.0, np.arange(3) * 100 + 50.0)
+        samples = np.column_stack([xs.ravel(), ys.ravel()])
+        given = np.array([[10.0, 10.0], [15.5, 20.25], [250.0, 150.0], [-5.0, 10.0]])
+        out = with_given_points(samples, given, size, grid)
+        assert np.array_equal(out[:3], given[:3])          # the one outside is dropped
+        kept = out[3:]
+        assert len(kept) == 12 - 2                         # cells (0, 0) and (2, 1) are taken
+        assert not any(np.allclose(k, [50, 50]) or np.allclose(k, [250, 150]) for k in kept)
+
+
+class TestAlignment:
+    def test_similarity_recovered(self):
+        rng = np.random.default_rng(3)
+        src = rng.normal(size=(8, 3))
+        R = rotation_exp(rng.normal(size=3))
+        dst = 2.5 * src @ R.T + [1.0, -2.0, 0.5]
+        sim = umeyama(src, dst)
+        assert abs(sim.scale - 2.5) < 1e-9 and np.allclose(sim.R, R, atol=1e-9)
+        assert np.allclose(sim.t, [1.0, -2.0, 0.5], atol=1e-9)
+
+    def test_exact_model_has_no_error(self):
+        rng = np.random.default_rng(4)
+        gt, model = {}, {}
+        for k in range(5):
+            w = rng.normal(size=3) * 0.3
+            R, t = rotation_exp(w), rng.normal(size=3)
+            gt[f"{k}"] = (np.eye(3), R, t)
+            model[f"{k}"] = (R, 0.5 * t)                  # the same cameras at half the scale
+        e = pose_errors(model, gt)
+        assert e.centre_error.max() < 1e-9 and e.relative_rotation_deg.max() < 1e-6
+
+
+class TestCentreCovariance:
+    def test_jacobian_by_finite_differences(self):
+        rng = np.random.default_rng(5)
+        R, t = rotation_exp(rng.normal(size=3)), rng.normal(size=3)
+        J = np.zeros((3, 6))
+        h = 1e-6
+        for k in range(6):
+            d = np.zeros(6)
+            d[k] = h
+            Rp, tp = rotation_exp(d[:3]) @ R, t + d[3:]
+            J[:, k] = (-Rp.T @ tp - (-R.T @ t)) / h
+        for k in range(6):                       # a unit covariance per direction -> J[:, k]
+            C = np.zeros((6, 6))
+            C[k, k] = 1.0
+            assert np.allclose(centre_covariance(R, t, C), np.outer(J[:, k], J[:, k]), atol=1e-5)

@@ -188,3 +188,38 @@ class TestCentreCovariance:
             C = np.zeros((6, 6))
             C[k, k] = 1.0
             assert np.allclose(centre_covariance(R, t, C), np.outer(J[:, k], J[:, k]), atol=1e-5)
+
+
+class TestClosureGate:
+    """The gate on synthetic pair summaries of five views: exact rotations close; one bad pair
+    is found and only it is left out."""
+
+    def _summaries(self, bad=None, tmp=Path("/nonexistent")):
+        from twoview_cli.batch.plan import PairJob
+        from twoview_cli.batch.record import PairSummary
+        rng = np.random.default_rng(6)
+        Rw = [rotation_exp(rng.normal(size=3) * 0.2) for _ in range(5)]
+        names = [f"{k}.jpg" for k in range(5)]
+        jobs, sums = [], []
+        for i, j in [(i, i + 1) for i in range(4)] + [(i, i + 2) for i in range(3)]:
+            R = Rw[j] @ Rw[i].T
+            if (i, j) == bad:
+                R = rotation_exp([0.01, 0.0, 0.0]) @ R      # 0.57 deg off, sigma 0.01 deg
+            jobs.append(PairJob("f", Path(names[i]), Path(names[j]), None, tmp))
+            sums.append(PairSummary(folder="f", image1=names[i], image2=names[j], status="ok",
+                                    out_dir=str(tmp), R=R, T=np.array([1.0, 0, 0]),
+                                    cov_omega=np.eye(3) * np.radians(0.01) ** 2,
+                                    cov_T=np.eye(3) * 1e-4, cov_omega_T=np.zeros((3, 3))))
+        return jobs, sums
+
+    def test_exact_pairs_pass(self):
+        from twoview_cli.reconstruction.gate import closure_rejections
+        assert closure_rejections(*self._summaries()) == {}
+
+    def test_bad_consecutive_pair_found(self):
+        from twoview_cli.reconstruction.gate import closure_rejections
+        assert list(closure_rejections(*self._summaries(bad=(1, 2)))) == ["1__2"]
+
+    def test_bad_wide_pair_found(self):
+        from twoview_cli.reconstruction.gate import closure_rejections
+        assert list(closure_rejections(*self._summaries(bad=(1, 3)))) == ["1__3"]

@@ -5,6 +5,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from ..batch.plan import PairJob, list_images
+from .gate import closure_rejections
 from .run import MODEL_DIR, FolderModel, ReconstructOptions, reconstruct_folder
 
 
@@ -31,6 +32,7 @@ def reconstruct_batch(dirs: Sequence[str | Path], jobs: Sequence[PairJob], summa
         calib = mine[0][0].calib
         if ok:
             calib = calib.scaled_to(*image_size(ok[0].image1))
+        rejected = closure_rejections([j for j, _ in mine], [s for _, s in mine], options.closure_p)
         models.append(reconstruct_folder(label, d, names, calib, [s for _, s in mine],
-                                         out / label / MODEL_DIR, options, ground_truth))
+                                         out / label / MODEL_DIR, options, ground_truth, rejected))
     return models

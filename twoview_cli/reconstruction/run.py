@@ -22,9 +22,11 @@ MODEL_DIR = "reconstruction"
 @dataclass(frozen=True)
 class ReconstructOptions:
     """mapper: "global" (GLOMAP) or "incremental" (COLMAP); merge_px: positions of one image
-    this close are one keypoint (tracks.py); seed, threads: the mapper's."""
+    this close are one keypoint (tracks.py); closure_p: pairs whose triplets all fail the
+    closure test at this p-value are left out (gate.py; 0: none); seed, threads: the mapper's."""
 
     mapper: str = "global"
+    closure_p: float = 1e-3
     merge_px: float = MERGE_PX
     seed: int = 0
     threads: int = -1
@@ -64,14 +66,18 @@ class FolderModel:
         return d
 
 
-def load_pairs(summaries: Sequence) -> tuple[list[PairMatches], dict[str, str]]:
-    """The matches of every pair that may enter (status ok, not degenerate, saved), and the
-    reason each other pair is left out {"a__b": reason}."""
+def load_pairs(summaries: Sequence, rejected: dict[str, str] | None = None
+               ) -> tuple[list[PairMatches], dict[str, str]]:
+    """The matches of every pair that may enter (status ok, not degenerate, not ``rejected``
+    {"a__b": reason} by the closure gate, saved), and why each other pair is left out."""
     pairs, left = [], {}
     for s in summaries:
         key = f"{Path(s.image1).stem}__{Path(s.image2).stem}"
         if s.status != "ok":
             left[key] = f"{s.status}: {s.error}"
+            continue
+        if rejected and key in rejected:
+            left[key] = f"closure: {rejected[key]}"
             continue
         try:
             pairs.append(PairMatches.read(Path(s.out_dir) / MATCHES_FILE))
@@ -124,16 +130,16 @@ def covariances(models: Sequence) -> list:
 def reconstruct_folder(folder: str, image_dir: str | Path, names: Sequence[str],
                        calib: Calibration, summaries: Sequence, out_dir: str | Path,
                        options: ReconstructOptions = ReconstructOptions(),
-                       ground_truth=None) -> FolderModel:
+                       ground_truth=None, rejected: dict[str, str] | None = None) -> FolderModel:
     """The model of one folder from its pairs' summaries (and their matches.npz), written to
     ``out_dir`` as one set (outputs.py).  names: every image of the folder, in order; calib:
     the folder's calibration at the images' size.  -> FolderModel ("failed" with the reason,
     nothing written, when no model can be built).  Raises OutputError when out_dir cannot be
-    written."""
+    written.  rejected: {"a__b": reason} pairs the closure gate leaves out."""
     from ..batch.commit import commit_pair
     from .outputs import cameras_json, write_model_files
     t0 = time.perf_counter()
-    pairs, left = load_pairs(summaries)
+    pairs, left = load_pairs(summaries, rejected)
     base = dict(folder=folder, out_dir=str(out_dir), images=len(names), mapper=options.mapper,
                 pairs_left_out=left, pairs_used=len(pairs))
     try:

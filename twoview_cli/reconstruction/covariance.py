@@ -71,6 +71,7 @@ def model_covariance(rec: "pycolmap.Reconstruction") -> ModelCovariance:
     opts = pycolmap.BundleAdjustmentOptions()
     opts.refine_focal_length = opts.refine_principal_point = opts.refine_extra_params = False
     opts.ceres.loss_function_type = pycolmap.LossFunctionType.TRIVIAL
+    opts.print_summary = False
     adjuster = pycolmap.create_default_ceres_bundle_adjuster(opts, config, rec)
     adjuster.solve()
     raw = pycolmap.estimate_ba_covariance(

@@ -121,3 +121,27 @@ def evaluate_model(rec, cov, gt: GroundTruth) -> dict | None:
         out["consecutive_within_2sigma"] = within_2sigma_3dof(d2) if d2 else None
         out["consecutive_mahalanobis"] = np.sqrt(d2).tolist()
     return out
+
+
+def pair_consistency(rec, cov, pairs) -> dict | None:
+    """model.json's "pairs_vs_model": each pair's own rotation against the model's, a check
+    without ground truth.  z = log(R_model R_pair^T) (left perturbation, both cam2_from_cam1);
+    the pair's data are part of the model's, so (Hausman 1978) Var(z) = C_pair - C_model for
+    an efficient model; C_pair alone where that difference is not positive definite.  ->
+    {"pairs", "within_2sigma" (3-dof chi^2, 95.45%), "median_mahalanobis"} or None."""
+    ids = {rec.image(i).name: i for i in rec.reg_image_ids()}
+    poses = model_poses(rec)
+    d2 = []
+    for p in pairs:
+        if p.cov_omega is None or p.image1 not in ids or p.image2 not in ids:
+            continue
+        Ra, Rb = poses[p.image1][0], poses[p.image2][0]
+        C = p.R @ p.cov_omega @ p.R.T            # right perturbation of the pair -> left
+        c_model = None if cov is None else cov.relative(rec, ids[p.image1], ids[p.image2])
+        if c_model is not None and np.linalg.eigvalsh(C - c_model[:3, :3]).min() > 0:
+            C = C - c_model[:3, :3]
+        d2.append(relative_pose_mahalanobis2(Ra, Rb, p.R, C))
+    if not d2:
+        return None
+    return {"pairs": len(d2), "within_2sigma": within_2sigma_3dof(d2),
+            "median_mahalanobis": float(np.median(np.sqrt(d2)))}

@@ -12,7 +12,7 @@ import numpy as np
 from ..calibration import Calibration
 from ..errors import EstimationError, InputError
 from .matches import MATCHES_FILE, PairMatches
-from .evaluate import evaluate_model
+from .evaluate import evaluate_model, pair_consistency
 from .tracks import MERGE_PX, build_keypoints, track_lengths
 
 #: Folder of the model inside OUT/<folder>/.
@@ -59,6 +59,7 @@ class FolderModel:
     time_s: float = 0.0
     error: str | None = None
     ground_truth: dict | None = None
+    pairs_vs_model: dict | None = None
 
     def to_json(self) -> dict:
         d = asdict(self)
@@ -148,7 +149,8 @@ def reconstruct_folder(folder: str, image_dir: str | Path, names: Sequence[str],
     except EstimationError as e:
         return FolderModel(status="failed", error=str(e), time_s=time.perf_counter() - t0, **base)
     result = summarize_models(models, covs, names, kp, base, ground_truth)
-    result = replace(result, time_s=time.perf_counter() - t0)
+    result = replace(result, time_s=time.perf_counter() - t0,
+                     pairs_vs_model=pair_consistency(models[0], covs[0], pairs))
     cams = cameras_json(models, names, covs)
     commit_pair(Path(out_dir), lambda stage: write_model_files(
         stage, models, cams, {"schema": "twoview.model/1", "options": options.to_dict(),

@@ -17,6 +17,9 @@ from .tracks import MERGE_PX, build_keypoints, track_lengths
 
 #: Folder of the model inside OUT/<folder>/.
 MODEL_DIR = "reconstruction"
+#: A registered image that sees fewer 3-D points than this is not held by the model (its pose
+#: came from the rotation and translation averaging alone): it is taken out.
+MIN_IMAGE_POINTS = 20
 
 
 @dataclass(frozen=True)
@@ -87,10 +90,24 @@ def load_pairs(summaries: Sequence, rejected: dict[str, str] | None = None
     return pairs, left
 
 
+def drop_weak_images(rec, min_points: int = MIN_IMAGE_POINTS):
+    """Deregister (in place) every image of ``rec`` that sees fewer than min_points 3-D points,
+    until none is left.  -> rec."""
+    while True:
+        weak = [i for i in rec.reg_image_ids() if rec.image(i).num_points3D < min_points]
+        if not weak:
+            return rec
+        for i in weak:
+            rec.deregister_frame(rec.image(i).frame_id)
+
+
 def distinct_models(models: Sequence) -> list:
-    """The models largest first, without those that only repeat images of a larger one (the
+    """The models largest first, each without its weakly held images (drop_weak_images) and
+    with at least two images, without those that only repeat images of a larger one (the
     incremental mapper's overlapping sub-models)."""
     kept, seen = [], set()
+    models = [drop_weak_images(r) for r in models]
+    models = [r for r in models if r.num_reg_images() >= 2]
     for rec in sorted(models, key=lambda r: -r.num_reg_images()):
         names = {rec.image(i).name for i in rec.reg_image_ids()}
         if names and not names & seen:
@@ -145,6 +162,10 @@ def reconstruct_folder(folder: str, image_dir: str | Path, names: Sequence[str],
                 pairs_left_out=left, pairs_used=len(pairs))
     try:
         models, kp = build_models(names, Path(image_dir), calib, pairs, options)
+        if not models:
+            raise EstimationError(f"COLMAP's model holds no two images with {MIN_IMAGE_POINTS} "
+                                  "3-D points each: the pairs' tracks do not tie the images "
+                                  "together (try --link, or more pairs: --pairs all)")
         covs = covariances(models)
     except EstimationError as e:
         return FolderModel(status="failed", error=str(e), time_s=time.perf_counter() - t0, **base)

@@ -91,21 +91,39 @@ class TestReconstructBundled:
         assert n == m["points"] + 3
 
 
+def corrupt_folder(tmp_path: Path) -> Path:
+    """The three bundled views with a corrupt image between 0005 and 0006."""
+    d = tmp_path / "views"
+    d.mkdir()
+    for p in SAMPLES.glob("*.jpg"):
+        shutil.copy(p, d / p.name)
+    (d / "0005b.jpg").write_bytes(b"\xff\xd8\xff\xe0 not a jpeg" * 50)
+    return d
+
+
 class TestCorruptImage:
     def test_one_model_of_the_rest(self, tmp_path):
         """A corrupt image in the middle: its pairs fail, the other three images still make
         one model (the pair 0005-0006 is sampled where 0004-0005 landed: tracks of 3)."""
-        d = tmp_path / "views"
-        d.mkdir()
-        for p in SAMPLES.glob("*.jpg"):
-            shutil.copy(p, d / p.name)
-        (d / "0005b.jpg").write_bytes(b"\xff\xd8\xff\xe0 not a jpeg" * 50)
+        d = corrupt_folder(tmp_path)
         res = run(["batch", d, "--calib", CALIB, "-o", tmp_path / "out", "--reconstruct", *FAST])
         assert res.exit_code == 4, res.output          # some pairs failed
         m = json.loads((folder_model(tmp_path / "out", "views") / "model.json").read_text())
         assert m["unregistered"] == ["0005b.jpg"]
         assert (m["status"], m["registered"], m["models"]) == ("ok", 3, [3])
         assert all("0005b" in k for k in m["pairs_left_out"]) and len(m["pairs_left_out"]) == 3
+
+    def test_unlinked_pairs_fail_plainly(self, tmp_path):
+        """Without linking the two surviving pairs share no track: no model, said in the
+        summary, and no reconstruction folder (never a model of unconstrained cameras)."""
+        d = corrupt_folder(tmp_path)
+        res = run(["batch", d, "--calib", CALIB, "-o", tmp_path / "out", "--reconstruct",
+                   "--no-link", *FAST])
+        assert res.exit_code == 4, res.output
+        assert "model       views: failed: " in res.output
+        assert not folder_model(tmp_path / "out", "views").exists()
+        s = json.loads((tmp_path / "out" / "summary.json").read_text())
+        assert s["stats"]["reconstruction"][0]["status"] == "failed"
 
 
 def _pair(a, b, x1, x2):

@@ -6,6 +6,8 @@ import tempfile
 import time
 import uuid
 from collections.abc import Callable, Iterator, Sequence
+from pathlib import Path
+from typing import Any
 
 from ..errors import InputError, OutputError, TwoviewError
 from ..run_options import RunOptions
@@ -18,10 +20,12 @@ MODES = ("new", "resume", "overwrite")
 MAX_WORKERS = 1024
 
 Progress = Callable[[PairSummary, int, int], None]
+#: More files of a pair's set: called with (PairResult, staging folder).
+ExtraOutput = Callable[[Any, Path], None]
 
 
 def process_pair(job: PairJob, options: RunOptions, cv_threads: int | None = None,
-                 keep_matches: bool = False) -> PairSummary:
+                 extra_output: ExtraOutput | None = None) -> PairSummary:
     """Run one pair through ``pipeline.run_pair`` and commit its outputs.
 
     A bad pair never raises: it returns a "failed" summary (reason in ``error``) and leaves the
@@ -29,8 +33,9 @@ def process_pair(job: PairJob, options: RunOptions, cv_threads: int | None = Non
     OutputError when the outputs cannot be written (disk full, unwritable OUT): that stops the
     batch, since every later pair would fail the same way.  Runs in worker processes (local pool
     or Dask): arguments and result are picklable.  cv_threads: OpenCV threads for this process
-    (None: leave OpenCV's default).  keep_matches: also write the used correspondences and the
-    motion (reconstruction.matches.MATCHES_FILE) for ``--reconstruct``.
+    (None: leave OpenCV's default).  extra_output: a picklable function called as
+    ``extra_output(result, stage)`` to write more files of the set before the marker (the
+    matches of ``--reconstruct``: reconstruction.matches.write_matches).
     """
     from ..outputs import write_outputs
     from ..pipeline import run_pair
@@ -59,10 +64,8 @@ def process_pair(job: PairJob, options: RunOptions, cv_threads: int | None = Non
 
     def write(stage):
         write_outputs(result, stage, report, record_dir=job.out_dir)
-        if keep_matches:
-            from ..fileio import write_bytes_atomic
-            from ..reconstruction.matches import MATCHES_FILE, matches_from_result
-            write_bytes_atomic(stage / MATCHES_FILE, matches_from_result(result).to_bytes())
+        if extra_output is not None:
+            extra_output(result, stage)
         done = summary.replace(time_s=time.perf_counter() - t0)
         write_marker(stage, done, options, job.calib)
         return done
@@ -95,7 +98,8 @@ def check_workers(n_jobs: int, cv_threads: int | None, scheduler: str | None) ->
 
 def run_batch(jobs: Sequence[PairJob], options: RunOptions, mode: str = "new", n_jobs: int = 1,
               scheduler: str | None = None, progress: Progress | None = None,
-              cv_threads: int | None = None, keep_matches: bool = False) -> list[PairSummary]:
+              cv_threads: int | None = None, extra_output: ExtraOutput | None = None
+              ) -> list[PairSummary]:
     """Process every job.  -> one PairSummary per job, in job order.
 
     The caller holds ``lock.batch_lock(OUT)`` (the CLI does), so no other batch cleans up or
@@ -109,7 +113,7 @@ def run_batch(jobs: Sequence[PairJob], options: RunOptions, mode: str = "new", n
     local cluster, OpenCV's own default in this process, untouched on a remote cluster).
     Every pair is seeded the same way whatever the order or worker (RunOptions.seed is reset
     before its RANSAC), so results do not depend on n_jobs or the scheduler.
-    keep_matches: every pair also keeps its matches for a reconstruction (process_pair).
+    extra_output: more files of every pair's set (process_pair).
     Raises InputError (usage) or OutputError (OUT cannot be written: completed pairs are kept).
     """
     if mode not in MODES:
@@ -138,7 +142,7 @@ def run_batch(jobs: Sequence[PairJob], options: RunOptions, mode: str = "new", n
             done += 1
             say(s, done, total)
     for k, s in _execute([jobs[i] for i in todo], options, n_jobs, scheduler, cv_threads,
-                         keep_matches):
+                         extra_output):
         summaries[todo[k]] = s
         done += 1
         say(s, done, total)
@@ -146,33 +150,34 @@ def run_batch(jobs: Sequence[PairJob], options: RunOptions, mode: str = "new", n
 
 
 def _execute(jobs: list[PairJob], options: RunOptions, n_jobs: int, scheduler: str | None,
-             cv_threads: int | None, keep_matches: bool = False) -> Iterator[tuple[int, PairSummary]]:
+             cv_threads: int | None, extra_output: ExtraOutput | None = None
+             ) -> Iterator[tuple[int, PairSummary]]:
     """Yield (index into jobs, summary) as pairs finish."""
     if not jobs:
         return
     n = max(1, min(n_jobs, len(jobs)))          # no idle workers to start
     if scheduler is not None:
-        yield from _execute_dask(jobs, options, n, scheduler, cv_threads, keep_matches)
+        yield from _execute_dask(jobs, options, n, scheduler, cv_threads, extra_output)
         return
     from ..parallel import map_unordered
     threads = cv_threads or (max(1, (os.cpu_count() or 1) // n) if n > 1 else None)
     # spawn: a forked child of a process that already ran OpenCV's thread pool can hang.
-    yield from map_unordered(process_pair, [(job, options, threads, keep_matches) for job in jobs], jobs=n,
-                             start_method="spawn")
+    yield from map_unordered(process_pair, [(job, options, threads, extra_output) for job in jobs],
+                             jobs=n, start_method="spawn")
 
 
 def _process_pair_or_error(job: PairJob, options: RunOptions, cv_threads: int | None,
-                           keep_matches: bool = False) -> PairSummary | OutputError:
+                           extra_output: ExtraOutput | None = None) -> PairSummary | OutputError:
     """process_pair returning its OutputError instead of raising it (a Dask task that raises
     makes the worker log a traceback; the driver re-raises it as one line)."""
     try:
-        return process_pair(job, options, cv_threads, keep_matches)
+        return process_pair(job, options, cv_threads, extra_output)
     except OutputError as e:
         return e
 
 
 def _execute_dask(jobs: list[PairJob], options: RunOptions, n: int, scheduler: str,
-                  cv_threads: int | None, keep_matches: bool = False
+                  cv_threads: int | None, extra_output: ExtraOutput | None = None
                   ) -> Iterator[tuple[int, PairSummary]]:
     try:
         from distributed import Client, LocalCluster, as_completed
@@ -190,8 +195,9 @@ def _execute_dask(jobs: list[PairJob], options: RunOptions, n: int, scheduler: s
             raise InputError(f"cannot connect to the Dask scheduler {scheduler!r}: {e}") from e
     threads = cv_threads or (max(1, (os.cpu_count() or 1) // n) if cluster else None)
     try:
-        futures = [client.submit(_process_pair_or_error, job, options, threads, keep_matches, pure=False,
-                                 key=f"twoview-{i}-{uuid.uuid4().hex}") for i, job in enumerate(jobs)]
+        futures = [client.submit(_process_pair_or_error, job, options, threads, extra_output,
+                                 pure=False, key=f"twoview-{i}-{uuid.uuid4().hex}")
+                   for i, job in enumerate(jobs)]
         index = {f.key: i for i, f in enumerate(futures)}
         for f in as_completed(futures):
             result = f.result()

@@ -102,9 +102,11 @@ def batch(ctx: click.Context, dirs: tuple[str, ...], calib: str | None, out: str
         try:
             if bar is not None:
                 bar.__enter__()
+            from ..reconstruction.matches import write_matches
+
             def run(js):
                 return run_batch(js, options, mode, jobs, scheduler, progress, threads,
-                                 keep_matches=reconstruct)
+                                 extra_output=write_matches if reconstruct else None)
             if reconstruct and link:
                 from ..reconstruction.linking import run_linked
                 summaries = run_linked(plan, run)

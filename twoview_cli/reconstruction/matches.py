@@ -5,10 +5,14 @@ and the motion's covariance), saved beside the pair's outputs as ``matches.npz``
 import io
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import InputError
+
+if TYPE_CHECKING:
+    from ..pipeline import PairResult
 
 #: The file a pair keeps for --reconstruct, in its output folder.
 MATCHES_FILE = "matches.npz"
@@ -58,17 +62,23 @@ class PairMatches:
             raise InputError(f"{path}: not a readable {MATCHES_FILE} ({e})") from e
 
 
-def matches_from_result(result) -> PairMatches:
+def matches_from_result(result: "PairResult") -> PairMatches:
     """The PairMatches of a pipeline.PairResult: its used samples, valid (finite, in front of
     both cameras when the structure is known)."""
-    from pathlib import Path as _P
     used = np.flatnonzero(result.used)
     m = result.motion
     ok = np.isfinite(result.x2_px[used]).all(1)
     if m.points1 is not None and len(m.points1) == len(used):
         ok &= np.isfinite(m.points1).all(1) & (m.depths > 0).all(1)
     cov = None if result.errors is None else np.asarray(result.errors.cov_omega, float)
-    return PairMatches(image1=_P(result.image1).name, image2=_P(result.image2).name,
+    return PairMatches(image1=Path(result.image1).name, image2=Path(result.image2).name,
                        x1_px=result.x1_px[used][ok], x2_px=result.x2_px[used][ok],
                        colours=np.asarray(result.colours)[ok], R=np.asarray(m.R, float),
                        T=np.asarray(m.T, float), cov_omega=cov)
+
+
+def write_matches(result: "PairResult", folder: Path) -> None:
+    """Write the PairMatches of a pipeline.PairResult into a pair's (staging) folder as
+    MATCHES_FILE, atomically: batch.process_pair's extra_output for ``--reconstruct``."""
+    from ..fileio import write_bytes_atomic
+    write_bytes_atomic(Path(folder) / MATCHES_FILE, matches_from_result(result).to_bytes())

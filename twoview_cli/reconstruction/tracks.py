@@ -83,13 +83,12 @@ def build_keypoints(pairs: Sequence[PairMatches], merge_px: float = MERGE_PX) ->
 
 
 def track_lengths(kp: Keypoints) -> np.ndarray:
-    """Length (number of images) of every track of the match graph (connected components of
-    keypoints, union-find), tracks of at least 2.  -> (T,) int."""
-    offset, start = {}, 0
-    for n in sorted(kp.keypoints):
-        offset[n] = start
-        start += len(kp.keypoints[n])
-    parent = np.arange(start)
+    """Length (number of images) of every track of the match graph: connected components of
+    the keypoints (union-find), those of at least 2 images.  -> (T,) int."""
+    names = sorted(kp.keypoints)
+    sizes = [len(kp.keypoints[n]) for n in names]
+    offset = dict(zip(names, np.cumsum([0] + sizes[:-1]).tolist()))
+    parent = np.arange(int(sum(sizes)))
 
     def find(i):
         while parent[i] != i:
@@ -99,12 +98,11 @@ def track_lengths(kp: Keypoints) -> np.ndarray:
 
     for (a, b), m in kp.matches.items():
         for i, j in zip(m[:, 0] + offset[a], m[:, 1] + offset[b]):
-            ri, rj = find(i), find(j)
-            if ri != rj:
-                parent[ri] = rj
-    roots = np.array([find(i) for i in range(start)])
-    image_of = np.concatenate([np.full(len(kp.keypoints[n]), k) for k, n in enumerate(sorted(kp.keypoints))]) \
-        if start else np.zeros(0, int)
-    pairs = np.unique(np.column_stack([roots, image_of]), axis=0) if start else np.zeros((0, 2), int)
-    _, lengths = np.unique(pairs[:, 0], return_counts=True)
+            parent[find(i)] = find(j)
+    if not len(parent):
+        return np.zeros(0, int)
+    roots = np.array([find(i) for i in range(len(parent))])
+    image = np.repeat(np.arange(len(names)), sizes)
+    track_image = np.unique(np.column_stack([roots, image]), axis=0)   # one row per (track, image)
+    lengths = np.unique(track_image[:, 0], return_counts=True)[1]
     return lengths[lengths >= 2]

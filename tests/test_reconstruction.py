@@ -157,16 +157,22 @@ class TestTracks:
 
 
 class TestWithGivenPoints:
-    def test_given_first_and_cells_without_them(self):
+    def test_given_points_take_their_cells(self):
         grid, size = (4, 3), (400, 300)
         xs, ys = np.meshgrid(np.arange(4) * 100 + 50.0, np.arange(3) * 100 + 50.0)
-        samples = np.column_stack([xs.ravel(), ys.ravel()])
-        given = np.array([[10.0, 10.0], [15.5, 20.25], [250.0, 150.0], [-5.0, 10.0]])
+        samples = np.column_stack([xs.ravel(), ys.ravel()])          # row by row
+        given = np.array([[10.0, 10.0], [45.5, 52.25], [260.0, 140.0], [-5.0, 10.0]])
         out = with_given_points(samples, given, size, grid)
-        assert np.array_equal(out[:3], given[:3])          # the one outside is dropped
-        kept = out[3:]
-        assert len(kept) == 12 - 2                         # cells (0, 0) and (2, 1) are taken
-        assert not any(np.allclose(k, [50, 50]) or np.allclose(k, [250, 150]) for k in kept)
+        assert out.shape == samples.shape
+        assert np.array_equal(out[0], given[1])         # cell (0, 0): the one nearest its sample
+        assert np.array_equal(out[1 * 4 + 2], given[2])  # cell (2, 1)
+        changed = np.flatnonzero((out != samples).any(1))
+        assert changed.tolist() == [0, 6]               # the point outside is ignored
+
+    def test_wrong_shape(self):
+        from twoview_cli.errors import ShapeError
+        with pytest.raises(ShapeError):
+            with_given_points(np.zeros((12, 2)), np.zeros((3, 3)), (400, 300), (4, 3))
 
 
 class TestAlignment:

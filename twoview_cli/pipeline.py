@@ -197,7 +197,7 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
 
     image1, image2: paths; calib1: Calibration of image 1 (and of image 2 unless calib2).
     progress: optional callable(stage: str) told when each stage starts.  points1_px (M, 2)
-    or None: pixels of image 1 sampled as well (find_correspondences; track linking).
+    or None: pixels of image 1 to sample where they fall (find_correspondences; track linking).
     Raises ImageError / InputError for bad input, EstimationError when fewer than 8
     correspondences survive or the images are identical.  A degenerate configuration is not
     an error: ``degenerate`` is set and the caller decides.

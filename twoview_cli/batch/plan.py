@@ -25,7 +25,7 @@ _MAX_STEP_DIGITS = 18
 class PairJob:
     """One pair to process: two images of one folder, the folder's calibration (used for both
     images), the pair's output folder ``OUT/<folder>/<stem1>__<stem2>``; points1_px (M, 2) or
-    None: pixels of image 1 to sample as well (``--reconstruct``'s track linking)."""
+    None: pixels of image 1 to sample where they fall (``--reconstruct``'s track linking)."""
 
     folder: str
     image1: Path

@@ -110,8 +110,8 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
        Rejected beyond fb_threshold_px, or when the target falls outside image 2.
     5. x2 = H (x1 + flow), in image 2's pixels; noise shapes from structure tensors over
        noise_window x noise_window (noise.py).  -> Correspondences.
-    points1_px (M, 2) or None: pixels of image 1 to sample as well; each grid cell that holds
-    one of them gives no sample of its own (linked.with_given_points; they come first).
+    points1_px (M, 2) or None: pixels of image 1 to sample instead: in each grid cell that
+    holds some, the one nearest the cell's own sample replaces it (linked.with_given_points).
     """
     _check("guidance", guidance, GUIDANCE_MODES)
     _check("sampling", sampling, SAMPLING_MODES)

@@ -2,7 +2,7 @@
 one run: pycolmap extract_features (SIFT) + match_exhaustive + incremental_mapping, the same
 intrinsics, held fixed.  Each pipeline runs in a fresh process (imports included).
 
-Usage: python bench/bench_reconstruct.py [DATA_DIR] [--jobs J] [--variants]
+Usage: python bench/bench_reconstruct.py [DATA_DIR] [--jobs J] [--variants] [--keep DIR]
 DATA_DIR holds images/ and cameras.json (default ../shared/data/fountain-P11); the calibration
 is calib/fountain-P11.yaml.  --variants also runs --mapper incremental and --no-link.
 
@@ -78,13 +78,45 @@ def score(model_dir: Path, gt, cameras_json: Path | None) -> dict:
     return row
 
 
+def against_colmap(model: Path, colmap_sparse: Path) -> dict:
+    """Our model's consecutive relative rotations against COLMAP's SIFT model of the same
+    folder (an independent measurement, no ground truth): 3-dof chi^2 under our model's own
+    covariance (re-estimated from sparse/0 as --reconstruct does; COLMAP's own error left out,
+    so the test is strict).  -> {"within_2sigma", "mahalanobis", "difference_deg"}."""
+    import pycolmap
+    from twoview_cli.metrics import rotation_error_deg
+    from twoview_cli.reconstruction.covariance import model_covariance
+    from twoview_cli.reconstruction.engine import quiet_colmap
+    from twoview_cli.reconstruction.evaluate import (model_poses, relative_pose_mahalanobis2,
+                                                     within_2sigma_3dof)
+    ours, theirs = pycolmap.Reconstruction(str(model)), pycolmap.Reconstruction(str(colmap_sparse))
+    with quiet_colmap():
+        cov = model_covariance(ours)
+    P, Q = model_poses(ours), model_poses(theirs)
+    ids = {ours.image(i).name: i for i in ours.reg_image_ids()}
+    names = sorted(n for n in P if n in Q)
+    d2, diff = [], []
+    for a, b in zip(names, names[1:]):
+        ref = Q[b][0] @ Q[a][0].T
+        c = cov.relative(ours, ids[a], ids[b])[:3, :3]
+        d2.append(relative_pose_mahalanobis2(P[a][0], P[b][0], ref, c))
+        diff.append(rotation_error_deg(P[b][0] @ P[a][0].T, ref))
+    return {"within_2sigma": within_2sigma_3dof(d2), "mahalanobis": np.sqrt(d2).round(2).tolist(),
+            "difference_deg": np.round(diff, 4).tolist()}
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("data", nargs="?", default=ROOT.parent / "shared" / "data" / "fountain-P11", type=Path)
     ap.add_argument("--jobs", type=int, default=2)
     ap.add_argument("--variants", action="store_true")
+    ap.add_argument("--keep", type=Path, help="keep every pipeline's output folder here")
     ap.add_argument("--colmap-into", type=Path, help=argparse.SUPPRESS)
+    ap.add_argument("--against-colmap", nargs=2, type=Path, metavar=("OURS", "COLMAP"),
+                    help="only compare two kept models (OURS/sparse/0, COLMAP/sparse/0)")
     a = ap.parse_args()
+    if a.against_colmap:
+        return print(json.dumps(against_colmap(*a.against_colmap)))
     images = a.data / "images"
     if a.colmap_into:
         return colmap_pipeline(images, a.colmap_into)
@@ -96,6 +128,9 @@ def main():
                  ("twoview --reconstruct --no-link", ["--no-link"])]
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
+        if a.keep:
+            tmp = a.keep
+            Path(tmp).mkdir(parents=True, exist_ok=False)
         for k, (name, extra) in enumerate(runs):
             out = Path(tmp) / f"tv{k}"
             wall = timed([str(TWOVIEW), "batch", str(images), "--calib", str(CALIB), "-o", str(out),

@@ -81,8 +81,8 @@ def score(model_dir: Path, gt, cameras_json: Path | None) -> dict:
 def against_colmap(model: Path, colmap_sparse: Path) -> dict:
     """Our model's consecutive relative rotations against COLMAP's SIFT model of the same
     folder (an independent measurement, no ground truth): 3-dof chi^2 under our model's own
-    covariance (re-estimated from sparse/0 as --reconstruct does; COLMAP's own error left out,
-    so the test is strict).  -> {"within_2sigma", "mahalanobis", "difference_deg"}."""
+    covariance (re-estimated from sparse/0 as --reconstruct does, with the median correlation
+    inflation of the pairs' report.json beside it; COLMAP's own error left out, so strict).  -> {"within_2sigma", "mahalanobis", "difference_deg"}."""
     import pycolmap
     from twoview_cli.metrics import rotation_error_deg
     from twoview_cli.reconstruction.covariance import model_covariance
@@ -90,8 +90,10 @@ def against_colmap(model: Path, colmap_sparse: Path) -> dict:
     from twoview_cli.reconstruction.evaluate import (model_poses, relative_pose_mahalanobis2,
                                                      within_2sigma_3dof)
     ours, theirs = pycolmap.Reconstruction(str(model)), pycolmap.Reconstruction(str(colmap_sparse))
+    reports = Path(model).parents[2].glob("*/report.json")
+    infl = [json.loads(r.read_text())["estimated_errors"]["correlation_inflation"] for r in reports]
     with quiet_colmap():
-        cov = model_covariance(ours)
+        cov = model_covariance(ours, float(np.median(infl)) if infl else 1.0)
     P, Q = model_poses(ours), model_poses(theirs)
     ids = {ours.image(i).name: i for i in ours.reg_image_ids()}
     names = sorted(n for n in P if n in Q)

@@ -4,7 +4,10 @@ then ``pycolmap.estimate_ba_covariance`` (the inverse of the Schur complement of
 Ceres' covariance of the normal equations), scaled by the residuals' variance.
 
 COLMAP's covariance is for unit pixel noise; sigma^2 = sum r^2 / (2 n_obs - n_params) from
-the adjusted model's residuals (n_params = 6 per camera + 3 per point - 7 for the gauge).
+the adjusted model's residuals (n_params = 6 per camera + 3 per point - 7 for the gauge), times
+``inflation``: the flow's errors are spatially correlated, which independent residuals cannot
+show; the pairs measure the factor on their own residuals (noise.correlation_inflation) and the
+model takes their median (measured against COLMAP's own SIFT model: bench/README.md).
 Rotation first: a pose's tangent vector is [omega (3,), dt (3,)] with COLMAP's perturbation
 of ``cam_from_world``.
 """
@@ -23,19 +26,20 @@ if TYPE_CHECKING:
 @dataclass(frozen=True)
 class ModelCovariance:
     """cov[image_id] (6, 6): [rotation, translation] of ``cam_from_world`` (rad^2, world
-    units^2), already multiplied by ``sigma_px**2``; sigma_px: the reprojection residuals'
-    std (pixels); relative(i, j) -> (6, 6) of cam_j_from_cam_i, or None."""
+    units^2), already multiplied by ``inflation * sigma_px**2``; sigma_px: the reprojection
+    residuals' std (pixels); relative(i, j) -> (6, 6) of cam_j_from_cam_i, or None."""
 
     cov: dict[int, np.ndarray]
     sigma_px: float
     n_residuals: int
     _raw: object
+    inflation: float = 1.0
 
     def relative(self, rec: "pycolmap.Reconstruction", i: int, j: int) -> np.ndarray | None:
         """(6, 6) covariance of cam_j_from_cam_i (rotation first), sigma^2 included."""
         c = self._raw.get_cam2_cov_from_cam1(i, rec.image(i).cam_from_world(), j,
                                              rec.image(j).cam_from_world())
-        return None if c is None else np.asarray(c, float) * self.sigma_px ** 2
+        return None if c is None else np.asarray(c, float) * self.inflation * self.sigma_px ** 2
 
 
 def residual_sigma(rec: "pycolmap.Reconstruction") -> tuple[float, int]:
@@ -57,10 +61,10 @@ def residual_sigma(rec: "pycolmap.Reconstruction") -> tuple[float, int]:
     return float(np.sqrt(sq / dof)), n
 
 
-def model_covariance(rec: "pycolmap.Reconstruction") -> ModelCovariance:
+def model_covariance(rec: "pycolmap.Reconstruction", inflation: float = 1.0) -> ModelCovariance:
     """Adjust ``rec`` in place (trivial loss, intrinsics constant, three-point gauge) and
-    estimate every registered camera's pose covariance.  Raises EstimationError when COLMAP
-    cannot (a singular problem)."""
+    estimate every registered camera's pose covariance, times ``inflation`` (>= 1, see above).
+    Raises EstimationError when COLMAP cannot (a singular problem)."""
     import pycolmap
     config = pycolmap.BundleAdjustmentConfig()
     for iid in rec.reg_image_ids():
@@ -83,5 +87,5 @@ def model_covariance(rec: "pycolmap.Reconstruction") -> ModelCovariance:
     for iid in rec.reg_image_ids():
         c = raw.get_cam_cov_from_world(iid)
         if c is not None and np.shape(c) == (6, 6):
-            cov[iid] = np.asarray(c, float) * sigma ** 2
-    return ModelCovariance(cov=cov, sigma_px=sigma, n_residuals=n, _raw=raw)
+            cov[iid] = np.asarray(c, float) * inflation * sigma ** 2
+    return ModelCovariance(cov=cov, sigma_px=sigma, n_residuals=n, _raw=raw, inflation=inflation)

@@ -26,7 +26,8 @@ class PairMatches:
     correspondences in each image's pixels (OpenCV origin: centre of the top-left pixel);
     colours (M, 3) uint8 RGB of image 1 there; R (3, 3), T (3,) unit: ``x2 = R x1 + T``
     (cam2_from_cam1); cov_omega (3, 3) rad^2 of the right rotation perturbation
-    ``R_est = R exp([w]_x)``, or None without an error estimate.
+    ``R_est = R exp([w]_x)``, or None without an error estimate; inflation: the pair's
+    variance factor for the flow errors' spatial correlation (noise.correlation_inflation).
     """
 
     image1: str
@@ -37,12 +38,14 @@ class PairMatches:
     R: np.ndarray
     T: np.ndarray
     cov_omega: np.ndarray | None
+    inflation: float = 1.0
 
     def to_bytes(self) -> bytes:
         """The .npz bytes (numpy's format; no pickled objects)."""
         buf = io.BytesIO()
         arrays = {"x1_px": self.x1_px, "x2_px": self.x2_px, "colours": self.colours,
-                  "R": self.R, "T": self.T, "names": np.array([self.image1, self.image2])}
+                  "R": self.R, "T": self.T, "names": np.array([self.image1, self.image2]),
+                  "inflation": np.array(float(self.inflation))}
         if self.cov_omega is not None:
             arrays["cov_omega"] = self.cov_omega
         np.savez(buf, **arrays)
@@ -57,7 +60,8 @@ class PairMatches:
                 return cls(image1=names[0], image2=names[1], x1_px=z["x1_px"].astype(float),
                            x2_px=z["x2_px"].astype(float), colours=z["colours"].astype(np.uint8),
                            R=z["R"].astype(float), T=z["T"].astype(float),
-                           cov_omega=z["cov_omega"].astype(float) if "cov_omega" in z else None)
+                           cov_omega=z["cov_omega"].astype(float) if "cov_omega" in z else None,
+                           inflation=float(z["inflation"]) if "inflation" in z else 1.0)
         except (OSError, ValueError, KeyError, IndexError) as e:
             raise InputError(f"{path}: not a readable {MATCHES_FILE} ({e})") from e
 
@@ -74,7 +78,8 @@ def matches_from_result(result: "PairResult") -> PairMatches:
     return PairMatches(image1=Path(result.image1).name, image2=Path(result.image2).name,
                        x1_px=result.x1_px[used][ok], x2_px=result.x2_px[used][ok],
                        colours=np.asarray(result.colours)[ok], R=np.asarray(m.R, float),
-                       T=np.asarray(m.T, float), cov_omega=cov)
+                       T=np.asarray(m.T, float), cov_omega=cov,
+                       inflation=float(result.noise.inflation))
 
 
 def write_matches(result: "PairResult", folder: Path) -> None:

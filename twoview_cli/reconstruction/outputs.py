@@ -59,7 +59,7 @@ def cameras_json(models: Sequence["pycolmap.Reconstruction"], names: Sequence[st
     return {"schema": CAMERAS_SCHEMA,
             "convention": "world to camera x_cam = R @ x_world + t (COLMAP cam_from_world); "
                           "covariance (6, 6) of [omega, dt], R = exp([omega]_x) R_hat, rotation "
-                          "in rad, t in model units, sigma^2 of the reprojection residuals included; "
+                          "in rad, t in model units, times inflation * sigma^2 (model.json); "
                           "K in OpenCV pixels (origin at the centre of the top-left pixel)",
             "cameras": [cams.get(n, {"image": n, "registered": False}) for n in names]}
 

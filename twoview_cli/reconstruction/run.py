@@ -58,6 +58,7 @@ class FolderModel:
     points: int = 0
     mean_reprojection_px: float | None = None
     sigma_px: float | None = None
+    covariance_inflation: float | None = None
     mapper: str = ""
     time_s: float = 0.0
     error: str | None = None
@@ -131,7 +132,7 @@ def build_models(names: Sequence[str], image_dir: Path, calib: Calibration,
     return distinct_models(models), kp
 
 
-def covariances(models: Sequence) -> list:
+def covariances(models: Sequence, inflation: float = 1.0) -> list:
     """model_covariance of each model (None where COLMAP cannot give one)."""
     from .covariance import model_covariance
     from .engine import quiet_colmap
@@ -139,7 +140,7 @@ def covariances(models: Sequence) -> list:
     for rec in models:
         try:
             with quiet_colmap():
-                out.append(model_covariance(rec))
+                out.append(model_covariance(rec, inflation))
         except EstimationError:
             out.append(None)
     return out
@@ -166,7 +167,7 @@ def reconstruct_folder(folder: str, image_dir: str | Path, names: Sequence[str],
             raise EstimationError(f"COLMAP's model holds no two images with {MIN_IMAGE_POINTS} "
                                   "3-D points each: the pairs' tracks do not tie the images "
                                   "together (try --link, or more pairs: --pairs all)")
-        covs = covariances(models)
+        covs = covariances(models, float(np.median([p.inflation for p in pairs])))
     except EstimationError as e:
         return FolderModel(status="failed", error=str(e), time_s=time.perf_counter() - t0, **base)
     result = summarize_models(models, covs, names, kp, base, ground_truth)
@@ -197,4 +198,5 @@ def summarize_models(models, covs, names, kp, base: dict, ground_truth) -> Folde
                        points=int(sum(r.num_points3D() for r in models)),
                        mean_reprojection_px=float(rec.compute_mean_reprojection_error()),
                        sigma_px=None if covs[0] is None else covs[0].sigma_px,
+                       covariance_inflation=None if covs[0] is None else covs[0].inflation,
                        ground_truth=gt, **base)

@@ -247,3 +247,43 @@ class TestClosureGate:
     def test_bad_wide_pair_found(self):
         from twoview_cli.reconstruction.gate import closure_rejections
         assert list(closure_rejections(*self._summaries(bad=(1, 3)))) == ["1__3"]
+
+
+class TestModelCovariance:
+    def test_pose_covariance_by_monte_carlo(self):
+        """A synthetic model (pycolmap.synthesize_dataset: 4 views, 80 points, PINHOLE) with
+        0.5 px Gaussian noise on every observation, adjusted 120 times from the truth: the
+        scatter of a camera's rotation (omega, left perturbation) and translation against
+        model_covariance's prediction (trial 0, inflation 1).  120 trials x 3 dof put the
+        trace ratio's std near 0.075; +-35% is about 4.5 std.  This is the check that found
+        COLMAP's rotation blocks in the quaternion's half angle (a ratio of 4.4 before)."""
+        import pycolmap
+        from twoview_cli.motion.linalg import rotation_log
+        from twoview_cli.reconstruction.covariance import model_covariance
+        from twoview_cli.reconstruction.engine import quiet_colmap
+        o = pycolmap.SyntheticDatasetOptions()
+        o.num_rigs, o.num_cameras_per_rig, o.num_frames_per_rig, o.num_points3D = 1, 1, 4, 80
+        o.camera_model_id = pycolmap.CameraModelId.PINHOLE
+        o.camera_params = [1000.0, 1000.0, 512.0, 384.0]
+        o.num_points2D_without_point3D = 0
+        with quiet_colmap():
+            truth = pycolmap.synthesize_dataset(o)
+        ids = sorted(truth.reg_image_ids())
+        M0 = np.asarray(truth.image(ids[1]).cam_from_world().matrix())
+        rng = np.random.default_rng(10)
+        w, dt, pred, sigma = [], [], None, []
+        for k in range(120):
+            rec = pycolmap.Reconstruction(truth)
+            for iid in ids:
+                for p in rec.image(iid).points2D:
+                    p.xy = p.xy + rng.normal(0.0, 0.5, 2)
+            with quiet_colmap():
+                cov = model_covariance(rec)
+            M = np.asarray(rec.image(ids[1]).cam_from_world().matrix())
+            w.append(rotation_log(M[:, :3] @ M0[:, :3].T))
+            dt.append(M[:, 3] - M0[:, 3])
+            sigma.append(cov.sigma_px)
+            pred = cov.cov[ids[1]] if pred is None else pred
+        assert abs(np.mean(sigma) - 0.5) < 0.05
+        assert 0.65 < np.trace(np.cov(np.array(w).T)) / np.trace(pred[:3, :3]) < 1.35
+        assert 0.65 < np.trace(np.cov(np.array(dt).T)) / np.trace(pred[3:, 3:]) < 1.35

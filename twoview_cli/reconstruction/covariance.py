@@ -8,8 +8,10 @@ the adjusted model's residuals (n_params = 6 per camera + 3 per point - 7 for th
 ``inflation``: the flow's errors are spatially correlated, which independent residuals cannot
 show; the pairs measure the factor on their own residuals (noise.correlation_inflation) and the
 model takes their median (measured against COLMAP's own SIFT model: bench/README.md).
-Rotation first: a pose's tangent vector is [omega (3,), dt (3,)] with COLMAP's perturbation
-of ``cam_from_world``.
+Rotation first: a pose's tangent vector is [omega (3,), dt (3,)], ``R = exp([omega]_x) R_hat``,
+``t = t_hat + dt``.  COLMAP's blocks are in the tangent of Ceres' quaternion manifold,
+``q = exp(delta) q_hat`` with the quaternion's half angle: omega = 2 delta, so the rotation rows
+and columns are doubled here (checked by Monte Carlo in tests/test_reconstruction.py).
 """
 
 from dataclasses import dataclass
@@ -27,7 +29,7 @@ if TYPE_CHECKING:
 class ModelCovariance:
     """cov[image_id] (6, 6): [rotation, translation] of ``cam_from_world`` (rad^2, world
     units^2), already multiplied by ``inflation * sigma_px**2``; sigma_px: the reprojection
-    residuals' std (pixels); relative(i, j) -> (6, 6) of cam_j_from_cam_i, or None."""
+    residuals' std (pixels); relative(rec, i, j) -> (3, 3) of the rotation of cam_j_from_cam_i."""
 
     cov: dict[int, np.ndarray]
     sigma_px: float
@@ -36,10 +38,13 @@ class ModelCovariance:
     inflation: float = 1.0
 
     def relative(self, rec: "pycolmap.Reconstruction", i: int, j: int) -> np.ndarray | None:
-        """(6, 6) covariance of cam_j_from_cam_i (rotation first), sigma^2 included."""
+        """(3, 3) covariance of the rotation of cam_j_from_cam_i, R_ij = R_j R_i^T (left
+        perturbation, omega = 2 delta as above; COLMAP's get_cam2_cov_from_cam1), or None."""
         c = self._raw.get_cam2_cov_from_cam1(i, rec.image(i).cam_from_world(), j,
                                              rec.image(j).cam_from_world())
-        return None if c is None else np.asarray(c, float) * self.inflation * self.sigma_px ** 2
+        if c is None:
+            return None
+        return 4.0 * np.asarray(c, float)[:3, :3] * self.inflation * self.sigma_px ** 2
 
 
 def residual_sigma(rec: "pycolmap.Reconstruction") -> tuple[float, int]:
@@ -83,9 +88,9 @@ def model_covariance(rec: "pycolmap.Reconstruction", inflation: float = 1.0) -> 
     if raw is None:
         raise EstimationError("COLMAP could not estimate the model's covariance (singular problem)")
     sigma, n = residual_sigma(rec)
-    cov = {}
+    cov, S = {}, np.diag([2.0, 2.0, 2.0, 1.0, 1.0, 1.0])       # quaternion half angle -> omega
     for iid in rec.reg_image_ids():
         c = raw.get_cam_cov_from_world(iid)
         if c is not None and np.shape(c) == (6, 6):
-            cov[iid] = np.asarray(c, float) * inflation * sigma ** 2
+            cov[iid] = S @ np.asarray(c, float) @ S * inflation * sigma ** 2
     return ModelCovariance(cov=cov, sigma_px=sigma, n_residuals=n, _raw=raw, inflation=inflation)

@@ -72,6 +72,12 @@ class TestReconstructBundled:
             C = np.array(c["covariance"])
             assert C.shape == (6, 6) and np.allclose(C, C.T, rtol=1e-6, atol=1e-18)
             assert np.linalg.eigvalsh(C).min() > 0
+        rel = [c["relative_to_first"] for c in cams if "relative_to_first" in c]
+        assert len(rel) == 2                            # every camera but the reference
+        for r in rel:
+            C = np.array(r["covariance"])
+            assert np.allclose(C, C.T, rtol=1e-6, atol=1e-18) and np.linalg.eigvalsh(C).min() > 0
+            assert r["rotation_std_deg"] < 1.0          # the pair's own std is ~0.01 deg
 
     def test_poses_match_ground_truth(self, bundled):
         """Rotations within a tenth of a degree, centres within 1% of the spread: a model in

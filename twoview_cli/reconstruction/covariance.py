@@ -37,6 +37,16 @@ class ModelCovariance:
     _raw: object
     inflation: float = 1.0
 
+    def relative6(self, rec: "pycolmap.Reconstruction", i: int, j: int) -> np.ndarray | None:
+        """(6, 6) covariance of cam_j_from_cam_i, [omega, dt] as cov (COLMAP's
+        get_cam2_cov_from_cam1, half angle doubled), or None."""
+        c = self._raw.get_cam2_cov_from_cam1(i, rec.image(i).cam_from_world(), j,
+                                             rec.image(j).cam_from_world())
+        if c is None or np.shape(c) != (6, 6):
+            return None
+        S = np.diag([2.0, 2.0, 2.0, 1.0, 1.0, 1.0])
+        return S @ np.asarray(c, float) @ S * self.inflation * self.sigma_px ** 2
+
     def relative(self, rec: "pycolmap.Reconstruction", i: int, j: int) -> np.ndarray | None:
         """(3, 3) covariance of the rotation of cam_j_from_cam_i, R_ij = R_j R_i^T (left
         perturbation, omega = 2 delta as above; COLMAP's get_cam2_cov_from_cam1), or None."""

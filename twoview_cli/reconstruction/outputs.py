@@ -55,11 +55,21 @@ def cameras_json(models: Sequence["pycolmap.Reconstruction"], names: Sequence[st
                 entry.update(covariance=c6.tolist(), centre_covariance=cc.tolist(),
                              rotation_std_deg=float(np.degrees(np.sqrt(np.trace(c6[:3, :3])))),
                              centre_std=float(np.sqrt(np.trace(cc))))
+            ref = min(rec.reg_image_ids(), key=lambda i: rec.image(i).name)
+            c_ref = None if cov is None or iid == ref else cov.relative6(rec, ref, iid)
+            if c_ref is not None:
+                entry["relative_to_first"] = {
+                    "image": rec.image(ref).name, "covariance": c_ref.tolist(),
+                    "rotation_std_deg": float(np.degrees(np.sqrt(np.trace(c_ref[:3, :3]))))}
             cams[im.name] = entry
     return {"schema": CAMERAS_SCHEMA,
             "convention": "world to camera x_cam = R @ x_world + t (COLMAP cam_from_world); "
                           "covariance (6, 6) of [omega, dt], R = exp([omega]_x) R_hat, rotation "
-                          "in rad, t in model units, times inflation * sigma^2 (model.json); "
+                          "in rad, t in model units, times inflation * sigma^2 (model.json), in "
+                          "the frame COLMAP's three-point gauge fixes (frame-dependent: large "
+                          "when the three points are close); relative_to_first: the covariance "
+                          "of cam_from_first (the first image of the model by name), which "
+                          "does not depend on the model's frame; "
                           "K in OpenCV pixels (origin at the centre of the top-left pixel)",
             "cameras": [cams.get(n, {"image": n, "registered": False}) for n in names]}
 

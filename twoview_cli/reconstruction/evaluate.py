@@ -118,6 +118,7 @@ def evaluate_model(rec, cov, gt: GroundTruth) -> dict | None:
             if c is not None:
                 d2.append(relative_pose_mahalanobis2(poses[a][0], poses[b][0],
                                                      gt[b][1] @ gt[a][1].T, c[:3, :3]))
+        d2 = [v for v in d2 if np.isfinite(v) and v >= 0]        # JSON has no NaN
         out["consecutive_within_2sigma"] = within_2sigma_3dof(d2) if d2 else None
         out["consecutive_mahalanobis"] = np.sqrt(d2).tolist()
     return out
@@ -141,6 +142,7 @@ def pair_consistency(rec, cov, pairs) -> dict | None:
         if c_model is not None and np.linalg.eigvalsh(C - c_model[:3, :3]).min() > 0:
             C = C - c_model[:3, :3]
         d2.append(relative_pose_mahalanobis2(Ra, Rb, p.R, C))
+    d2 = [v for v in d2 if np.isfinite(v) and v >= 0]
     if not d2:
         return None
     return {"pairs": len(d2), "within_2sigma": within_2sigma_3dof(d2),

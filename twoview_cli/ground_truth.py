@@ -12,13 +12,15 @@ from .errors import InputError
 GroundTruth = dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
 
 
-def load_ground_truth(path: str | Path) -> GroundTruth:
+def load_ground_truth(path: str | Path, registered_only: bool = False) -> GroundTruth:
     """cameras.json -> {image name: (K (3, 3), R (3, 3), t (3,))}, world-to-camera
-    ``x_cam = R x_world + t``.  Raises InputError for an unreadable or malformed file."""
+    ``x_cam = R x_world + t``.  registered_only: skip the entries with ``"registered": false``
+    (a reconstruction's cameras.json lists every image of its folder).  Raises InputError for
+    an unreadable or malformed file."""
     try:
         data = json.loads(Path(path).read_text())
         return {c["image"]: (np.array(c["K"], float), np.array(c["R"], float), np.array(c["t"], float))
-                for c in data["cameras"]}
+                for c in data["cameras"] if not (registered_only and c.get("registered") is False)}
     except (OSError, ValueError, KeyError, TypeError) as e:
         raise InputError(f"{path}: not a readable cameras.json ({e})") from e
 

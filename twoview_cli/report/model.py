@@ -104,7 +104,7 @@ def read_model(folder: str | Path) -> SceneFigure | None:
     cams, ply = rec / "cameras.json", rec / "points.ply"
     if not (cams.is_file() and ply.is_file()):
         return None
-    gt = load_ground_truth(cams)
+    gt = load_ground_truth(cams, registered_only=True)
     names = sorted(gt, key=_natural)
     try:
         pts, cols = read_ply(ply)

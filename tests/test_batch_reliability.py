@@ -19,6 +19,7 @@ from test_batch import CALIB, SAMPLES, batch, read_csv, reference, seq  # noqa: 
 
 from twoview_cli import batch as B
 from twoview_cli.calibration import read_calibration, write_calibration
+from twoview_cli.errors import OutputError
 
 TWOVIEW = Path(sys.executable).with_name("twoview")
 
@@ -136,6 +137,28 @@ class TestOutputErrors:
         assert len(lines) == 1 and "rerun with --resume" in lines[0] and "Traceback" not in stderr
         assert list((out / "seq").iterdir()) == []      # no pair folder, no staging folder
         assert not (out / "summary.csv").exists()
+
+    def test_full_disk_at_the_start_leaves_no_empty_lock(self, seq, tmp_path):
+        out = tmp_path / "out"
+        p = batch_process(seq, out, preexec_fn=limited(0))      # not one byte can be written
+        stdout, stderr = p.communicate(timeout=120)
+        assert p.returncode == 2 and "cannot write" in stderr, stderr
+        assert not (out / B.LOCK_NAME).exists()
+        assert batch(seq, out).exit_code == 0                   # and the next batch runs
+
+    def test_failed_write_keeps_the_earlier_holders_line(self, tmp_path, monkeypatch):
+        from twoview_cli.batch import lock
+        with B.batch_lock(tmp_path):
+            pass
+        before = (tmp_path / B.LOCK_NAME).read_bytes()
+
+        def full(fd, data, offset):
+            raise OSError(28, "No space left on device")
+        monkeypatch.setattr(lock.os, "pwrite", full)
+        with pytest.raises(OutputError, match="No space"):
+            with B.batch_lock(tmp_path):
+                pass
+        assert (tmp_path / B.LOCK_NAME).read_bytes() == before
 
     def test_summary_files_are_written_as_one_set(self, seq, tmp_path):
         out = tmp_path / "out"

@@ -29,6 +29,15 @@ class ImageError(InputError, OSError):
     """An image is missing, unreadable or corrupt."""
 
 
+class ImageSizeError(InputError):
+    """The two images differ in size and one calibration was given for both; ``sizes`` says
+    which is which (the message adds `twoview run`'s remedy; batch gives its own)."""
+
+    def __init__(self, sizes: str):
+        self.sizes = sizes
+        super().__init__(f"{sizes}; give --calib2 for the second camera")
+
+
 class CalibrationError(InputError):
     """A calibration file is missing, malformed or lacks a key."""
 

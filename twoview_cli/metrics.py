@@ -72,12 +72,22 @@ def actual_errors(result: MotionResult, scene: "Scene") -> tuple[float, float, f
     return (rel_err_E(result.E, scene.E), rel_err_T(result.T, scene.T), rel_err_R(result.R, scene.R))
 
 
+def rotation_angle(R: np.ndarray) -> float:
+    """Angle (radians, [0, pi]) of a rotation matrix R (3, 3) as
+    ``atan2(||R - R^T||_F / (2 sqrt 2), (trace R - 1) / 2)``: sin and cos of the angle, so
+    neither end rounds (arccos of the trace loses every angle below ~1e-8 rad)."""
+    R = np.asarray(R, float)
+    s = np.linalg.norm(R - R.T) / (2.0 * np.sqrt(2.0))
+    return float(np.arctan2(s, 0.5 * (np.trace(R) - 1.0)))
+
+
 def rotation_error_deg(R_est: np.ndarray, R_gt: np.ndarray) -> float:
-    """Angle of ``R_est R_gt^T`` in degrees; R_est, R_gt (3, 3)."""
-    return float(np.degrees(np.linalg.norm(rotation_log(R_est @ R_gt.T))))
+    """Angle of ``R_est R_gt^T`` in degrees (rotation_angle); R_est, R_gt (3, 3)."""
+    return float(np.degrees(rotation_angle(R_est @ np.asarray(R_gt, float).T)))
 
 
 def translation_error_deg(T_est: np.ndarray, T_gt: np.ndarray) -> float:
-    """Angle between two translation directions (3,) in degrees."""
-    c = T_est @ T_gt / (np.linalg.norm(T_est) * np.linalg.norm(T_gt))
-    return float(np.degrees(np.arccos(np.clip(c, -1.0, 1.0))))
+    """Angle between two translation directions (3,) in degrees, ``atan2(|a x b|, a . b)``
+    (exact at every angle, unlike arccos of the dot product near 0 and 180 degrees)."""
+    a, b = np.asarray(T_est, float), np.asarray(T_gt, float)
+    return float(np.degrees(np.arctan2(np.linalg.norm(np.cross(a, b)), a @ b)))

@@ -3,8 +3,8 @@ shared by ``twoview run`` and ``twoview batch``.  Silent: no printing, progress 
 
 Stages, one function each: load the images, find correspondences, reject outliers (MAGSAC on
 the calibrated samples), estimate the motion (and refine it), build the noise model, estimate
-the errors, cross-check with COLMAP.  Units: ``_px`` pixels of the input images, ``_n``
-calibrated (K^-1, undistorted).
+the errors, cross-check with COLMAP on SIFT matches of its own (crosscheck/).  Units: ``_px``
+pixels of the input images, ``_n`` calibrated (K^-1, undistorted).
 """
 
 import time
@@ -18,8 +18,8 @@ import numpy as np
 
 from .calibration import Calibration, load_image
 from .correspondences import Correspondences, essential_inliers, find_correspondences
-from .crosscheck import CrossCheck, compare_with_colmap
-from .errors import EstimationError, InputError
+from .crosscheck import CrossCheck, cross_check, matches_from_guidance
+from .errors import EstimationError, ImageSizeError, InputError
 from .configuration import ConfigurationEvidence
 from .estimation import Estimate, Inliers, IntrinsicsStd, estimate
 from .motion import LinearSolution, MotionResult
@@ -29,6 +29,9 @@ from .run_options import RunOptions
 
 #: Longest side of the picture of image 1 kept for flow.png.
 OVERLAY_SIDE = 1024
+#: The cross-check's SIFT: the guidance's matches when found at this size (no second SIFT),
+#: else its own at this size with this many features (bench/bench_crosscheck.py).
+CHECK_SIDE, CHECK_FEATURES = 640, 2000
 
 
 @dataclass(frozen=True)
@@ -100,13 +103,14 @@ def load_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
     """Read both images and fit each calibration to its image size.
 
     -> (grey1 (H1, W1) uint8, grey2 (H2, W2) uint8, rgb1 (H1, W1, 3) uint8, cal1, cal2).
-    Raises InputError for sizes that do not fit, EstimationError for identical images.
+    Raises ImageSizeError for two sizes and one calibration, InputError for sizes that do not
+    fit, EstimationError for identical images.
     """
     g1, rgb1 = load_image(image1, max_pixels)
     g2, _ = load_image(image2, max_pixels)
     if calib2 is None and g1.shape != g2.shape:
-        raise InputError(f"{image1} is {g1.shape[1]}x{g1.shape[0]} but {image2} is "
-                         f"{g2.shape[1]}x{g2.shape[0]}; give --calib2 for the second camera")
+        raise ImageSizeError(f"{image1} is {g1.shape[1]}x{g1.shape[0]} but {image2} is "
+                             f"{g2.shape[1]}x{g2.shape[0]}")
     cal1 = calib1.scaled_to(g1.shape[1], g1.shape[0])
     cal2 = (calib2 or calib1).scaled_to(g2.shape[1], g2.shape[0])
     if g1.shape == g2.shape and np.array_equal(g1, g2):
@@ -231,10 +235,11 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
     cross = None
     if options.crosscheck:
         with stage("crosscheck"):
-            x1u, x2u = inl.x1_n[inl.essential], inl.x2_n[inl.essential]
-            cross = compare_with_colmap(motion, errors, x1u, x2u, cal1, cal2,
-                                        options.ransac_threshold_px,
-                                        compare_translation=est.linear_determined)
+            noise_errors = errors if est.noise_errors is None else est.noise_errors
+            shared = matches_from_guidance(corr.guidance, min(CHECK_SIDE, max(g1.shape)))
+            cross = cross_check(g1, g2, cal1, cal2, motion, noise_errors,
+                                compare_translation=est.linear_determined, matches=shared,
+                                side=CHECK_SIDE, features=CHECK_FEATURES, seed=options.seed)
             if cross.disagrees:
                 warnings.append(cross.warning())
 

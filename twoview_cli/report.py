@@ -174,10 +174,14 @@ def format_text(report: dict) -> str:
         lines.append("verdict            " + ("DEGENERATE or nearly degenerate" if e["degenerate"]
                                               else "well conditioned"))
     x = report["crosscheck"]
+    if x is not None:
+        lines.append(f"cross-check        {x['tool']} on {x['correspondences']}, {x['inliers']} inliers")
     if x is not None and x["rotation_diff_deg"] is not None:
-        td = x["translation_diff_deg"]
-        lines.append(f"pycolmap check     rotation {x['rotation_diff_deg']:.4f} deg, translation "
+        td, chi2 = x["translation_diff_deg"], x["chi2"]
+        lines.append(f"                   rotation {x['rotation_diff_deg']:.4f} deg, translation "
                      + (f"{td:.4f} deg" if td is not None else "n/a")
+                     + (f", chi2 {chi2:.1f} (limit {x['chi2_limit']:.1f}, {x['dof']} dof)"
+                        if chi2 is not None else "")
                      + ("  DISAGREES" if x["disagrees"] else "  agrees"))
     lines.append("time               " + ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in report["timing_s"].items()))
     for w in report["warnings"]:

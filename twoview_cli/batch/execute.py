@@ -7,13 +7,16 @@ import time
 import uuid
 from collections.abc import Callable, Iterator, Sequence
 
-from ..errors import InputError, OutputError, TwoviewError
+from ..errors import ImageSizeError, InputError, OutputError, TwoviewError
 from ..run_options import RunOptions
 from .commit import commit_pair, completed_summary, remove_stale_staging, write_marker
 from .plan import PairJob
 from .record import PairSummary
 
 MODES = ("new", "resume", "overwrite")
+#: What a batch pair whose images differ in size needs (batch has no --calib2).
+SIZE_REMEDY = ("a batch uses one calibration per folder (--calib, or a calib.yaml inside it): "
+               "put each camera's images in a folder of their own with that camera's calib.yaml")
 #: Upper bound of --jobs and --threads (a C int for OpenCV; far above any machine's cores).
 MAX_WORKERS = 1024
 
@@ -23,8 +26,10 @@ Progress = Callable[[PairSummary, int, int], None]
 def process_pair(job: PairJob, options: RunOptions, cv_threads: int | None = None) -> PairSummary:
     """Run one pair through ``pipeline.run_pair`` and commit its outputs.
 
-    A bad pair never raises: it returns a "failed" summary (reason in ``error``) and leaves the
-    pair's folder as it was, so an earlier complete result survives a failed redo.  Raises
+    A bad pair never raises: a TwoviewError, an OpenCV error (cv2.error), an OSError or a
+    MemoryError of its run returns a "failed" summary (reason in ``error``) and leaves the
+    pair's folder as it was, so an earlier complete result survives a failed redo.  Anything
+    else is a bug and propagates (the CLI: exit 1, its traceback under --debug).  Raises
     OutputError when the outputs cannot be written (disk full, unwritable OUT): that stops the
     batch, since every later pair would fail the same way.  Runs in worker processes (local pool
     or Dask): arguments and result are picklable.  cv_threads: OpenCV threads for this process
@@ -42,17 +47,19 @@ def process_pair(job: PairJob, options: RunOptions, cv_threads: int | None = Non
             error += f" (the earlier result in {job.out_dir} is kept)"
         return PairSummary.failed(**names, error=error, time_s=time.perf_counter() - t0)
 
+    import cv2
     try:
         if cv_threads:
-            import cv2
             cv2.setNumThreads(int(cv_threads))
         result = run_pair(job.image1, job.image2, job.calib, None, options)
         report = build_report(result)
         summary = PairSummary.from_report(report, **names)
+    except ImageSizeError as e:
+        return failed(f"{e.sizes}; {SIZE_REMEDY}")
     except TwoviewError as e:
         return failed(str(e))
-    except Exception as e:      # isolate the pair: one bad pair must not stop the batch
-        return failed(f"internal error: {type(e).__name__}: {e}")
+    except (cv2.error, OSError, MemoryError) as e:    # the pair's input, not our code
+        return failed(f"{type(e).__name__}: {' '.join(str(e).split())}")
 
     def write(stage):
         write_outputs(result, stage, report, record_dir=job.out_dir)
@@ -69,8 +76,6 @@ def process_pair(job: PairJob, options: RunOptions, cv_threads: int | None = Non
         return failed(str(e))
     except OSError as e:
         raise OutputError(f"cannot write {job.out_dir}: {e.strerror or e}{stop}") from e
-    except Exception as e:
-        return failed(f"internal error while writing: {type(e).__name__}: {e}")
 
 
 def check_workers(n_jobs: int, cv_threads: int | None, scheduler: str | None) -> None:

@@ -149,11 +149,27 @@ def _node(node, path, depth=0):
     return float(node.real())
 
 
+def _opencv_errors() -> tuple[type, ...]:
+    """What OpenCV's FileStorage raises on bad input: cv2.error, or SystemError chaining one
+    (OpenCV 5's parser); callers re-raise a SystemError that chains anything else
+    (_from_opencv)."""
+    import cv2
+    return cv2.error, SystemError
+
+
+def _from_opencv(e: BaseException) -> bool:
+    """True for an OpenCV error, or a SystemError raised around one."""
+    import cv2
+    return isinstance(e, cv2.error) or isinstance(e.__cause__ or e.__context__, cv2.error)
+
+
 def _read_filestorage(path):
     import cv2
     try:
         fs = cv2.FileStorage(str(path), cv2.FILE_STORAGE_READ)
-    except Exception as e:      # OpenCV 5 raises SystemError (chaining cv2.error) or cv2.error
+    except _opencv_errors() as e:
+        if not _from_opencv(e):
+            raise
         raise CalibrationError(f"{path}: not a readable OpenCV FileStorage (YAML/XML) file "
                                f"({_cv_reason(e)})") from e
     try:
@@ -164,9 +180,9 @@ def _read_filestorage(path):
             for key in spellings:
                 values[key] = _node(fs.getNode(key), path)
         return values
-    except CalibrationError:
-        raise
-    except Exception as e:
+    except _opencv_errors() as e:
+        if not _from_opencv(e):
+            raise
         raise CalibrationError(f"{path}: unreadable calibration value ({_cv_reason(e)})") from e
     finally:
         fs.release()
@@ -255,7 +271,11 @@ def write_calibration(path: str | Path, calib: Calibration) -> None:
             raise OutputError(f"cannot write {path}: {_one_line(e)}") from e
         except OutputError:
             raise
-        except Exception as e:      # cv2.error / SystemError out of FileStorage
+        except OSError as e:
+            raise OutputError(f"cannot write {path}: {e.strerror or e}") from e
+        except _opencv_errors() as e:       # cv2.error / SystemError out of FileStorage
+            if not _from_opencv(e):
+                raise
             raise OutputError(f"cannot write {path}: {_cv_reason(e)}") from e
         try:
             back = read_calibration(tmp)

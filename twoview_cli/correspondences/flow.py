@@ -3,7 +3,7 @@ grid cell, with forward-backward and out-of-image rejection and a per-point nois
 Flow arrays are (H, W, 2) with [..., 0] = dx, in pixels."""
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -130,7 +130,10 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
     A2 = scale_matrix(r2.shape[1] / w2, r2.shape[0] / h2)
     if guidance == "homography":                             # SIFT on the reduced copies
         gr = guidance_homography(g1, r2, guidance_side, seed=seed)
-        guide = Guidance(np.linalg.inv(A2) @ gr.H @ A1, gr.kind, gr.matches, gr.inliers)
+        back1, back2 = np.linalg.inv(A1), np.linalg.inv(A2)  # its H and points at full size
+        guide = replace(gr, H=back2 @ gr.H @ A1, **({} if gr.points1_px is None else dict(
+            points1_px=apply_homography(back1, gr.points1_px),
+            points2_px=apply_homography(back2, gr.points2_px))))
     else:
         guide = Guidance(size_homography(grey1.shape, grey2.shape), "scale", 0, 0)
     Hr = A2 @ guide.H @ np.linalg.inv(A1)                    # flow-res image 1 -> image 2

@@ -16,12 +16,18 @@ GUIDANCE_MODES = ("homography", "none")
 class Guidance:
     """H (3, 3): image-1 pixels -> image-2 pixels; kind: "homography" (from matches) or
     "scale" (the image-size ratio only: no guidance asked, or too few matches);
-    matches / inliers: SIFT matches after the ratio test / MAGSAC++ inliers."""
+    matches / inliers: SIFT matches after the ratio test / MAGSAC++ inliers.
+    points1_px, points2_px (matches, 2): those ratio-test matches in the pixels of the images
+    H maps between (None without SIFT), found on copies whose longest side is side_px
+    (image 1's): the cross-check reuses them (crosscheck/)."""
 
     H: np.ndarray
     kind: str
     matches: int
     inliers: int
+    points1_px: np.ndarray | None = None
+    points2_px: np.ndarray | None = None
+    side_px: int = 0
 
 
 def scale_matrix(sx: float, sy: float) -> np.ndarray:
@@ -84,19 +90,21 @@ def guidance_homography(grey1: np.ndarray, grey2: np.ndarray, max_side: int = 64
     good = [m[0] for m in knn if len(m) == 2 and m[0].distance < ratio * m[1].distance]
     if len(good) < min_inliers:
         return Guidance(fallback, "scale", len(good), 0)
-    p1 = np.float64([k1[m.queryIdx].pt for m in good])
-    p2 = np.float64([k2[m.trainIdx].pt for m in good])
+    p1 = np.float64([k1[m.queryIdx].pt for m in good]).reshape(-1, 2)
+    p2 = np.float64([k2[m.trainIdx].pt for m in good]).reshape(-1, 2)
+    points = dict(points1_px=apply_homography(np.linalg.inv(A1), p1),
+                  points2_px=apply_homography(np.linalg.inv(A2), p2), side_px=int(max(r1.shape)))
     cv2.setRNGSeed(int(seed))
     Hr, mask = cv2.findHomography(p1, p2, cv2.USAC_MAGSAC, threshold_px, confidence=0.999,
                                   maxIters=2000)
     n_in = 0 if mask is None else int(mask.sum())
     if Hr is None or n_in < min_inliers:
-        return Guidance(fallback, "scale", len(good), n_in)
+        return Guidance(fallback, "scale", len(good), n_in, **points)
     H = np.linalg.inv(A2) @ Hr @ A1
     H = H / H[2, 2]
     if not _plausible(H, grey1.shape, grey2.shape):
-        return Guidance(fallback, "scale", len(good), n_in)
-    return Guidance(H, "homography", len(good), n_in)
+        return Guidance(fallback, "scale", len(good), n_in, **points)
+    return Guidance(H, "homography", len(good), n_in, **points)
 
 
 def apply_homography(H: np.ndarray, pts: np.ndarray) -> np.ndarray:

@@ -1,0 +1,75 @@
+"""The cross-check as one step: the independent correspondences (matches.py, or matches the
+pipeline already has), COLMAP's pose on them (colmap_pose.py), its own covariance
+(uncertainty.py) and the verdict (rule.py)."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..calibration import Calibration
+from ..motion import MotionResult
+from ..motion.covariance import MotionCovariance
+from .colmap_pose import ColmapPose, colmap_relative_pose
+from .matches import DEFAULT_FEATURES, DEFAULT_SIDE, Matches, sift_matches
+from .rule import CrossCheck, compare
+from .uncertainty import CheckErrors, check_errors
+
+#: COLMAP's RANSAC threshold in pixels of the copy the features were extracted at.
+THRESHOLD_PX = 1.0
+#: The check's own std is multiplied by this before the test: SIFT positions err more, and
+#: more coherently, than the first-order covariance of their residuals says (measured on
+#: fountain-P11 at spacings 1-5, bench/bench_crosscheck.py, bench/README.md).
+INFLATION = 3.0
+
+
+@dataclass(frozen=True)
+class CheckPose:
+    """COLMAP's pose on the matches (None: no pose), its covariance (None without), and the
+    record fields that describe it (CrossCheck's tool, correspondences, matches, inliers,
+    sigma_px)."""
+
+    pose: ColmapPose | None
+    errors: CheckErrors | None
+    record: dict
+
+
+def check_pose(grey1: np.ndarray, grey2: np.ndarray, cal1: Calibration, cal2: Calibration,
+               matches: Matches | None = None, side: int | None = DEFAULT_SIDE,
+               features: int = DEFAULT_FEATURES, seed: int = 0) -> CheckPose:
+    """The independent estimate: COLMAP on ``matches`` (precomputed, full-size pixels; None:
+    sift_matches at ``side`` px with ``features`` features), RANSAC threshold THRESHOLD_PX
+    pixels of the extraction copy, and its covariance.  grey1 (H1, W1), grey2 (H2, W2) uint8."""
+    if matches is None:
+        matches = sift_matches(grey1, grey2, side, features)
+    threshold = THRESHOLD_PX * max(grey1.shape) / max(1, matches.side_px)
+    pose = colmap_relative_pose(matches, cal1, cal2, threshold, seed)
+    ce = None if pose is None else check_errors(pose, matches, cal1, cal2)
+    record = dict(tool="pycolmap", correspondences=matches.describe(), matches=len(matches.x1_px),
+                  inliers=0 if pose is None else int(pose.inliers.sum()),
+                  sigma_px=None if ce is None else ce.sigma_px)
+    return CheckPose(pose=pose, errors=ce, record=record)
+
+
+def verdict(check: CheckPose, motion: MotionResult, errors: MotionCovariance | None,
+            compare_translation: bool, inflation: float = INFLATION) -> CrossCheck:
+    """rule.compare of twoview's ``motion`` (image-noise covariance ``errors``) against
+    ``check``, the check's covariance times inflation**2."""
+    p, ce = check.pose, check.errors
+    return compare(motion, errors, None if p is None else p.R, None if p is None else p.T,
+                   None if ce is None else ce.covariance, compare_translation,
+                   inflation=float(inflation), **check.record)
+
+
+def cross_check(grey1: np.ndarray, grey2: np.ndarray, cal1: Calibration, cal2: Calibration,
+                motion: MotionResult, errors: MotionCovariance | None, compare_translation: bool,
+                matches: Matches | None = None, side: int | None = DEFAULT_SIDE,
+                features: int = DEFAULT_FEATURES, seed: int = 0) -> CrossCheck:
+    """twoview's ``motion`` against COLMAP's relative pose on correspondences that do not come
+    from the flow (check_pose, then verdict).  -> CrossCheck.
+
+    errors: the image noise's share of twoview's covariance (the calibration's share is common
+    to both estimates, so it is left out of their difference), None without an error
+    estimate; compare_translation: as rule.compare; matches, side, features: as check_pose.
+    """
+    check = check_pose(grey1, grey2, cal1, cal2, matches, side, features, seed)
+    return verdict(check, motion, errors, compare_translation)

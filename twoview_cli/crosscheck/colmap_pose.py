@@ -1,0 +1,74 @@
+"""The pycolmap adapter of the cross-check: COLMAP's own relative pose (LO-RANSAC over all
+matches, then its non-linear refinement on the inliers) with COLMAP's own camera model of the
+calibration, distortion included.
+
+Pixel conventions: our pixels have their origin at the centre of the top-left pixel (OpenCV);
+COLMAP's at its corner, so a point is handed over as x_px + 0.5 (and the camera's principal
+point is cx + 0.5, colmap.colmap_camera_from_calibration)."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..calibration import Calibration
+from ..errors import InputError
+from .matches import Matches
+
+
+@dataclass(frozen=True)
+class ColmapPose:
+    """COLMAP's cam2_from_cam1, ``x2 = R x1 + T``: R (3, 3), T (3,) unit; inliers (N,) bool over
+    the matches it was given; camera_models: the COLMAP model of each camera
+    ("PINHOLE", "OPENCV", ...; "PINHOLE (undistorted by twoview)" when COLMAP cannot represent
+    the calibration)."""
+
+    R: np.ndarray
+    T: np.ndarray
+    inliers: np.ndarray
+    camera_models: tuple[str, str]
+
+
+def _camera(cal: Calibration, x_px: np.ndarray, camera_id: int):
+    """(COLMAP camera, its points (N, 2) in COLMAP pixels, its model name).  A calibration that
+    COLMAP's models cannot hold (skew, thin prism, tilt) is undistorted here and handed over as
+    a PINHOLE camera on undistorted pixels."""
+    import pycolmap
+    from ..colmap import colmap_camera_from_calibration
+    try:
+        cam = colmap_camera_from_calibration(cal, camera_id)
+        return cam, np.ascontiguousarray(x_px + 0.5), cam.model.name
+    except InputError:
+        K = cal.K
+        x_n = cal.undistort(x_px)
+        pts = x_n @ K[:2, :2].T + K[:2, 2] + 0.5
+        cam = pycolmap.Camera(model="PINHOLE", width=int(cal.width), height=int(cal.height),
+                              params=[K[0, 0], K[1, 1], K[0, 2] + 0.5, K[1, 2] + 0.5],
+                              camera_id=camera_id)
+        return cam, np.ascontiguousarray(pts), "PINHOLE (undistorted by twoview)"
+
+
+def colmap_relative_pose(matches: Matches, cal1: Calibration, cal2: Calibration,
+                         max_error_px: float, seed: int = 0) -> ColmapPose | None:
+    """``pycolmap.estimate_relative_pose`` (LO-RANSAC, tangent Sampson error, threshold
+    max_error_px in pixels) over all ``matches`` (full-size pixels of the images cal1, cal2
+    describe), then ``pycolmap.refine_relative_pose`` on its inliers.
+    -> ColmapPose, or None when COLMAP finds no pose (or fewer than 5 matches)."""
+    import pycolmap
+    if len(matches.x1_px) < 5:
+        return None
+    cam1, a, m1 = _camera(cal1, matches.x1_px, 1)
+    cam2, b, m2 = _camera(cal2, matches.x2_px, 2)
+    opts = pycolmap.RANSACOptions()
+    opts.max_error = float(max_error_px)
+    opts.random_seed = int(seed)
+    opts.num_threads = 1            # one pair per worker: batch parallelises over pairs
+    est = pycolmap.estimate_relative_pose(cam1, a, cam2, b, opts)
+    if est is None:
+        return None
+    mask = np.asarray(est["inlier_mask"], bool).reshape(-1)
+    ref = pycolmap.refine_relative_pose(est["cam2_from_cam1"], cam1, a, cam2, b,
+                                        mask.reshape(-1, 1))
+    pose = (ref or est)["cam2_from_cam1"]
+    t = np.asarray(pose.translation, float)
+    return ColmapPose(R=np.asarray(pose.rotation.matrix(), float), T=t / np.linalg.norm(t),
+                      inliers=mask, camera_models=(m1, m2))

@@ -1,0 +1,56 @@
+"""The cross-check's own error estimate: the first-order covariance of COLMAP's refined pose,
+computed with twoview's machinery (motion/refined_covariance.py, the Sampson refinement's
+sandwich) on COLMAP's SIFT inliers, with the image noise sigma taken from their residuals."""
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..calibration import Calibration
+from ..motion import MotionResult
+from ..motion.covariance import MotionCovariance
+from ..motion.linalg import homogeneous, skew
+from ..motion.refine import sampson_residuals
+from ..motion.refined_covariance import refined_covariance
+from .colmap_pose import ColmapPose
+from .matches import Matches
+
+
+@dataclass(frozen=True)
+class CheckErrors:
+    """covariance: of COLMAP's (R, T-hat), image noise alone (MotionCovariance conventions);
+    sigma_px: the isotropic noise std of the SIFT points from their Sampson residuals, pixels
+    (mean focal length); n: the inliers it is computed from."""
+
+    covariance: MotionCovariance
+    sigma_px: float
+    n: int
+
+
+def pose_as_result(R: np.ndarray, T: np.ndarray) -> MotionResult:
+    """A MotionResult carrying only (R (3, 3), T (3,) unit): what the refined covariance reads."""
+    return MotionResult(algorithm="colmap", R=R, T=T, E=skew(T) @ R, translation_vanishes=False,
+                        depths=None, points1=None, points2=None, residuals=None,
+                        image_error=float("nan"))
+
+
+def check_errors(pose: ColmapPose, matches: Matches, cal1: Calibration,
+                 cal2: Calibration) -> CheckErrors | None:
+    """The covariance of ``pose`` from its inliers among ``matches`` (full-size pixels).
+
+    Each camera's points are undistorted (twoview's model of the same calibration COLMAP
+    used); r_i (N,) are their Sampson distances at COLMAP's (R, T-hat) in focal units, and
+    ``sigma^2 = sum r_i^2 / (N - 5)`` (5 parameters fitted): the refined covariance with that
+    isotropic sigma, ``(J^T J)^-1 sigma^2`` to first order.  None with fewer than 6 inliers.
+    """
+    idx = np.flatnonzero(pose.inliers)
+    if len(idx) < 6:
+        return None
+    x1_n = cal1.undistort(matches.x1_px[idx])
+    x2_n = cal2.undistort(matches.x2_px[idx])
+    result = pose_as_result(pose.R, pose.T)
+    r = sampson_residuals(homogeneous(x1_n), homogeneous(x2_n), result.E)
+    sigma = float(np.sqrt(np.sum(r ** 2) / (len(idx) - 5)))
+    cov = refined_covariance(x1_n, x2_n, result, sigma=sigma)
+    f = 0.25 * (sum(cal1.focal_px) + sum(cal2.focal_px))
+    return CheckErrors(covariance=cov, sigma_px=sigma * f, n=len(idx))

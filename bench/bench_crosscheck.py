@@ -36,7 +36,7 @@ from twoview_cli.run_options import RunOptions
 ROOT = Path(__file__).resolve().parents[1]
 FEATURES = {640: 2000, 1024: 4000, None: 8000}
 FAULTS = ("none", "scale", "shear_x", "shear_y")
-INFLATIONS = (1.0, 2.0, INFLATION, 4.0)
+INFLATIONS = tuple(sorted({1.0, 2.0, 3.0, 4.0, 6.0, INFLATION}))
 
 
 def fault(kind, shape):
@@ -74,12 +74,14 @@ def main():
     ap.add_argument("--spacings", default="1,2,3,4,5")
     ap.add_argument("--sides", default="guidance,1024,full")
     ap.add_argument("--max-pairs", type=int, default=0, help="per spacing (0: all)")
+    ap.add_argument("--faults", default=",".join(FAULTS[1:]), help="of " + ", ".join(FAULTS[1:]))
     a = ap.parse_args()
     import cv2
     cv2.setNumThreads(1)
     data, cal = Path(a.data), read_calibration(a.calib)
     gt = load_ground_truth(data / "cameras.json")
     names = sorted(gt)
+    faults = ("none", *a.faults.split(","))
     sides = [None if s == "full" else s if s == "guidance" else int(s) for s in a.sides.split(",")]
     rows = []
     for k in map(int, a.spacings.split(",")):
@@ -89,7 +91,7 @@ def main():
             g1, g2 = load_image(p1, 10 ** 9)[0], load_image(p2, 10 ** 9)[0]
             c1, c2 = cal.scaled_to(g1.shape[1], g1.shape[0]), cal.scaled_to(g2.shape[1], g2.shape[0])
             R, T = relative_motion(gt, n1, n2)
-            runs = {kind: run_twoview(p1, p2, cal, kind, g2.shape) for kind in FAULTS}
+            runs = {kind: run_twoview(p1, p2, cal, kind, g2.shape) for kind in faults}
             for side in sides:
                 w0, c0 = time.perf_counter(), time.process_time()
                 if side == "guidance":      # run_pair shares these: not part of the check's cost
@@ -117,21 +119,21 @@ def main():
                                      std_r=x.check_rotation_std_deg, std_t=x.check_translation_std_deg))
                     print(" ".join(f"{k_}={v}" if not isinstance(v, float) else f"{k_}={v:.4g}"
                                    for k_, v in rows[-1].items()), flush=True)
-    summarize(rows)
+    summarize(rows, faults)
 
 
-def summarize(rows):
+def summarize(rows, faults=FAULTS):
     """One table row per (matches, spacing): counts at the default inflation, and the false
     alarms / faults caught at every inflation."""
     print()
-    heads = " | ".join(f"caught {f}" for f in FAULTS[1:])
+    heads = " | ".join(f"caught {f}" for f in faults[1:])
     print(f"| check's matches | spacing | false alarms | {heads} | check's error R / T (median, max; deg) "
           "| its std R / T (median) | matches / inliers | s/pair wall / CPU |")
-    print("|---" * (8 + len(FAULTS) - 1) + "|")
+    print("|---" * (8 + len(faults) - 1) + "|")
     for side in dict.fromkeys(r["side"] for r in rows):
         for k in [*dict.fromkeys(r["k"] for r in rows), "all"]:
             sel = [r for r in rows if r["side"] == side and (k == "all" or r["k"] == k)]
-            by = {f: [r for r in sel if r["fault"] == f] for f in FAULTS}
+            by = {f: [r for r in sel if r["fault"] == f] for f in faults}
             u = by["none"]
 
             def med(key, fn=np.nanmedian):
@@ -139,7 +141,7 @@ def summarize(rows):
 
             def count(f):
                 return "/".join(str(sum(r[f"dis{i:g}"] for r in by[f])) for i in INFLATIONS) + f" of {len(by[f])}"
-            cells = " | ".join(count(f) for f in FAULTS)
+            cells = " | ".join(count(f) for f in faults)
             print(f"| {side} | {k} | {cells} | {med('err_r'):.3f}, {med('err_r', np.nanmax):.3f} / "
                   f"{med('err_t'):.3f}, {med('err_t', np.nanmax):.3f} | {med('std_r'):.3f} / {med('std_t'):.3f} | "
                   f"{med('matches'):.0f} / {med('inliers'):.0f} | {med('wall'):.3f} / {med('cpu'):.3f} |")

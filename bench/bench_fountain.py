@@ -15,7 +15,8 @@ from pathlib import Path
 import numpy as np
 
 from twoview_cli.calibration import Calibration
-from twoview_cli.colmap import colmap_relative_pose
+from twoview_cli.crosscheck import Matches
+from twoview_cli.crosscheck.colmap_pose import colmap_relative_pose
 from twoview_cli.ground_truth import load_ground_truth, relative_motion
 from twoview_cli.metrics import rotation_error_deg, translation_error_deg
 from twoview_cli.outputs import write_outputs
@@ -50,8 +51,9 @@ def main(data=Path(__file__).resolve().parents[1].parent / "shared/data/fountain
             er, et = rotation_error_deg(r.motion.R, R), translation_error_deg(r.motion.T, T)
             # pycolmap on the same used samples, against ground truth
             idx = r.used
-            x1n, x2n = r.calib1.undistort(r.x1_px[idx]), r.calib2.undistort(r.x2_px[idx])
-            Rc, tc, _ = colmap_relative_pose(x1n, x2n, cal.K, (1536, 1024), cal.K, (1536, 1024), 1.0)
+            same = Matches(r.x1_px[idx], r.x2_px[idx], "flow", 1536, 0)
+            c = colmap_relative_pose(same, r.calib1, r.calib2, 1.0)
+            Rc, tc = c.R, c.T
             cr, ct = rotation_error_deg(Rc, R), translation_error_deg(tc, T)
             lin, lc = r.linear, r.linear_errors
             rows.append((er, r.errors.rotation_std_deg, et, r.errors.translation_direction_std_deg, cr, ct,

@@ -12,7 +12,15 @@ import numpy as np
 
 from ..calibration import Calibration
 from ..errors import InputError
+from ..motion.linalg import homogeneous, skew
+from ..motion.refine import sampson_residuals
 from .matches import Matches
+
+#: Inliers are trimmed to Sampson distances below this many robust std.
+TRIM = 3.0
+#: COLMAP's RANSAC stops after this many trials once its confidence (0.9999, times its
+#: dyn_num_trials_multiplier 3) is reached; COLMAP's default 1000 costs ~0.1 s per pair.
+MIN_TRIALS = 100
 
 
 @dataclass(frozen=True)
@@ -47,12 +55,23 @@ def _camera(cal: Calibration, x_px: np.ndarray, camera_id: int):
         return cam, np.ascontiguousarray(pts), "PINHOLE (undistorted by twoview)"
 
 
+def sampson_px(pose_R: np.ndarray, pose_T: np.ndarray, x1_n: np.ndarray, x2_n: np.ndarray,
+               focal_px: float) -> np.ndarray:
+    """|Sampson distances| (N,) of calibrated points x1_n, x2_n (N, 2) for (R, T), in pixels."""
+    E = skew(pose_T) @ pose_R
+    return np.abs(sampson_residuals(homogeneous(x1_n), homogeneous(x2_n), E)) * focal_px
+
+
 def colmap_relative_pose(matches: Matches, cal1: Calibration, cal2: Calibration,
-                         max_error_px: float, seed: int = 0) -> ColmapPose | None:
+                         max_error_px: float, seed: int = 0, trim: float = TRIM,
+                         rounds: int = 2) -> ColmapPose | None:
     """``pycolmap.estimate_relative_pose`` (LO-RANSAC, tangent Sampson error, threshold
     max_error_px in pixels) over all ``matches`` (full-size pixels of the images cal1, cal2
-    describe), then ``pycolmap.refine_relative_pose`` on its inliers.
-    -> ColmapPose, or None when COLMAP finds no pose (or fewer than 5 matches)."""
+    describe), then ``pycolmap.refine_relative_pose`` on inliers trimmed ``rounds`` times to
+    Sampson distances below ``trim`` robust std (1.4826 x their median; between 0.1 and 1
+    times max_error_px): a few matches wrong by about the RANSAC threshold bias a least-squares fit
+    far beyond its noise (bench/README.md).  -> ColmapPose, or None when COLMAP finds no pose
+    (or fewer than 5 matches)."""
     import pycolmap
     if len(matches.x1_px) < 5:
         return None
@@ -62,13 +81,27 @@ def colmap_relative_pose(matches: Matches, cal1: Calibration, cal2: Calibration,
     opts.max_error = float(max_error_px)
     opts.random_seed = int(seed)
     opts.num_threads = 1            # one pair per worker: batch parallelises over pairs
+    opts.min_num_trials = MIN_TRIALS
     est = pycolmap.estimate_relative_pose(cam1, a, cam2, b, opts)
     if est is None:
         return None
     mask = np.asarray(est["inlier_mask"], bool).reshape(-1)
-    ref = pycolmap.refine_relative_pose(est["cam2_from_cam1"], cam1, a, cam2, b,
-                                        mask.reshape(-1, 1))
-    pose = (ref or est)["cam2_from_cam1"]
-    t = np.asarray(pose.translation, float)
-    return ColmapPose(R=np.asarray(pose.rotation.matrix(), float), T=t / np.linalg.norm(t),
+    pose = est["cam2_from_cam1"]
+    x1_n, x2_n = cal1.undistort(matches.x1_px), cal2.undistort(matches.x2_px)
+    f = 0.25 * (sum(cal1.focal_px) + sum(cal2.focal_px))
+    for k in range(rounds + 1):
+        if k:
+            r = sampson_px(pose.rotation.matrix(), _unit(pose.translation), x1_n, x2_n, f)
+            keep = r < np.clip(trim * 1.4826 * np.median(r[mask]), 0.1 * max_error_px, max_error_px)
+            if keep.sum() < 6:
+                break
+            mask = keep
+        ref = pycolmap.refine_relative_pose(pose, cam1, a, cam2, b, mask.reshape(-1, 1))
+        pose = (ref or {"cam2_from_cam1": pose})["cam2_from_cam1"]
+    return ColmapPose(R=np.asarray(pose.rotation.matrix(), float), T=_unit(pose.translation),
                       inliers=mask, camera_models=(m1, m2))
+
+
+def _unit(t) -> np.ndarray:
+    t = np.asarray(t, float)
+    return t / np.linalg.norm(t)

@@ -46,6 +46,8 @@ class Matches:
 
     def describe(self) -> str:
         """e.g. 'SIFT (ratio test) at 1024 px, 1873 matches'."""
+        if not self.method.startswith("sift"):
+            return f"{self.method} at {self.side_px} px, {len(self.x1_px)} matches"
         how = "ratio test, mutual" if "mutual" in self.method else "ratio test"
         return f"SIFT ({how}) at {self.side_px} px, {len(self.x1_px)} matches"
 

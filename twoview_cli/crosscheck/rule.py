@@ -24,7 +24,7 @@ from ..motion.refine import tangent_basis
 #: Chi-square quantiles at 1 - FALSE_ALARM for 3 and 5 dof (scipy.stats.chi2.ppf; checked in
 #: tests/test_crosscheck.py).
 FALSE_ALARM = 1e-4
-CHI2_LIMIT = {3: 21.107513, 5: 25.744935}
+CHI2_LIMIT = {3: 21.107513, 5: 25.744832}
 #: Floor of each std (degrees), added in quadrature: a covariance that claims more than this
 #: (a noise-free synthetic pair) does not turn rounding into disagreement.
 FLOOR_DEG = 1e-3
@@ -110,13 +110,14 @@ def difference(R: np.ndarray, T: np.ndarray | None, Rc: np.ndarray, Tc: np.ndarr
 
 def compare(motion: MotionResult, errors: MotionCovariance | None, Rc: np.ndarray | None,
             Tc: np.ndarray | None, check_cov: MotionCovariance | None, compare_translation: bool,
-            inflation: float = 1.0, **record) -> CrossCheck:
+            inflation: float = 1.0, floor_deg: float = FLOOR_DEG, **record) -> CrossCheck:
     """The verdict on twoview's ``motion`` (its image-noise covariance ``errors``, None without
     an error estimate) against the check's (Rc (3, 3), Tc (3,) unit; None: no pose) with its
     covariance ``check_cov``.  compare_translation: False where the check's T-hat means nothing
     (planar scene, pure rotation) or ours vanishes: R alone, 3 dof.  record: the CrossCheck
     fields that describe the check (tool, correspondences, matches, inliers, sigma_px).
-    inflation: the check's std is multiplied by it in the test (its covariance by its square)."""
+    inflation: the check's std is multiplied by it in the test (its covariance by its square);
+    floor_deg: added in quadrature to every std (FLOOR_DEG)."""
     with_t = bool(compare_translation and motion.T is not None and Tc is not None)
     dof = 5 if with_t else 3
     record = dict(record, inflation=float(inflation))
@@ -145,7 +146,7 @@ def compare(motion: MotionResult, errors: MotionCovariance | None, Rc: np.ndarra
                           disagrees=bool(bad))
     d, B = difference(motion.R, motion.T, Rc, Tc, with_t)
     S = (_block(errors, B, with_t) + inflation ** 2 * _block(check_cov, B, with_t)
-         + np.radians(FLOOR_DEG) ** 2 * np.eye(dof))
+         + np.radians(floor_deg) ** 2 * np.eye(dof))
     limit = CHI2_LIMIT[dof]
     finite = bool(np.all(np.isfinite(S)) and np.all(np.isfinite(d)))
     chi2 = float(d @ np.linalg.solve(S, d)) if finite else float("nan")

@@ -1,0 +1,208 @@
+"""The independent cross-check (twoview_cli/crosscheck/): SIFT matches in full-size pixels,
+COLMAP's pose with COLMAP's camera (pixel origin, distortion), the check's covariance against
+Monte Carlo, the chi-square rule, and fault injection on a real fountain pair."""
+
+from dataclasses import replace
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+from twoview_cli import pipeline
+from twoview_cli.calibration import Calibration, read_calibration
+from twoview_cli.correspondences import find_correspondences
+from twoview_cli.crosscheck import Matches, matches_from_guidance, sift_matches
+from twoview_cli.crosscheck.colmap_pose import colmap_relative_pose
+from twoview_cli.crosscheck.matches import _to_full
+from twoview_cli.crosscheck.rule import CHI2_LIMIT, FALSE_ALARM, compare
+from twoview_cli.crosscheck.uncertainty import check_errors, pose_as_result
+from twoview_cli.errors import InputError
+from twoview_cli.metrics import rotation_error_deg, translation_error_deg
+from twoview_cli.motion.covariance import MotionCovariance
+from twoview_cli.motion.linalg import rotation_exp
+from twoview_cli.motion.refined_covariance import covariance_from_parameters
+from twoview_cli.run_options import RunOptions
+
+ROOT = Path(__file__).resolve().parents[1]
+SAMPLES = ROOT / "samples" / "fountain-P11"
+CALIB = ROOT / "calib" / "fountain-P11.yaml"
+
+K = np.array([[800.0, 0, 322.3], [0, 790.0, 236.8], [0, 0, 1]])
+DIST = np.array([-0.12, 0.03, 0.001, -0.0008, 0.0])
+R_TRUE = rotation_exp(np.radians([2.0, -6.0, 1.5]))
+T_TRUE = np.array([0.9, 0.1, 0.2]) / np.linalg.norm([0.9, 0.1, 0.2])
+
+
+def scene(n, sigma_px, rng):
+    """Points in front of both cameras, projected with distortion (OpenCV pixels, 640 x 480),
+    plus isotropic noise of sigma_px.  -> (Matches, Calibration)."""
+    P = np.column_stack([rng.uniform(-2, 2, n), rng.uniform(-1.5, 1.5, n), rng.uniform(4, 8, n)])
+    def project(X, R, t):
+        x, _ = cv2.projectPoints(X, cv2.Rodrigues(R)[0], t, K, DIST)
+        return x.reshape(-1, 2) + rng.normal(0, sigma_px, (len(X), 2)) * (sigma_px > 0)
+    cal = Calibration(K=K, dist=DIST, width=640, height=480)
+    m = Matches(project(P, np.eye(3), np.zeros(3)), project(P, R_TRUE, T_TRUE), "synthetic", 640, 0)
+    return m, cal
+
+
+class TestMatches:
+    def test_reduced_pixel_centres_map_to_block_centres(self):
+        # a copy reduced by 2: its pixel 0 covers full pixels 0 and 1, centre 0.5
+        x = _to_full(np.array([[0.0, 0.0], [3.0, 1.0]]), (50, 100), (100, 200))
+        assert np.allclose(x, [[0.5, 0.5], [6.5, 2.5]])
+
+    def test_shape_is_checked(self):
+        with pytest.raises(InputError, match=r"\(N, 2\)"):
+            Matches(np.zeros((3, 3)), np.zeros((3, 2)), "sift", 640, 0)
+
+    def test_matches_of_a_known_warp_are_in_full_size_pixels(self):
+        g1 = cv2.imread(str(SAMPLES / "0004.jpg"), cv2.IMREAD_GRAYSCALE)
+        A = np.array([[0.9, 0.0, 60.0], [0.0, 0.9, 40.0]])
+        g2 = cv2.warpAffine(g1, A, (g1.shape[1], g1.shape[0]))
+        m = sift_matches(g1, g2, 640, 2000)
+        assert m.side_px == 640 and len(m.x1_px) > 300
+        err = np.linalg.norm(m.x2_px - (m.x1_px @ A[:, :2].T + A[:, 2]), axis=1)
+        # SIFT at 640 of 1536 px: ~0.2 px there, ~0.5 px here; outliers are few
+        assert np.median(err) < 0.6 and np.mean(err < 2.0) > 0.9
+
+    def test_guidance_matches_are_in_full_size_pixels(self):
+        g1 = cv2.imread(str(SAMPLES / "0004.jpg"), cv2.IMREAD_GRAYSCALE)
+        g2 = cv2.warpAffine(g1, np.array([[1.0, 0, 12.0], [0, 1.0, -7.0]]), (g1.shape[1], g1.shape[0]))
+        corr = find_correspondences(g1, g2, grid=(16, 12), max_side=768)   # guidance on a 768 copy
+        m = matches_from_guidance(corr.guidance, 640)
+        assert m is not None and m.side_px == 640
+        assert np.allclose(np.median(m.x2_px - m.x1_px, axis=0), [12.0, -7.0], atol=0.3)
+        assert matches_from_guidance(corr.guidance, 641) is None          # found on a smaller copy
+
+
+class TestColmapRelativePose:
+    def test_noise_free_with_distortion(self):
+        m, cal = scene(200, 0.0, np.random.default_rng(3))
+        p = colmap_relative_pose(m, cal, cal, 1.0)
+        assert p.camera_models == ("OPENCV", "OPENCV") and p.inliers.all()
+        # noise-free: COLMAP's pixel origin (+0.5) and distortion must be exact
+        assert rotation_error_deg(p.R, R_TRUE) < 1e-5 and translation_error_deg(p.T, T_TRUE) < 1e-4
+
+    def test_too_few_matches(self):
+        m, cal = scene(4, 0.0, np.random.default_rng(4))
+        assert colmap_relative_pose(m, cal, cal, 1.0) is None
+
+
+class TestCheckErrors:
+    def test_covariance_against_monte_carlo(self):
+        # 80 trials: the RMS of a 3-dof error is estimated to ~ 1/sqrt(2 * 3 * 80) = 4.6%;
+        # the limits (0.8, 1.25) are > 4 of those from 1
+        rng = np.random.default_rng(5)
+        sigma = 0.25                    # RANSAC threshold 1 px = 4 sigma: no truncation
+        rot, tra, pred_r, pred_t, sig = [], [], [], [], []
+        for _ in range(80):
+            m, cal = scene(300, sigma, rng)
+            p = colmap_relative_pose(m, cal, cal, 1.0)
+            e = check_errors(p, m, cal, cal)
+            rot.append(np.radians(rotation_error_deg(p.R, R_TRUE)) ** 2)
+            tra.append(np.radians(translation_error_deg(p.T, T_TRUE)) ** 2)
+            pred_r.append(np.radians(e.covariance.rotation_std_deg) ** 2)
+            pred_t.append(np.radians(e.covariance.translation_direction_std_deg) ** 2)
+            sig.append(e.sigma_px)
+        assert 0.8 < np.sqrt(np.mean(rot) / np.mean(pred_r)) < 1.25
+        assert 0.8 < np.sqrt(np.mean(tra) / np.mean(pred_t)) < 1.25
+        # sigma_px: mean focal length 795 px; sd of one estimate ~ sigma / sqrt(2 * 300) = 4%
+        assert np.median(sig) == pytest.approx(sigma, rel=0.1)
+
+
+def _cov(std_r_deg, std_t_deg, R=np.eye(3), T=np.array([1.0, 0, 0])):
+    """An isotropic MotionCovariance of (omega, T-hat tangent) with these stds."""
+    p = np.diag(np.radians([std_r_deg] * 3 + [std_t_deg] * 2)) ** 2
+    return covariance_from_parameters(pose_as_result(R, T), p)
+
+
+def _motion(R, T):
+    return pose_as_result(R, T)
+
+
+RECORD = dict(tool="test", correspondences="synthetic", matches=100, inliers=90, sigma_px=0.3)
+
+
+class TestCompare:
+    def test_chi2_limits_are_the_quantiles(self):
+        chi2 = pytest.importorskip("scipy.stats").chi2
+        for dof, lim in CHI2_LIMIT.items():
+            assert lim == pytest.approx(chi2.ppf(1 - FALSE_ALARM, dof), rel=1e-6)
+
+    def test_statistic_of_a_known_difference(self):
+        # a rotation of 0.1 deg about z, stds 0.03 and 0.04 deg per axis: chi2 = 0.1^2 / 0.05^2 = 4
+        T = np.array([1.0, 0, 0])
+        Rc = rotation_exp(np.radians([0, 0, 0.1]))
+        x = compare(_motion(np.eye(3), T), _cov(0.03, 1.0), Rc, T, _cov(0.04, 1.0), True,
+                    floor_deg=0.0, **RECORD)
+        assert x.dof == 5 and x.chi2 == pytest.approx(4.0, rel=1e-6) and not x.disagrees
+        assert x.rotation_diff_deg == pytest.approx(0.1, rel=1e-9)
+
+    def test_above_the_per_angle_limit_always_disagrees(self):
+        T = np.array([1.0, 0, 0])
+        x = compare(_motion(np.eye(3), T), _cov(0.03, 0.1), np.eye(3), T, _cov(0.04, 0.1), True, **RECORD)
+        lim = x.rotation_limit_deg
+        for axis in np.eye(3):
+            y = compare(_motion(np.eye(3), T), _cov(0.03, 0.1), rotation_exp(axis * np.radians(1.01 * lim)),
+                        T, _cov(0.04, 0.1), True, **RECORD)
+            assert y.disagrees and y.verdict == "disagrees"
+
+    def test_inflation_widens_the_check(self):
+        T = np.array([1.0, 0, 0])
+        Rc = rotation_exp(np.radians([0, 0, 0.3]))
+        args = (_motion(np.eye(3), T), _cov(0.03, 0.1), Rc, T, _cov(0.04, 0.1), True)
+        assert compare(*args, **RECORD).disagrees and not compare(*args, inflation=3.0, **RECORD).disagrees
+
+    def test_a_nan_covariance_disagrees(self):
+        T = np.array([1.0, 0, 0])
+        bad = _cov(0.03, 0.1)
+        bad = MotionCovariance(**{**bad.__dict__, "cov_omega": np.full((3, 3), np.nan)})
+        x = compare(_motion(np.eye(3), T), bad, np.eye(3), T, _cov(0.04, 0.1), True, **RECORD)
+        assert x.disagrees and x.verdict == "not_finite"
+
+    def test_a_nan_pose_disagrees_without_estimates(self):
+        T = np.array([1.0, 0, 0])
+        x = compare(_motion(np.eye(3), T), None, np.full((3, 3), np.nan), T, None, True, **RECORD)
+        assert x.disagrees and x.verdict == "not_finite"
+
+    def test_no_pose_disagrees(self):
+        x = compare(_motion(np.eye(3), np.array([1.0, 0, 0])), _cov(0.03, 0.1), None, None, None,
+                    True, **RECORD)
+        assert x.disagrees and x.verdict == "no_pose" and "no relative pose" in x.warning()
+
+    def test_rotation_alone_without_translation(self):
+        T = np.array([1.0, 0, 0])
+        x = compare(_motion(np.eye(3), T), _cov(0.03, 0.1), np.eye(3), -T, _cov(0.04, 0.1), False, **RECORD)
+        assert x.dof == 3 and x.translation_diff_deg is None and not x.disagrees
+
+
+def _run(kind, monkeypatch):
+    """run_pair on the bundled 0004-0005 with the flow's x2_px perturbed (the check's SIFT
+    is not): "scale" 1% about the centre, "shear" vertical, 1 px at the left and right edges."""
+    real = pipeline.find_correspondences
+
+    def perturbed(g1, g2, **kw):
+        corr = real(g1, g2, **kw)
+        h, w = g2.shape
+        c = np.array([(w - 1) / 2, (h - 1) / 2])
+        x = corr.x2_px
+        x = c + 1.01 * (x - c) if kind == "scale" else x + np.column_stack(
+            [0 * x[:, 0], (x[:, 0] - c[0]) / (w / 2)]) if kind == "shear" else x
+        return replace(corr, x2_px=x)
+    monkeypatch.setattr(pipeline, "find_correspondences", perturbed)
+    return pipeline.run_pair(SAMPLES / "0004.jpg", SAMPLES / "0005.jpg", read_calibration(CALIB),
+                             options=RunOptions())
+
+
+class TestFaultInjection:
+    def test_untouched_pair_agrees(self, monkeypatch):
+        x = _run("none", monkeypatch).crosscheck
+        assert x.verdict == "agrees" and x.correspondences.startswith("SIFT") and x.inliers > 100
+
+    def test_scale_fault_disagrees(self, monkeypatch):
+        r = _run("scale", monkeypatch)
+        assert r.crosscheck.disagrees and any("cross-check" in w for w in r.warnings)
+
+    def test_shear_fault_disagrees(self, monkeypatch):
+        assert _run("shear", monkeypatch).crosscheck.disagrees

@@ -11,8 +11,10 @@ horizontal shear of 1 px at the top and bottom edges, x2 += (y2 - cy) / (H / 2) 
 vertical one of 1 px at the left and right edges, y2 += (x2 - cx) / (W / 2) px.  Each --sides
 entry is one way of making the check's matches: "guidance" = the guidance stage's own SIFT
 matches (640 px, 2000 features: what run_pair shares), or SIFT at that longest side (2000
-features at 640 px, 4000 at 1024, 8000 at full size).  Verdicts for each inflation of the
-check's std in INFLATIONS (the default, crosscheck.check.INFLATION, is marked).  Cost: seconds of the check per pair (SIFT +
+features at 640 px, 4000 at 1024, 8000 at full size).  "pipeline" rows, added when "guidance"
+and 1024 were both run: what run_pair does, the guidance's matches where COLMAP keeps
+MIN_SHARED_INLIERS of them, else SIFT at 1024 (its cost then includes the first try).  Verdicts
+for each inflation of the check's std in INFLATIONS (the default, crosscheck.check.INFLATION).  Cost: seconds of the check per pair (SIFT +
 COLMAP + covariance + rule; the guidance's matches cost nothing more), wall and CPU (process)
 time, this process on one OpenCV thread.
 """
@@ -27,7 +29,7 @@ from twoview_cli import pipeline
 from twoview_cli.calibration import load_image, read_calibration
 from twoview_cli.correspondences.guidance import guidance_homography
 from twoview_cli.crosscheck import matches_from_guidance, sift_matches
-from twoview_cli.crosscheck.check import INFLATION, check_pose, verdict
+from twoview_cli.crosscheck.check import INFLATION, MIN_SHARED_INLIERS, check_pose, verdict
 from twoview_cli.ground_truth import load_ground_truth, relative_motion
 from twoview_cli.metrics import rotation_error_deg, translation_error_deg
 from twoview_cli.motion.linalg import rotation_exp
@@ -119,7 +121,23 @@ def main():
                                      std_r=x.check_rotation_std_deg, std_t=x.check_translation_std_deg))
                     print(" ".join(f"{k_}={v}" if not isinstance(v, float) else f"{k_}={v:.4g}"
                                    for k_, v in rows[-1].items()), flush=True)
-    summarize(rows, faults)
+    summarize(rows + pipeline_rows(rows), faults)
+
+
+def pipeline_rows(rows):
+    """run_pair's choice per pair (see the module docstring), from the "guidance" and 1024 rows."""
+    by = {(r["pair"], r["side"], r["fault"]): r for r in rows}
+    out = []
+    for r in rows:
+        if r["side"] != "guidance" or (r["pair"], 1024, r["fault"]) not in by:
+            continue
+        first = by[(r["pair"], "guidance", "none")]
+        if first["inliers"] >= MIN_SHARED_INLIERS:
+            out.append(dict(r, side="pipeline"))
+        else:
+            own = by[(r["pair"], 1024, r["fault"])]
+            out.append(dict(own, side="pipeline", wall=own["wall"] + first["wall"], cpu=own["cpu"] + first["cpu"]))
+    return out
 
 
 def summarize(rows, faults=FAULTS):

@@ -12,12 +12,13 @@ import pytest
 from twoview_cli import pipeline
 from twoview_cli.calibration import Calibration, read_calibration
 from twoview_cli.correspondences import find_correspondences
-from twoview_cli.crosscheck import Matches, matches_from_guidance, sift_matches
+from twoview_cli.crosscheck import Matches, cross_check, matches_from_guidance, sift_matches
 from twoview_cli.crosscheck.colmap_pose import colmap_relative_pose
 from twoview_cli.crosscheck.matches import _to_full
 from twoview_cli.crosscheck.rule import CHI2_LIMIT, FALSE_ALARM, compare
 from twoview_cli.crosscheck.uncertainty import check_errors, pose_as_result
 from twoview_cli.errors import InputError
+from twoview_cli.ground_truth import load_ground_truth, relative_motion
 from twoview_cli.metrics import rotation_error_deg, translation_error_deg
 from twoview_cli.motion.covariance import MotionCovariance
 from twoview_cli.motion.linalg import rotation_exp
@@ -175,6 +176,23 @@ class TestCompare:
         T = np.array([1.0, 0, 0])
         x = compare(_motion(np.eye(3), T), _cov(0.03, 0.1), np.eye(3), -T, _cov(0.04, 0.1), False, **RECORD)
         assert x.dof == 3 and x.translation_diff_deg is None and not x.disagrees
+
+
+class TestCrossCheck:
+    def test_shares_matches_only_when_colmap_keeps_enough(self):
+        g1 = cv2.imread(str(SAMPLES / "0004.jpg"), cv2.IMREAD_GRAYSCALE)
+        g2 = cv2.imread(str(SAMPLES / "0005.jpg"), cv2.IMREAD_GRAYSCALE)
+        cal = read_calibration(CALIB)
+        R, T = relative_motion(load_ground_truth(SAMPLES / "cameras.json"), "0004.jpg", "0005.jpg")
+        truth = pose_as_result(R, T / np.linalg.norm(T))
+        m = sift_matches(g1, g2, 640, 2000)
+        few = Matches(m.x1_px[:100], m.x2_px[:100], m.method, m.side_px, m.features)
+        shared = cross_check(g1, g2, cal, cal, truth, None, True, matches=m)
+        own = cross_check(g1, g2, cal, cal, truth, None, True, matches=few)
+        assert shared.correspondences.startswith("SIFT (ratio test) at 640 px") and shared.inliers >= 150
+        assert own.correspondences.startswith("SIFT (ratio test) at 1024 px") and own.inliers > 150
+        # without twoview's error estimate the limit is 1 degree: the truth agrees
+        assert not shared.disagrees and not own.disagrees and shared.chi2 is None
 
 
 def _run(kind, monkeypatch):

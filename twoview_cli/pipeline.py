@@ -29,9 +29,10 @@ from .run_options import RunOptions
 
 #: Longest side of the picture of image 1 kept for flow.png.
 OVERLAY_SIDE = 1024
-#: The cross-check's SIFT: the guidance's matches when found at this size (no second SIFT),
-#: else its own at this size with this many features (bench/bench_crosscheck.py).
-CHECK_SIDE, CHECK_FEATURES = 640, 2000
+#: The cross-check shares the guidance's SIFT matches when they were found at this size or more
+#: (and COLMAP keeps enough of them, crosscheck.check.MIN_SHARED_INLIERS); else it extracts its
+#: own (crosscheck.matches.DEFAULT_SIDE).  bench/bench_crosscheck.py.
+CHECK_SIDE = 640
 
 
 @dataclass(frozen=True)
@@ -193,6 +194,18 @@ def warnings_for(motion: MotionResult, degenerate: bool, est: Estimate) -> list[
     return out
 
 
+def independent_check(g1: np.ndarray, g2: np.ndarray, cal1: Calibration, cal2: Calibration,
+                      corr: Correspondences, est: Estimate, seed: int) -> CrossCheck:
+    """The cross-check (crosscheck/) of ``est`` on SIFT matches: the guidance's when it found
+    them at CHECK_SIDE px or more and they are enough (no second SIFT), else its own.  Its
+    difference is tested against the image noise's share of our covariance: the calibration's
+    share moves both estimates alike.  g1 (H1, W1), g2 (H2, W2) uint8 grey."""
+    noise_errors = est.errors if est.noise_errors is None else est.noise_errors
+    shared = matches_from_guidance(corr.guidance, min(CHECK_SIDE, max(g1.shape)))
+    return cross_check(g1, g2, cal1, cal2, est.motion, noise_errors,
+                       compare_translation=est.linear_determined, matches=shared, seed=seed)
+
+
 def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
              calib2: Calibration | None = None, options: RunOptions = RunOptions(),
              progress: Callable[[str], None] | None = None) -> PairResult:
@@ -235,11 +248,7 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
     cross = None
     if options.crosscheck:
         with stage("crosscheck"):
-            noise_errors = errors if est.noise_errors is None else est.noise_errors
-            shared = matches_from_guidance(corr.guidance, min(CHECK_SIDE, max(g1.shape)))
-            cross = cross_check(g1, g2, cal1, cal2, motion, noise_errors,
-                                compare_translation=est.linear_determined, matches=shared,
-                                side=CHECK_SIDE, features=CHECK_FEATURES, seed=options.seed)
+            cross = independent_check(g1, g2, cal1, cal2, corr, est, options.seed)
             if cross.disagrees:
                 warnings.append(cross.warning())
 

@@ -19,7 +19,10 @@ THRESHOLD_PX = 1.0
 #: The check's own std is multiplied by this before the test: SIFT positions err more, and
 #: more coherently, than the first-order covariance of their residuals says (measured on
 #: fountain-P11 at spacings 1-5, bench/bench_crosscheck.py, bench/README.md).
-INFLATION = 3.0
+INFLATION = 4.0
+#: Precomputed matches (the guidance's) are used when COLMAP keeps at least this many of them;
+#: fewer (wide pairs) and the check extracts its own SIFT at DEFAULT_SIDE (bench/README.md).
+MIN_SHARED_INLIERS = 150
 
 
 @dataclass(frozen=True)
@@ -63,13 +66,22 @@ def verdict(check: CheckPose, motion: MotionResult, errors: MotionCovariance | N
 def cross_check(grey1: np.ndarray, grey2: np.ndarray, cal1: Calibration, cal2: Calibration,
                 motion: MotionResult, errors: MotionCovariance | None, compare_translation: bool,
                 matches: Matches | None = None, side: int | None = DEFAULT_SIDE,
-                features: int = DEFAULT_FEATURES, seed: int = 0) -> CrossCheck:
+                features: int = DEFAULT_FEATURES, seed: int = 0,
+                min_shared_inliers: int = MIN_SHARED_INLIERS) -> CrossCheck:
     """twoview's ``motion`` against COLMAP's relative pose on correspondences that do not come
     from the flow (check_pose, then verdict).  -> CrossCheck.
 
     errors: the image noise's share of twoview's covariance (the calibration's share is common
     to both estimates, so it is left out of their difference), None without an error
-    estimate; compare_translation: as rule.compare; matches, side, features: as check_pose.
+    estimate; compare_translation: as rule.compare.  matches: precomputed Matches (full-size
+    pixels), used when COLMAP keeps at least min_shared_inliers of them; else (or None) SIFT
+    at ``side`` px with ``features`` features.
     """
-    check = check_pose(grey1, grey2, cal1, cal2, matches, side, features, seed)
+    check = None
+    if matches is not None:
+        check = check_pose(grey1, grey2, cal1, cal2, matches, seed=seed)
+        if check.record["inliers"] < min_shared_inliers:
+            check = None
+    if check is None:
+        check = check_pose(grey1, grey2, cal1, cal2, None, side, features, seed)
     return verdict(check, motion, errors, compare_translation)

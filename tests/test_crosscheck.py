@@ -2,6 +2,7 @@
 COLMAP's pose with COLMAP's camera (pixel origin, distortion), the check's covariance against
 Monte Carlo, the chi-square rule, and fault injection on a real fountain pair."""
 
+import json
 from dataclasses import replace
 from pathlib import Path
 
@@ -166,6 +167,9 @@ class TestCompare:
         T = np.array([1.0, 0, 0])
         x = compare(_motion(np.eye(3), T), None, np.full((3, 3), np.nan), T, None, True, **RECORD)
         assert x.disagrees and x.verdict == "not_finite"
+        d = x.to_dict()
+        json.dumps(d, allow_nan=False)              # the report stays valid JSON
+        assert d["rotation_diff_deg"] is None
 
     def test_no_pose_disagrees(self):
         x = compare(_motion(np.eye(3), np.array([1.0, 0, 0])), _cov(0.03, 0.1), None, None, None,

@@ -83,7 +83,12 @@ class CrossCheck:
                 f"{what}: rotation {self.rotation_diff_deg:.3f} deg, translation {t}")
 
     def to_dict(self) -> dict:
-        return asdict(self)
+        """JSON types; a non-finite number (a NaN difference) becomes None."""
+        def clean(v):
+            if isinstance(v, tuple):
+                return [clean(x) for x in v]
+            return None if isinstance(v, float) and not np.isfinite(v) else v
+        return {k: clean(v) for k, v in asdict(self).items()}
 
 
 def _block(cov: MotionCovariance, B: np.ndarray, with_t: bool) -> np.ndarray:
@@ -149,7 +154,10 @@ def compare(motion: MotionResult, errors: MotionCovariance | None, Rc: np.ndarra
          + np.radians(floor_deg) ** 2 * np.eye(dof))
     limit = CHI2_LIMIT[dof]
     finite = bool(np.all(np.isfinite(S)) and np.all(np.isfinite(d)))
-    chi2 = float(d @ np.linalg.solve(S, d)) if finite else float("nan")
+    try:
+        chi2 = float(d @ np.linalg.solve(S, d)) if finite else float("nan")
+    except np.linalg.LinAlgError:       # singular: only with floor_deg = 0
+        chi2 = float("nan")
     finite = finite and np.isfinite(chi2)
     tr = np.fmax(np.trace(S[:3, :3]), 0.0), np.fmax(np.trace(S[3:, 3:]), 0.0)
     lim_r = float(np.degrees(np.sqrt(limit * tr[0]))) if finite else None

@@ -3,8 +3,8 @@ shared by ``twoview run`` and ``twoview batch``.  Silent: no printing, progress 
 
 Stages, one function each: load the images, find correspondences, reject outliers (MAGSAC on
 the calibrated samples), estimate the motion (and refine it), build the noise model, estimate
-the errors, cross-check with COLMAP.  Units: ``_px`` pixels of the input images, ``_n``
-calibrated (K^-1, undistorted).
+the errors, cross-check with COLMAP on SIFT matches of its own (crosscheck/).  Units: ``_px``
+pixels of the input images, ``_n`` calibrated (K^-1, undistorted).
 """
 
 import time
@@ -18,8 +18,8 @@ import numpy as np
 
 from .calibration import Calibration, load_image
 from .correspondences import Correspondences, essential_inliers, find_correspondences
-from .crosscheck import CrossCheck, compare_with_colmap
-from .errors import EstimationError, InputError
+from .crosscheck import CrossCheck, cross_check, matches_from_guidance
+from .errors import EstimationError, ImageSizeError, InputError
 from .conditioning import Conditioning, assess
 from .configuration import ConfigurationEvidence
 from .estimation import Estimate, Inliers, IntrinsicsStd, estimate
@@ -33,6 +33,10 @@ from .run_options import RunOptions
 
 #: Longest side of the picture of image 1 kept for flow.png.
 OVERLAY_SIDE = 1024
+#: The cross-check shares the guidance's SIFT matches when they were found at this size or more
+#: (and COLMAP keeps enough of them, crosscheck.check.MIN_SHARED_INLIERS); else it extracts its
+#: own (crosscheck.matches.DEFAULT_SIDE).  bench/bench_crosscheck.py.
+CHECK_SIDE = 640
 
 
 @dataclass(frozen=True)
@@ -110,13 +114,14 @@ def load_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
     """Read both images and fit each calibration to its image size.
 
     -> (grey1 (H1, W1) uint8, grey2 (H2, W2) uint8, rgb1 (H1, W1, 3) uint8, cal1, cal2).
-    Raises InputError for sizes that do not fit, EstimationError for identical images.
+    Raises ImageSizeError for two sizes and one calibration, InputError for sizes that do not
+    fit, EstimationError for identical images.
     """
     g1, rgb1 = load_image(image1, max_pixels)
     g2, _ = load_image(image2, max_pixels)
     if calib2 is None and g1.shape != g2.shape:
-        raise InputError(f"{image1} is {g1.shape[1]}x{g1.shape[0]} but {image2} is "
-                         f"{g2.shape[1]}x{g2.shape[0]}; give --calib2 for the second camera")
+        raise ImageSizeError(f"{image1} is {g1.shape[1]}x{g1.shape[0]} but {image2} is "
+                             f"{g2.shape[1]}x{g2.shape[0]}")
     cal1 = calib1.scaled_to(g1.shape[1], g1.shape[0])
     cal2 = (calib2 or calib1).scaled_to(g2.shape[1], g2.shape[0])
     if g1.shape == g2.shape and np.array_equal(g1, g2):
@@ -190,6 +195,18 @@ def is_degenerate(est: Estimate, cond: Conditioning | None) -> bool:
                 or cond is not None and cond.weak)
 
 
+def independent_check(g1: np.ndarray, g2: np.ndarray, cal1: Calibration, cal2: Calibration,
+                      corr: Correspondences, est: Estimate, seed: int) -> CrossCheck:
+    """The cross-check (crosscheck/) of ``est`` on SIFT matches: the guidance's when it found
+    them at CHECK_SIDE px or more and they are enough (no second SIFT), else its own.  Its
+    difference is tested against the image noise's share of our covariance: the calibration's
+    share moves both estimates alike.  g1 (H1, W1), g2 (H2, W2) uint8 grey."""
+    noise_errors = est.errors if est.noise_errors is None else est.noise_errors
+    shared = matches_from_guidance(corr.guidance, min(CHECK_SIDE, max(g1.shape)))
+    return cross_check(g1, g2, cal1, cal2, est.motion, noise_errors,
+                       compare_translation=est.linear_determined, matches=shared, seed=seed)
+
+
 def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
              calib2: Calibration | None = None, options: RunOptions = RunOptions(),
              progress: Callable[[str], None] | None = None,
@@ -238,10 +255,7 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
     cross = None
     if options.crosscheck:
         with stage("crosscheck"):
-            x1u, x2u = inl.x1_n[inl.essential], inl.x2_n[inl.essential]
-            cross = compare_with_colmap(motion, errors, x1u, x2u, cal1, cal2,
-                                        options.ransac_threshold_px,
-                                        compare_translation=est.linear_determined)
+            cross = independent_check(g1, g2, cal1, cal2, corr, est, options.seed)
             if cross.disagrees:
                 warnings.append(cross.warning())
 

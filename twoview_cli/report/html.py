@@ -83,6 +83,8 @@ def verdict(report: dict) -> str:
         return '<span class="badge warn">no error estimate for this algorithm</span>'
     if e["degenerate"]:
         return '<span class="badge bad">DEGENERATE or nearly degenerate</span>'
+    if (report.get("crosscheck") or {}).get("disagrees"):
+        return '<span class="badge bad">well conditioned, but the cross-check DISAGREES</span>'
     return '<span class="badge good">well conditioned</span>'
 
 

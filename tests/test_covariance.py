@@ -15,6 +15,12 @@ from twoview_cli.synthetic import make_scene
 from conftest import actual_errors
 
 
+def ata_h_jacobians(X1, X2, h):
+    """All four K_k of covariance.ata_h_jacobian stacked, (4, N, 9); X1, X2 (N, 3), h (9,)."""
+    A = design_matrix(X1, X2)
+    return np.stack([cv.ata_h_jacobian(A, X1, X2, h, k) for k in range(4)])
+
+
 def relerr(a, b):
     return np.linalg.norm(a - b) / np.linalg.norm(b)
 
@@ -176,7 +182,7 @@ class TestJacobians:
         T = motion_from_linear(x1, x2, r).T
         n = len(x1)
         DE = np.sqrt(2) * eigvec_perturbation(r.eigenvalues, r.eigenvectors) @ \
-            cv.ata_h_jacobians(homogeneous(x1), homogeneous(x2), r.h).transpose(2, 1, 0).reshape(9, 4 * n)
+            ata_h_jacobians(homogeneous(x1), homogeneous(x2), r.h).transpose(2, 1, 0).reshape(9, 4 * n)
         D_T, _, D_R = cv.jacobian_R_E(r.E, r.T_s, method)
         def run(z):
             p = z.reshape(n, 4)

@@ -278,6 +278,20 @@ class TestSimulateCommandInput:
         assert (tmp_path / "fig7.csv").read_text().count("\n") == 3
 
 
+def perturbed_projections(points1, R, T, p, ds):
+    """Measurements (N, 4) of simulate/fisher.py's model after moving the motion by p (5,) and
+    the structure (x, y, z) of the points by ds (N, 3) (for finite differences)."""
+    from twoview_cli.motion.linalg import rotation_exp
+    from twoview_cli.motion.refine import tangent_basis
+    from twoview_cli.simulate.fisher import projections
+    P = np.asarray(points1, float)
+    xy, z = P[:, :2] / P[:, 2:3] + ds[:, :2], P[:, 2] + ds[:, 2]
+    P = z[:, None] * np.column_stack([xy, np.ones(len(z))])
+    t = np.linalg.norm(T)
+    T_hat = T / t + tangent_basis(T / t) @ p[3:]
+    return projections(P, rotation_exp(p[:3]) @ R, t * T_hat / np.linalg.norm(T_hat))
+
+
 class TestFisher:
     """The Cramer-Rao bound of simulate/fisher.py (twoview simulate crb)."""
 
@@ -291,15 +305,15 @@ class TestFisher:
         for k in range(5):
             p = np.zeros(5)
             p[k] = h
-            fd = (fisher.perturbed_projections(s.points1, s.R, s.T, p, zero_s)
-                  - fisher.perturbed_projections(s.points1, s.R, s.T, -p, zero_s)) / (2 * h)
+            fd = (perturbed_projections(s.points1, s.R, s.T, p, zero_s)
+                  - perturbed_projections(s.points1, s.R, s.T, -p, zero_s)) / (2 * h)
             # central differences: O(h^2) truncation, O(eps / h) rounding on entries of order 1
             assert np.allclose(fd, Jp[:, :, k], atol=1e-8), k
         for k in range(3):
             ds = np.zeros((n, 3))
             ds[:, k] = h
-            fd = (fisher.perturbed_projections(s.points1, s.R, s.T, zero_p, ds)
-                  - fisher.perturbed_projections(s.points1, s.R, s.T, zero_p, -ds)) / (2 * h)
+            fd = (perturbed_projections(s.points1, s.R, s.T, zero_p, ds)
+                  - perturbed_projections(s.points1, s.R, s.T, zero_p, -ds)) / (2 * h)
             assert np.allclose(fd, Js[:, :, k], atol=1e-8), k
 
     def test_bound_is_below_the_refined_estimate_mse(self):

@@ -6,7 +6,7 @@ import pytest
 from twoview_cli.errors import InputError, ShapeError
 from twoview_cli.motion import (estimate_motion, estimate_motion_lt, estimate_motion_tsai_huang,
                                 linear_solution, lt_solution, motion_from_linear)
-from twoview_cli.synthetic import make_scene, random_motion
+from twoview_cli.synthetic import make_scene
 
 from conftest import actual_errors, rel_err_E
 from twoview_cli.metrics import rel_err_R, rel_err_T
@@ -20,6 +20,17 @@ NAMED_MOTIONS = {
     "sideways": ((0, 0, 1), 20.0, (3.0, 0.0, 0.0)),
     "rot30": ((1, -1, 0.5), 30.0, (1.0, 1.0, -1.0)),
 }
+
+
+def random_motion(rng: np.random.Generator, max_angle_deg: float = 30.0,
+                  t_norm: tuple[float, float] = (0.5, 4.0)) -> tuple[np.ndarray, float, np.ndarray]:
+    """A random rotation (uniform axis, angle up to max_angle_deg) and translation.
+    -> (axis (3,), angle (degrees), T (3,))."""
+    axis = rng.normal(size=3)
+    angle = rng.uniform(0.5, max_angle_deg)
+    T = rng.normal(size=3)
+    T *= rng.uniform(*t_norm) / np.linalg.norm(T)
+    return axis, angle, T
 
 
 EPS = np.finfo(float).eps

@@ -1,7 +1,8 @@
 """Typed errors.  Each subclasses the library base and a builtin, so callers may catch either.
 
 The CLI maps them to exit codes: ``InputError``/``CalibrationError`` -> 2 (usage / input),
-``EstimationError``/``DegenerateError`` -> 3 (estimation impossible or degenerate).
+``EstimationError`` -> 3 (estimation impossible).  A degenerate configuration is not an
+error: the pair's report says so (``degenerate``) and ``twoview run`` exits 3 after writing it.
 """
 
 
@@ -43,7 +44,3 @@ class EstimationError(TwoviewError, RuntimeError):
     """The motion cannot be estimated (too few correspondences, identical images)."""
 
     exit_code = 3
-
-
-class DegenerateError(EstimationError):
-    """The configuration is degenerate: the estimate exists but is not meaningful."""

@@ -11,15 +11,9 @@ vector, divided by the Euclidean norm of the correct matrix, or vector" (Sec. V)
 * rotation axis: ``||n_est - n||`` (unit vectors); rotation angle: ``|theta_est - theta| / theta``.
 """
 
-from typing import TYPE_CHECKING
-
 import numpy as np
 
 from .motion.linalg import rotation_axis, rotation_log
-from .motion.result import MotionResult
-
-if TYPE_CHECKING:  # synthetic imports scipy: keep it out of metrics' import
-    from .synthetic import Scene
 
 
 def rel_err_E(E_est: np.ndarray, E_true: np.ndarray) -> float:
@@ -65,11 +59,6 @@ def rel_err_axis_angle(R_est: np.ndarray, R_true: np.ndarray) -> tuple[float, fl
     n_t, th_t = axis_angle(R_true)
     return (float(np.linalg.norm(n_e - n_t)),
             float(abs(th_e - th_t) / th_t) if th_t > 0 else float("nan"))
-
-
-def actual_errors(result: MotionResult, scene: "Scene") -> tuple[float, float, float]:
-    """(E, T-hat, R) relative errors of Sec. V of a MotionResult against a Scene's truth."""
-    return (rel_err_E(result.E, scene.E), rel_err_T(result.T, scene.T), rel_err_R(result.R, scene.R))
 
 
 def rotation_error_deg(R_est: np.ndarray, R_gt: np.ndarray) -> float:

@@ -16,12 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from .calibration import Calibration, load_image
-from .correspondences import Correspondences, essential_inliers, find_correspondences
+from .calibration import Calibration
+from .correspondences import Correspondences, essential_inliers
 from .crosscheck import CrossCheck, compare_with_colmap
 from .errors import EstimationError, InputError
 from .configuration import ConfigurationEvidence
 from .estimation import Estimate, Inliers, IntrinsicsStd, estimate
+from .flow_resolution import FlowPair, colours_at, pair_correspondences, read_pair
 from .motion import LinearSolution, MotionResult
 from .motion.covariance import MotionCovariance
 from .noise import NoiseModel
@@ -95,23 +96,24 @@ class _Stages:
 
 
 def load_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
-              calib2: Calibration | None, max_pixels: int
-              ) -> tuple[np.ndarray, np.ndarray, np.ndarray, Calibration, Calibration]:
-    """Read both images and fit each calibration to its image size.
+              calib2: Calibration | None, max_pixels: int, max_side: int | None = None
+              ) -> tuple[FlowPair, Calibration, Calibration]:
+    """Read both images at the flow resolution of ``max_side`` (flow_resolution.read_pair; full
+    size without it) and fit each calibration to its full image size.
 
-    -> (grey1 (H1, W1) uint8, grey2 (H2, W2) uint8, rgb1 (H1, W1, 3) uint8, cal1, cal2).
-    Raises InputError for sizes that do not fit, EstimationError for identical images.
+    -> (FlowPair, cal1, cal2).  Raises InputError for sizes that do not fit, EstimationError
+    for identical images (identical at the flow resolution).
     """
-    g1, rgb1 = load_image(image1, max_pixels)
-    g2, _ = load_image(image2, max_pixels)
-    if calib2 is None and g1.shape != g2.shape:
-        raise InputError(f"{image1} is {g1.shape[1]}x{g1.shape[0]} but {image2} is "
-                         f"{g2.shape[1]}x{g2.shape[0]}; give --calib2 for the second camera")
-    cal1 = calib1.scaled_to(g1.shape[1], g1.shape[0])
-    cal2 = (calib2 or calib1).scaled_to(g2.shape[1], g2.shape[0])
-    if g1.shape == g2.shape and np.array_equal(g1, g2):
+    pair = read_pair(image1, image2, max_side, max_pixels, OVERLAY_SIDE)
+    (w1, h1), (w2, h2) = pair.size1, pair.size2
+    if calib2 is None and pair.size1 != pair.size2:
+        raise InputError(f"{image1} is {w1}x{h1} but {image2} is {w2}x{h2}; give --calib2 for "
+                         "the second camera")
+    cal1 = calib1.scaled_to(w1, h1)
+    cal2 = (calib2 or calib1).scaled_to(w2, h2)
+    if pair.grey1.shape == pair.grey2.shape and np.array_equal(pair.grey1, pair.grey2):
         raise EstimationError("the two images are identical: there is no motion to estimate")
-    return g1, g2, rgb1, cal1, cal2
+    return pair, cal1, cal2
 
 
 def check_grid(grid: tuple[int, int], width: int, height: int) -> None:
@@ -202,12 +204,12 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
     """
     stage = _Stages(progress)
     with stage("load"):
-        g1, g2, rgb1, cal1, cal2 = load_pair(image1, image2, calib1, calib2, options.max_pixels)
-        check_grid(options.grid, g1.shape[1], g1.shape[0])
+        pair, cal1, cal2 = load_pair(image1, image2, calib1, calib2, options.max_pixels,
+                                     options.max_side)
+        check_grid(options.grid, *pair.size1)
     with stage("flow"):
-        corr = find_correspondences(g1, g2, grid=options.grid, method=options.flow,
-                                    preset=options.preset, max_side=options.max_side,
-                                    fb_threshold_px=options.fb_threshold_px,
+        corr = pair_correspondences(pair, options.fb_threshold_px, grid=options.grid,
+                                    method=options.flow, preset=options.preset,
                                     guidance=options.guidance, sampling=options.sampling,
                                     fb_check=options.fb_check, seed=options.seed)
     with stage("rejection"):
@@ -240,8 +242,8 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
 
     used = est.used
     reason = sample_reasons(corr, inl, used)
-    xy = np.clip(np.round(corr.x1_px[used]).astype(int), 0, [g1.shape[1] - 1, g1.shape[0] - 1])
-    overlay, scale = thumbnail(rgb1, OVERLAY_SIDE)
+    overlay, scale = thumbnail(pair.colour1, OVERLAY_SIDE)
+    scale *= pair.colour1.shape[1] / pair.size1[0]          # overlay over full-size pixels
     return PairResult(
         image1=str(image1), image2=str(image2), calib1=cal1, calib2=cal2, options=options,
         x1_px=corr.x1_px, x2_px=corr.x2_px, used=used, reason=reason, counts=counts, motion=motion,
@@ -250,7 +252,7 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
         rotation_method=est.rotation_method, configuration=est.configuration,
         linear=est.linear, linear_errors=est.linear_errors, linear_determined=est.linear_determined,
         linear_solution=est.linear_solution, internals=est.internals, crosscheck=cross,
-        colours=rgb1[xy[:, 1], xy[:, 0]], overlay=overlay, overlay_scale=scale,
+        colours=colours_at(pair, corr.x1_px[used]), overlay=overlay, overlay_scale=scale,
         timing_s=stage.timing_s, warnings=tuple(warnings))
 
 

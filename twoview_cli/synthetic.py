@@ -117,14 +117,3 @@ def make_scene(n_points: int = 12, axis: Sequence[float] | np.ndarray = (1.0, 0.
     else:
         o1, o2 = x1.copy(), x2.copy()
     return Scene(P, P2, x1, x2, o1, o2, R, T, image_size / resolution, image_size)
-
-
-def random_motion(rng: np.random.Generator, max_angle_deg: float = 30.0,
-                  t_norm: tuple[float, float] = (0.5, 4.0)) -> tuple[np.ndarray, float, np.ndarray]:
-    """A random rotation (uniform axis, angle up to max_angle_deg) and translation.
-    -> (axis (3,), angle (degrees), T (3,))."""
-    axis = rng.normal(size=3)
-    angle = rng.uniform(0.5, max_angle_deg)
-    T = rng.normal(size=3)
-    T *= rng.uniform(*t_norm) / np.linalg.norm(T)
-    return axis, angle, T

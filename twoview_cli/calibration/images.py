@@ -53,11 +53,19 @@ def _c_stderr(active):
 
 def _open(path, max_pixels):
     """Header, then a full decode -> PIL image (loaded).  Raises ImageError."""
-    from PIL import Image, ImageFile, UnidentifiedImageError
-    with _LOCK, warnings.catch_warnings():
+    with _LOCK:
+        im = _header(path, max_pixels)
+        _decode(im, path)
+    return im
+
+
+def _header(path, max_pixels):
+    """The header alone -> PIL image, not decoded yet (size and mode known).  Refuses more
+    than max_pixels or a side below MIN_SIDE.  Raises ImageError.  Call under _LOCK."""
+    from PIL import Image, UnidentifiedImageError
+    with warnings.catch_warnings():
         warnings.simplefilter("ignore")           # Pillow warns on odd EXIF or huge images
         limit, Image.MAX_IMAGE_PIXELS = Image.MAX_IMAGE_PIXELS, None   # our limit applies
-        ImageFile.LOAD_TRUNCATED_IMAGES = False
         try:
             im = Image.open(path, formats=FORMATS)
         except UnidentifiedImageError as e:
@@ -67,34 +75,44 @@ def _open(path, max_pixels):
             raise ImageError(f"image {path} cannot be decoded ({_one_line(e)})") from e
         finally:
             Image.MAX_IMAGE_PIXELS = limit
-        w, h = im.size
-        if w * h > max_pixels:
-            im.close()
-            raise ImageError(f"image {path} declares {w}x{h} = {w * h / 1e6:.1f} MP, more than "
-                             f"the limit of {max_pixels / 1e6:.1f} MP (raise it with --max-pixels)")
-        if min(w, h) < MIN_SIDE:
-            im.close()
-            raise ImageError(f"image {path} is {w}x{h}; the optical flow needs at least "
-                             f"{MIN_SIDE} px per side")
+    w, h = im.size
+    if w * h > max_pixels:
+        im.close()
+        raise ImageError(f"image {path} declares {w}x{h} = {w * h / 1e6:.1f} MP, more than "
+                         f"the limit of {max_pixels / 1e6:.1f} MP (raise it with --max-pixels)")
+    if min(w, h) < MIN_SIDE:
+        im.close()
+        raise ImageError(f"image {path} is {w}x{h}; the optical flow needs at least "
+                         f"{MIN_SIDE} px per side")
+    return im
+
+
+def _decode(im, path):
+    """Decode the whole file (at the draft size, when one was asked) with truncation an error.
+    Raises ImageError.  Call under _LOCK."""
+    from PIL import ImageFile
+    ImageFile.LOAD_TRUNCATED_IMAGES = False
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
         try:
             with _c_stderr(im.format == "TIFF") as said:
                 im.load()
         except Exception as e:     # truncated or corrupt data; any decoder error
             im.close()
             raise ImageError(f"image {path} is truncated or corrupt ({_one_line(e)})") from e
-        errors = [ln for ln in "".join(said).splitlines() if ln.strip() and "Warning" not in ln]
-        if errors:
-            im.close()
-            raise ImageError(f"image {path} is corrupt ({_one_line(errors[0])})")
-    return im
+    errors = [ln for ln in "".join(said).splitlines() if ln.strip() and "Warning" not in ln]
+    if errors:
+        im.close()
+        raise ImageError(f"image {path} is corrupt ({_one_line(errors[0])})")
 
 
 def _one_line(e):
     return " ".join(str(e).split())[:200] or type(e).__name__
 
 
-def _arrays(im, path):
-    """PIL image -> (grey uint8 (H, W), colour RGB uint8 (H, W, 3))."""
+def _arrays(im, path, want_colour=True):
+    """PIL image -> (grey uint8 (H, W), colour RGB uint8 (H, W, 3), or None unless
+    want_colour)."""
     import cv2
     import numpy as np
     mode = im.mode
@@ -112,7 +130,29 @@ def _arrays(im, path):
         colour = np.ascontiguousarray(np.asarray(im.convert("RGB")))
         return cv2.cvtColor(colour, cv2.COLOR_RGB2GRAY), colour
     grey = np.ascontiguousarray(grey)
-    return grey, np.repeat(grey[:, :, None], 3, axis=2)
+    return grey, np.repeat(grey[:, :, None], 3, axis=2) if want_colour else None
+
+
+def _check_file(path):
+    if not path.is_file():
+        raise ImageError(f"image {path} does not exist" if not path.exists()
+                         else f"image {path} is not a regular file")
+    if path.stat().st_size == 0:
+        raise ImageError(f"image {path} cannot be decoded: the file is empty")
+
+
+def _convert(im, path, want_colour=True):
+    """_arrays with conversion errors as ImageError; closes im."""
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            return _arrays(im, path, want_colour)
+    except (ValueError, OSError) as e:
+        if isinstance(e, ImageError):
+            raise
+        raise ImageError(f"image {path} cannot be converted ({_one_line(e)})") from e
+    finally:
+        im.close()
 
 
 def load_image(path: str | Path,
@@ -126,19 +166,57 @@ def load_image(path: str | Path,
     shorter than MIN_SIDE.
     """
     path = Path(path)
-    if not path.is_file():
-        raise ImageError(f"image {path} does not exist" if not path.exists()
-                         else f"image {path} is not a regular file")
-    if path.stat().st_size == 0:
-        raise ImageError(f"image {path} cannot be decoded: the file is empty")
-    im = _open(path, max_pixels)
-    try:
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore")
-            return _arrays(im, path)
-    except (ValueError, OSError) as e:
-        if isinstance(e, ImageError):
-            raise
-        raise ImageError(f"image {path} cannot be converted ({_one_line(e)})") from e
-    finally:
-        im.close()
+    _check_file(path)
+    return _convert(_open(path, max_pixels), path)
+
+
+def image_size(path: str | Path, max_pixels: int = DEFAULT_MAX_PIXELS) -> tuple[int, int]:
+    """(width, height) from the header alone, with load_image's checks of the header.
+    Raises ImageError."""
+    path = Path(path)
+    _check_file(path)
+    with _LOCK:
+        im = _header(path, max_pixels)
+    size = im.size
+    im.close()
+    return size
+
+
+def load_image_reduced(path: str | Path, size: tuple[int, int], colour: bool = True,
+                       max_pixels: int = DEFAULT_MAX_PIXELS, colour_side: int = 0
+                       ) -> "tuple[np.ndarray, np.ndarray | None, tuple[int, int]]":
+    """Read an image for a flow at ``size`` = (w, h) <= its own size: a JPEG is decoded in
+    Pillow's draft mode at the smallest of 1, 1/2, 1/4, 1/8 of its size that is still at least
+    ``size`` (libjpeg scales in the DCT: the file is still read and verified whole), then
+    reduced to exactly ``size`` by area averaging (exact 2x2 halvings, then INTER_AREA); other
+    formats are decoded whole.  Without ``colour`` a colour JPEG is decoded as its luma alone;
+with it, the decoded copy keeps at least ``colour_side`` px on its longest side (pictures).
+
+    -> (grey uint8 (h, w), colour RGB uint8 at the decoded size (H', W', 3) or None, full
+    (width, height) of the file).  Raises ImageError as load_image does.
+    """
+    path = Path(path)
+    _check_file(path)
+    with _LOCK:
+        im = _header(path, max_pixels)
+        full = im.size
+        k = min(1.0, colour_side / max(full)) if colour else 0.0
+        ask = (max(size[0], round(k * full[0])), max(size[1], round(k * full[1])))
+        if im.format == "JPEG" and ask != full:
+            im.draft("RGB" if colour else "L", ask)
+        _decode(im, path)
+    grey, rgb = _convert(im, path, colour)
+    return reduce_to(grey, size), rgb, full
+
+
+def reduce_to(grey: "np.ndarray", size: tuple[int, int]) -> "np.ndarray":
+    """grey (H, W) reduced to size = (w, h) by area averaging: exact 2x2 halvings while both
+    sides stay at least twice the target and even (OpenCV's fast integer path), then one
+    INTER_AREA step (the reduction correspondences.flow applies to full-size images)."""
+    import cv2
+    out = grey
+    while (out.shape[1] >= 2 * size[0] and out.shape[0] >= 2 * size[1]
+           and out.shape[0] % 2 == 0 and out.shape[1] % 2 == 0):
+        out = cv2.resize(out, None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA)
+    return out if out.shape[::-1] == tuple(size) else cv2.resize(out, tuple(size),
+                                                                   interpolation=cv2.INTER_AREA)

@@ -19,7 +19,6 @@ import click
 from .. import __version__
 
 EXIT_INTERNAL = 1
-EXIT_DEGENERATE = 3
 EXIT_INTERRUPTED = 130
 EXIT_BROKEN_PIPE = 141          # 128 + SIGPIPE, as the shell reports a reader that left
 _CV_LOG_LEVELS = ("SILENT", "WARNING", "INFO", "DEBUG")     # OPENCV_LOG_LEVEL per -v
@@ -185,3 +184,7 @@ def main():
         signal.signal(signal.SIGINT, _exit_interrupted)
         if _sigint.is_set():     # skip a shutdown that an interrupted import may have broken
             _exit_interrupted()
+
+
+if __name__ == "__main__":      # python -m twoview_cli.cli.main
+    main()

@@ -141,12 +141,19 @@ def max_pixels_option():
                         help="Refuse images whose header declares more pixels (before decoding).")
 
 
-def run_options(f):
-    """The options shared by ``run`` and ``batch``."""
-    px = FiniteFloat(min=0, max=1000, min_open=True)
-    opts = [
+def _input_options():
+    """The inputs: the second camera's calibration, the image size limit."""
+    return [
         click.option("--calib2", type=click.Path(dir_okay=False), default=None,
                      help="Calibration of the second camera (default: --calib)."),
+        max_pixels_option(),
+    ]
+
+
+def _correspondence_options():
+    """The correspondence stage (correspondences/): flow, guidance, samples, checks."""
+    px = FiniteFloat(min=0, max=1000, min_open=True)
+    return [
         click.option("--flow", type=click.Choice(["dis", "farneback"]), default="dis", show_default=True,
                      help="Dense optical flow method."),
         click.option("--preset", type=click.Choice(["ultrafast", "fast", "medium"]), default="medium",
@@ -171,6 +178,25 @@ def run_options(f):
                      show_default=True,
                      help="Forward-backward check: sparse LK back at the samples, or a second "
                           "dense flow field."),
+        click.option("--fb-threshold", type=px, default=1.0, show_default=True,
+                     help="Forward-backward consistency threshold (px, 0 < x <= 1000)."),
+    ]
+
+
+def _estimation_options():
+    """Robust rejection, the motion and its errors (estimation.py, motion/)."""
+    px = FiniteFloat(min=0, max=1000, min_open=True)
+    return [
+        click.option("--ransac-threshold", type=px, default=1.0, show_default=True,
+                     help="MAGSAC++ and cross-check inlier threshold (px, 0 < x <= 1000)."),
+        click.option("--algorithm", type=click.Choice(["weng", "tsai-huang", "lt"]), default="weng",
+                     show_default=True, help="Motion algorithm (error estimates: weng only)."),
+        click.option("--rotation-method", type=click.Choice(["w", "e"]), default="w", show_default=True,
+                     help="R from (2.18) ||R - W|| (w) or (2.16) (e)."),
+        click.option("--refine/--no-refine", default=True, show_default=True,
+                     help="Refine the linear (Sec. II) solution by Levenberg-Marquardt on the Sampson "
+                          "distances; errors are then estimated for the refined motion.  "
+                          "--no-refine reports the paper's linear algorithm alone."),
         click.option("--loss", type=click.Choice(["squared", "cauchy"]), default="squared",
                      show_default=True,
                      help="Loss of the Sampson refinement: squared, or Cauchy (c = 2, reweighted; "
@@ -179,44 +205,25 @@ def run_options(f):
                      show_default=True,
                      help="Noise model: each correspondence's own 2x2 covariance from its "
                           "structure tensors (one sigma per pair), or one isotropic sigma."),
-        click.option("--fb-threshold", type=px, default=1.0, show_default=True,
-                     help="Forward-backward consistency threshold (px, 0 < x <= 1000)."),
-        click.option("--ransac-threshold", type=px, default=1.0, show_default=True,
-                     help="MAGSAC++ and cross-check inlier threshold (px, 0 < x <= 1000)."),
-        click.option("--algorithm", type=click.Choice(["weng", "tsai-huang", "lt"]), default="weng",
-                     show_default=True, help="Motion algorithm (error estimates: weng only)."),
-        click.option("--rotation-method", type=click.Choice(["w", "e"]), default="w", show_default=True,
-                     help="R from (2.18) ||R - W|| (w) or (2.16) (e)."),
         click.option("--sigma", type=SigmaParam(), default="auto", show_default=True,
                      help="Image noise std in pixels (0 < x <= 1000), or auto (from the residuals)."),
         click.option("--alpha", "alpha_px", type=FiniteFloat(min=0, max=1000), default=1.0,
                      show_default=True, help="Threshold of the T ~ 0 test, in pixels (0 to 1000)."),
-        click.option("--refine/--no-refine", default=True, show_default=True,
-                     help="Refine the linear (Sec. II) solution by Levenberg-Marquardt on the Sampson "
-                          "distances; errors are then estimated for the refined motion.  "
-                          "--no-refine reports the paper's linear algorithm alone."),
-        click.option("--crosscheck/--no-crosscheck", default=True, show_default=True,
-                     help="Compare with pycolmap's relative pose."),
-        click.option("--seed", type=click.IntRange(0, SEED_MAX), default=0, show_default=True,
-                     help=f"RANSAC seed (0 to {SEED_MAX})."),
-        max_pixels_option(),
         click.option("--correlated-noise/--independent-noise", default=True, show_default=True,
                      help="Widen the noise covariance by the measured spatial correlation of the "
                           "residuals over the grid (reported as correlation_inflation)."),
-        click.option("--colmap", is_flag=True,
-                     help="Also write a COLMAP model (two cameras, images, 3-D points and their "
-                          "observations; binary and text) to OUT/colmap/sparse/0 for COLMAP, "
-                          "OpenMVS or nerfstudio; the images' folder is report colmap.image_path."),
-        click.option("--remove-outliers", is_flag=True,
-                     help="Drop flyaway points from points.ply and the COLMAP model (Open3D "
-                          "statistical outlier removal); the report gives the count."),
-        click.option("--normals", is_flag=True,
-                     help="Estimate normals (Open3D) and write them to points.ply for shading in "
-                          "MeshLab and CloudCompare."),
         click.option("--calib-std", type=StdList(), default=None,
                      help="Standard deviations of the intrinsics (px for fx, fy, cx, cy), for "
                           "calibration files without intrinsics_std: their share is added to the "
                           "estimated errors."),
+        click.option("--seed", type=click.IntRange(0, SEED_MAX), default=0, show_default=True,
+                     help=f"RANSAC seed (0 to {SEED_MAX})."),
+    ]
+
+
+def _configuration_options():
+    """The scene's verdict (configuration.py)."""
+    return [
         click.option("--configuration", type=click.Choice(["auto", "general"]), default="auto",
                      show_default=True,
                      help="auto: decide general / planar / pure rotation from the evidence (a "
@@ -228,6 +235,30 @@ def run_options(f):
                      show_default=True,
                      help="Median homography parallax (px) below which it is a pure rotation."),
     ]
+
+
+def _check_and_export_options():
+    """The cross-check and the optional exports."""
+    return [
+        click.option("--crosscheck/--no-crosscheck", default=True, show_default=True,
+                     help="Compare with pycolmap's relative pose."),
+        click.option("--colmap", is_flag=True,
+                     help="Also write a COLMAP model (two cameras, images, 3-D points and their "
+                          "observations; binary and text) to OUT/colmap/sparse/0 for COLMAP, "
+                          "OpenMVS or nerfstudio; the images' folder is report colmap.image_path."),
+        click.option("--remove-outliers", is_flag=True,
+                     help="Drop flyaway points from points.ply and the COLMAP model (Open3D "
+                          "statistical outlier removal); the report gives the count."),
+        click.option("--normals", is_flag=True,
+                     help="Estimate normals (Open3D) and write them to points.ply for shading in "
+                          "MeshLab and CloudCompare."),
+    ]
+
+
+def run_options(f):
+    """The options shared by ``run`` and ``batch``, grouped by the step they steer."""
+    opts = [*_input_options(), *_correspondence_options(), *_estimation_options(),
+            *_configuration_options(), *_check_and_export_options()]
     for o in reversed(opts):
         f = o(f)
     return f

@@ -8,6 +8,8 @@ from .options import build_run_options, check_writable_dir, run_options
 
 log = logging.getLogger("twoview")
 
+EXIT_DEGENERATE = 3     # as EstimationError's: the estimate exists but is not meaningful
+
 
 @click.command()
 @click.argument("image1", type=click.Path(dir_okay=False))
@@ -51,4 +53,4 @@ def run(ctx, image1, image2, calib, out, as_json, **kw):
             if w not in shown:
                 log.warning(w)
     if result.degenerate:
-        ctx.exit(3)
+        ctx.exit(EXIT_DEGENERATE)

@@ -113,14 +113,6 @@ def ata_h_jacobian(A: np.ndarray, X1: np.ndarray, X2: np.ndarray, h: np.ndarray,
     return K
 
 
-def ata_h_jacobians(X1: np.ndarray, X2: np.ndarray, h: np.ndarray) -> np.ndarray:
-    """All four K_k stacked, (4, N, 9) (for tests and per-point analysis; O(n) memory x 36).
-
-    X1, X2 (N, 3) image vectors; h (9,)."""
-    A = design_matrix(X1, X2)
-    return np.stack([ata_h_jacobian(A, X1, X2, h, k) for k in range(4)])
-
-
 def _noise_blocks(n, sigma, cov1, cov2):
     """Noise covariances of image 1 and image 2 in focal units: each (2, 2) (the same for all
     points) or (N, 2, 2) (per point)."""

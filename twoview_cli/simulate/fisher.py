@@ -23,7 +23,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from ..motion.linalg import rotation_exp
 from ..motion.refine import tangent_basis
 
 
@@ -51,18 +50,6 @@ def projections(points1: np.ndarray, R: np.ndarray, T: np.ndarray) -> np.ndarray
     P = np.asarray(points1, float)
     Q = P @ R.T + T
     return np.hstack([P[:, :2] / P[:, 2:3], Q[:, :2] / Q[:, 2:3]])
-
-
-def perturbed_projections(points1: np.ndarray, R: np.ndarray, T: np.ndarray, p: np.ndarray,
-                          ds: np.ndarray) -> np.ndarray:
-    """Measurements (N, 4) after moving the motion by p (5,) and the structure (x, y, z) of the
-    points by ds (N, 3), in the parametrisation of the module docstring (for finite differences)."""
-    xy, z = _structure(points1)
-    xy, z = xy + ds[:, :2], z + ds[:, 2]
-    P = z[:, None] * np.column_stack([xy, np.ones(len(z))])
-    t = np.linalg.norm(T)
-    T_hat = T / t + tangent_basis(T / t) @ p[3:]
-    return projections(P, rotation_exp(p[:3]) @ R, t * T_hat / np.linalg.norm(T_hat))
 
 
 def projection_jacobians(points1: np.ndarray, R: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -156,21 +156,37 @@ def thin_arrows(a: np.ndarray, b: np.ndarray, shape: tuple[int, int], spacing: f
     h, w = shape
     occupied = np.zeros((h + 2, w + 2), np.uint8)
     seen, kept = np.zeros(len(a), bool), []
+    pixels, ends = _line_pixels(a, b, w, h)
     for level in (8, 4, 2, 1):
         for i in thin_on_grid(a, level * spacing):
             if seen[i]:
                 continue
             seen[i] = True
-            n = max(2, int(np.linalg.norm(b[i] - a[i])) + 1)
-            t = np.linspace(0.0, 1.0, n)[:, None]
-            p = np.round(a[i] + t * (b[i] - a[i])).astype(int) + 1
-            p = p[(p[:, 0] >= 0) & (p[:, 0] < w + 2) & (p[:, 1] >= 0) & (p[:, 1] < h + 2)]
-            if occupied[p[:, 1], p[:, 0]].any():
+            p = pixels[ends[i]:ends[i + 1]]
+            if len(p) == 0 or occupied[p[:, 1], p[:, 0]].any():
                 continue
             kept.append(i)
-            cv2.line(occupied, tuple(int(v) for v in p[0]), tuple(int(v) for v in p[-1]), 1,
+            first, last = pixels[ends[i]], pixels[ends[i + 1] - 1]
+            cv2.line(occupied, (int(first[0]), int(first[1])), (int(last[0]), int(last[1])), 1,
                      2 * clearance + 1)
     return np.sort(np.asarray(kept, int))
+
+
+def _line_pixels(a, b, w, h):
+    """The pixels of every segment a_i -> b_i sampled at unit steps (max(2, |b - a| + 1)
+    points, rounded, shifted by the 1 px border of thin_arrows' mask and kept inside it), all
+    at once.  -> (pixels (P, 2) int, ends (N + 1,): segment i is pixels[ends[i]:ends[i + 1]])."""
+    if len(a) == 0:
+        return np.zeros((0, 2), int), np.zeros(1, int)
+    n = np.maximum(2, np.linalg.norm(b - a, axis=1).astype(int) + 1)
+    seg = np.repeat(np.arange(len(a)), n)
+    start = np.concatenate([[0], np.cumsum(n)[:-1]])
+    k = np.arange(len(seg)) - start[seg]
+    t = np.where(k == n[seg] - 1, 1.0, k * (1.0 / (n[seg] - 1.0)))    # as np.linspace(0, 1, n)
+    p = np.round(a[seg] + t[:, None] * (b[seg] - a[seg])).astype(int) + 1
+    ok = (p[:, 0] >= 0) & (p[:, 0] < w + 2) & (p[:, 1] >= 0) & (p[:, 1] < h + 2)
+    ends = np.concatenate([[0], np.cumsum(np.bincount(seg[ok], minlength=len(a)))])
+    return p[ok], ends
 
 
 def write_flow_overlay(path: str | Path, picture_rgb: np.ndarray, scale: float, x1_px: np.ndarray,
@@ -205,7 +221,10 @@ def write_flow_overlay(path: str | Path, picture_rgb: np.ndarray, scale: float, 
             if i in drawn_set:
                 cv2.arrowedLine(img, p, _pt(b[i]), bgr[k], 1, cv2.LINE_AA, tipLength=0.2)
     img = _banner(img, title, counts, classes, bgr, len(drawn))
-    ok, png = cv2.imencode(".png", img, [cv2.IMWRITE_PNG_COMPRESSION, 1])
+    # zlib level 1 with the Sub filter alone: lossless, the size of OpenCV's adaptive filter
+    # choice (+1 %) in 0.7x its time on this picture (bench/README.md, flow.png)
+    ok, png = cv2.imencode(".png", img, [cv2.IMWRITE_PNG_COMPRESSION, 1,
+                                         cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_SUB])
     if not ok:
         raise OutputError(f"OpenCV could not encode {path}")
     write_bytes_atomic(path, png.tobytes())

@@ -1,5 +1,6 @@
 # Quick start: `make demo` (install + run on the bundled pair), `make test` (install + tests).
 VENV ?= .venv
+TEST_JOBS ?= 2
 SUDO := $(shell [ "$$(id -u)" -eq 0 ] || echo sudo)
 
 .PHONY: setup demo test bench
@@ -18,8 +19,10 @@ demo: setup
 	$(VENV)/bin/twoview run samples/fountain-P11/0004.jpg samples/fountain-P11/0005.jpg \
 	  --calib calib/fountain-P11.yaml --out out/fountain-0004__0005
 
+# Two workers (-n 2: the machine's two cores; -n auto takes every core elsewhere), one BLAS
+# thread each so the workers do not oversubscribe the cores.
 test: setup
-	$(VENV)/bin/python -m pytest -q -p no:dash
+	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(VENV)/bin/python -m pytest -q -p no:dash -n $(TEST_JOBS)
 
 bench: setup
 	$(VENV)/bin/pip install -q -e '.[bench]'     # PoseLib, the peer (bench only)

@@ -5,11 +5,24 @@ fisheye.py, the intrinsics' uncertainty (dx_n/dk) in uncertainty.py.  Pixel conv
 top-left pixel is (0, 0).
 """
 
-from .model import Calibration, distortion_text
-from .files import KEYS, calibration_from_values, read_calibration, write_calibration
-from .chessboard import ChessboardCalibration, calibrate_chessboard
-from .images import DEFAULT_MAX_PIXELS, MIN_SIDE, load_image
+import importlib
 
-__all__ = ["Calibration", "ChessboardCalibration", "DEFAULT_MAX_PIXELS", "KEYS", "MIN_SIDE",
-           "calibrate_chessboard", "calibration_from_values", "distortion_text", "load_image",
-           "read_calibration", "write_calibration"]
+#: Where each name lives: imported on first use, so that ``twoview --help`` (which needs only
+#: images.py's constants) does not import numpy (PEP 562).
+_HOMES = {"Calibration": "model", "distortion_text": "model", "KEYS": "files",
+          "calibration_from_values": "files", "read_calibration": "files",
+          "write_calibration": "files", "ChessboardCalibration": "chessboard",
+          "calibrate_chessboard": "chessboard", "DEFAULT_MAX_PIXELS": "images",
+          "MIN_SIDE": "images", "load_image": "images"}
+
+__all__ = sorted(_HOMES)
+
+
+def __getattr__(name):
+    if name in _HOMES:
+        return getattr(importlib.import_module(f".{_HOMES[name]}", __name__), name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+
+
+def __dir__():
+    return sorted([*globals(), *_HOMES])

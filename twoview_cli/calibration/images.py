@@ -8,7 +8,6 @@ partial decode.  Pillow's libjpeg-turbo decode is bit-identical to OpenCV's.
 
 import os
 import sys
-import tempfile
 import threading
 import warnings
 from contextlib import contextmanager
@@ -31,6 +30,7 @@ _LOCK = threading.Lock()
 def _c_stderr(active):
     """Collect what C code writes on file descriptor 2 (libtiff reports decoding errors there
     instead of to Pillow) -> a list that receives the text when the block ends."""
+    import tempfile
     text = []
     if not active:
         yield text

@@ -15,6 +15,10 @@ from twoview_cli.synthetic import make_scene
 from conftest import actual_errors
 
 
+#: Trials of TestMonteCarlo.test_predicted_std_matches_empirical (its docstring sizes them).
+MC_TRIALS = 1100
+
+
 def ata_h_jacobians(X1, X2, h):
     """All four K_k of covariance.ata_h_jacobian stacked, (4, N, 9); X1, X2 (N, 3), h (9,)."""
     A = design_matrix(X1, X2)
@@ -199,13 +203,22 @@ class TestMonteCarlo:
     @pytest.mark.parametrize("method", ["w", "e"])
     @pytest.mark.parametrize("n", [12, 100])
     def test_predicted_std_matches_empirical(self, n, method):
+        """Predicted std of E, T-hat, R, the angle and the direction against MC_TRIALS draws.
+
+        Sized for a 10 % error in a std (std ratio 1.1; 1.21 in variance): an RMS from N
+        draws of a k-dof quantity has relative std 1 / sqrt(2 k N); k = 1 (the angle) bounds
+        all five.  Tolerance tau = 3 sigma (a right prediction fails 0.27 % of seeds) and 95 %
+        power against 10 %: 0.10 - tau >= 1.645 sigma, so sigma <= 0.10 / 4.645 and
+        N >= 1 / (2 * 0.02153^2) = 1079: N = 1100, tau = 3 / sqrt(2 * 1100) = 0.064 (was
+        2000 draws at 0.15, which no 10 % error could fail).  The first-order bias here is
+        below 2 % (seeds 0-3: |ratio - 1| <= 0.039 at N = 1100)."""
         rng = np.random.default_rng(7 + n)
         s = make_scene(n, rounding=False, rng=rng)
         sigma = 0.1 * 2 / 256
         r0 = estimate_motion(s.x1_n, s.x2_n, rotation_method=method)
         c = cv.motion_covariance(s.x1_n, s.x2_n, linear_solution(s.x1_n, s.x2_n, method), sigma=sigma)
         dE, dT, dR, dang, dir_ = [], [], [], [], []
-        for _ in range(2000):
+        for _ in range(MC_TRIALS):
             r = estimate_motion(s.x1_n + rng.normal(scale=sigma, size=(n, 2)),
                                 s.x2_n + rng.normal(scale=sigma, size=(n, 2)), rotation_method=method)
             sg = 1.0 if np.sum(r.E * r0.E) >= 0 else -1.0
@@ -222,7 +235,7 @@ class TestMonteCarlo:
             "direction": (np.sqrt(np.mean(dir_)), c.translation_direction_std_deg),
         }
         for name, (emp, pred) in pairs.items():
-            assert abs(pred / emp - 1) < 0.15, (name, emp, pred)
+            assert abs(pred / emp - 1) < 3 / np.sqrt(2 * MC_TRIALS), (name, emp, pred)
 
     def test_rotvec_covariance(self):
         rng = np.random.default_rng(11)

@@ -7,7 +7,20 @@ from ..errors import InputError, ShapeError
 
 def skew(x: np.ndarray) -> np.ndarray:
     """``[x]_x`` of Weng et al. (2.1): ``skew(x) @ y == cross(x, y)``.  x: (3,) -> (3, 3)."""
-    return np.array([[0.0, -x[2], x[1]], [x[2], 0.0, -x[0]], [-x[1], x[0], 0.0]])
+    S = np.zeros((3, 3))
+    S[0, 1], S[0, 2], S[1, 2] = -x[2], x[1], -x[0]
+    S[1, 0], S[2, 0], S[2, 1] = x[2], -x[1], x[0]
+    return S
+
+
+def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise cross products of a, b (N, 3) -> (N, 3): np.cross's arithmetic without its
+    per-call overhead (axis handling), for the small arrays of the per-trial paths."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    out[:, 0] = a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1]
+    out[:, 1] = a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2]
+    out[:, 2] = a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]
+    return out
 
 
 def unskew(S: np.ndarray) -> np.ndarray:

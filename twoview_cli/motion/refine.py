@@ -42,24 +42,34 @@ def sampson_residuals(X1: np.ndarray, X2: np.ndarray, E: np.ndarray) -> np.ndarr
     return num / np.sqrt(den)
 
 
-def essential_jacobian(R: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+#: [e_k]_x of the three axes (3, 3, 3): the rotation's generators.
+_GENERATORS = np.array([skew(e) for e in np.eye(3)])
+
+
+def essential_jacobian(R: np.ndarray, T: np.ndarray,
+                       B: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """dE/dp at p = 0 for ``R = exp([omega]_x) R0``, ``T = normalise(T0 + B delta)``:
-    (5, 3, 3), p = (omega (3), delta (2)).  -> (dE, B)."""
-    B = tangent_basis(T)
-    dE = [skew(T) @ skew(e) @ R for e in np.eye(3)] + [skew(B[:, j]) @ R for j in range(2)]
-    return np.array(dE), B
+    (5, 3, 3), p = (omega (3), delta (2)); B (3, 2): tangent_basis(T) when the caller has it.
+    -> (dE, B)."""
+    B = tangent_basis(T) if B is None else B
+    dE = np.empty((5, 3, 3))
+    dE[:3] = skew(T) @ _GENERATORS @ R
+    dE[3] = skew(B[:, 0]) @ R
+    dE[4] = skew(B[:, 1]) @ R
+    return dE, B
 
 
-def residual_jacobian(X1: np.ndarray, X2: np.ndarray, R: np.ndarray,
-                      T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """J (N, 5) = dr/dp of the Sampson distances at (R, T), and r (N,).
+def residual_jacobian(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray,
+                      B: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """J (N, 5) = dr/dp of the Sampson distances at (R, T), and r (N,); B as in
+    essential_jacobian.
 
     All five parameters at once: the numerator's derivative ``X2^T dE_k X1`` is the outer
     products X2 (x) X1 (N, 9) against vec(dE_k), and the denominator needs the first two rows
     of dE_k X1 and of dE_k^T X2: a few (N, 3) x (3, 5) products instead of a loop over k."""
     E = skew(T) @ R
     Ex1, Etx2, num, den = _num_den(X1, X2, E)
-    dE, _ = essential_jacobian(R, T)                                   # (5, 3, 3)
+    dE, _ = essential_jacobian(R, T, B)                                # (5, 3, 3)
     outer = (X2[:, :, None] * X1[:, None, :]).reshape(len(X1), 9)      # [i, j] -> X2_i X1_j
     dnum = outer @ dE.reshape(5, 9).T                                  # (N, 5)
     dden = 2 * (Ex1[:, :1] * (X1 @ dE[:, 0, :].T) + Ex1[:, 1:2] * (X1 @ dE[:, 1, :].T)
@@ -84,9 +94,9 @@ def coordinate_gradients(X1: np.ndarray, X2: np.ndarray, E: np.ndarray) -> np.nd
     return g
 
 
-def _retract(R, T, p):
+def _retract(R, T, p, B=None):
     R = rotation_exp(p[:3]) @ R
-    T = T + tangent_basis(T) @ p[3:]
+    T = T + (tangent_basis(T) if B is None else B) @ p[3:]
     return R, T / np.linalg.norm(T)
 
 
@@ -96,7 +106,8 @@ def refine_rt(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray, max_
     -> (R, T, iterations, cost) with cost = sum w_i r_i^2 (weights (N,), None: all 1).
     Weights 1/s_i (point_variances) give the maximum-likelihood fit under per-point noise."""
     sw = None if weights is None else np.sqrt(np.asarray(weights, float))
-    J, r = residual_jacobian(X1, X2, R, T)
+    B = tangent_basis(T)                       # one basis per iterate: Jacobian and retraction
+    J, r = residual_jacobian(X1, X2, R, T, B)
     if sw is not None:
         J, r = J * sw[:, None], r * sw
     cost, lam = r @ r, 1e-3
@@ -107,7 +118,7 @@ def refine_rt(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray, max_
                 p = -np.linalg.solve(JtJ + lam * np.diag(np.diag(JtJ)), g)
             except np.linalg.LinAlgError:
                 return R, T, it, cost
-            R2, T2 = _retract(R, T, p)
+            R2, T2 = _retract(R, T, p, B)
             r2 = sampson_residuals(X1, X2, skew(T2) @ R2)
             if sw is not None:
                 r2 = r2 * sw
@@ -122,7 +133,8 @@ def refine_rt(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray, max_
         cost = c2
         if done:
             break
-        J, r = residual_jacobian(X1, X2, R, T)
+        B = tangent_basis(T)
+        J, r = residual_jacobian(X1, X2, R, T, B)
         if sw is not None:
             J, r = J * sw[:, None], r * sw
     return R, T, it, cost

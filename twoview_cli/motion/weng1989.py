@@ -7,7 +7,7 @@ the same points in image 1 and image 2; ``x2 = R @ x1 + T`` maps camera-1 to cam
 import numpy as np
 
 from ..errors import InputError
-from .linalg import check_correspondences, homogeneous, rowdot, skew, sym_eig
+from .linalg import check_correspondences, cross_rows, homogeneous, rowdot, skew, sym_eig
 from .quaternion import fit_rotation
 from .result import LinearSolution, MotionResult
 
@@ -86,10 +86,8 @@ def solve_ts(E: np.ndarray, X1: np.ndarray, X2: np.ndarray) -> np.ndarray:
 def w_matrix(E: np.ndarray, T_s: np.ndarray) -> np.ndarray:
     """W of (2.17): columns ``E_1 x T_s + E_2 x E_3`` and cyclic.  E (3, 3), T_s (3,) -> (3, 3);
     R = W without noise."""
-    E1, E2, E3 = E.T
-    return np.column_stack([np.cross(E1, T_s) + np.cross(E2, E3),
-                            np.cross(E2, T_s) + np.cross(E3, E1),
-                            np.cross(E3, T_s) + np.cross(E1, E2)])
+    cols = E.T                                                  # rows E_1, E_2, E_3
+    return (cross_rows(cols, T_s[None, :]) + cross_rows(cols[[1, 2, 0]], cols[[2, 0, 1]])).T
 
 
 def solve_r(E: np.ndarray, T_s: np.ndarray, method: str = "w") -> tuple[np.ndarray, np.ndarray]:
@@ -120,7 +118,7 @@ def translation_vanishes(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, alpha: f
     RX1 = X1 @ R.T if RX1 is None else RX1
     for k in (64, None):
         a, b, c1 = X2[:k], RX1[:k], X1[:k]
-        cross = np.cross(a, b)
+        cross = cross_rows(a, b)
         if not np.all(rowdot(cross, cross) <= alpha ** 2 * rowdot(c1, c1) * rowdot(a, a)):
             return False
     return True

@@ -10,7 +10,8 @@ Rows:
   twoview run                  the installed command, default options (cross-check on)
   twoview run --no-crosscheck  without pycolmap
   ... + import open3d          the cost the run paid before the PLY was written with numpy
-Target (issue 15): twoview run <= 0.6 x peer.
+  twoview --help, run --help   the start alone; then which heavy libraries each command imports
+Targets (issue 22): twoview run <= 0.6 x peer, --no-crosscheck <= 0.45 x peer.
 """
 
 import argparse
@@ -61,6 +62,18 @@ def main() -> None:
     for k, t in times.items():
         print(f"{k:<42} | {min(t):6.3f} | {statistics.median(t):8.3f} | "
               f"{statistics.median(t) / peer:6.2f}")
+    helps = {"twoview --help": [TWOVIEW, "--help"], "twoview run --help": [TWOVIEW, "run", "--help"]}
+    print()
+    for k, cmd in helps.items():
+        t = [wall(cmd) for _ in range(a.repeat)]
+        print(f"{k:<42} | {min(t):6.3f} | {statistics.median(t):8.3f} |")
+    heavy = ("numpy", "cv2", "scipy", "matplotlib", "pycolmap", "open3d", "PIL")
+    print(f"\n{'heavy libraries imported by':<42} | {', '.join(heavy)}")
+    for k, cmd in {**helps, "twoview run --no-crosscheck": rows["twoview run --no-crosscheck"],
+                   "twoview run": rows["twoview run"]}.items():
+        p = subprocess.run([PY, "-X", "importtime", *cmd], capture_output=True, text=True)
+        seen = {ln.rsplit("|", 1)[-1].strip() for ln in p.stderr.splitlines() if "|" in ln}
+        print(f"{k:<42} | {', '.join(m for m in heavy if m in seen) or '-'}")
     bare = statistics.median(wall([PY, "-c", "pass"]) for _ in range(a.repeat))
     print(f"\n{'import (fresh process, minus bare python)':<42} | {'median s':>8}")
     for mod in ("numpy", "cv2", "pycolmap", "open3d", "twoview_cli.pipeline"):

@@ -3,6 +3,7 @@ many on this process, the local process pool (``parallel.map_unordered``) or a D
 
 import os
 import tempfile
+from contextlib import contextmanager
 import time
 import uuid
 from collections.abc import Callable, Iterator, Sequence
@@ -148,8 +149,29 @@ def _execute(jobs: list[PairJob], options: RunOptions, n_jobs: int, scheduler: s
     from ..parallel import map_unordered
     threads = cv_threads or (max(1, (os.cpu_count() or 1) // n) if n > 1 else None)
     # spawn: a forked child of a process that already ran OpenCV's thread pool can hang.
-    yield from map_unordered(process_pair, [(job, options, threads) for job in jobs], jobs=n,
-                             start_method="spawn")
+    with _blas_threads(threads if n > 1 else None):
+        yield from map_unordered(process_pair, [(job, options, threads) for job in jobs], jobs=n,
+                                 start_method="spawn")
+
+
+@contextmanager
+def _blas_threads(threads: int | None):
+    """While the block runs, new processes start with ``threads`` BLAS / OpenMP threads
+    (OpenBLAS otherwise starts one per core in every worker: n workers x cores threads that
+    compete for the cores).  None: the environment as it is.  Workers read it at start-up."""
+    names = ("OPENBLAS_NUM_THREADS", "OMP_NUM_THREADS", "MKL_NUM_THREADS")
+    saved = {k: os.environ.get(k) for k in names}
+    if threads is not None:
+        for k in names:
+            os.environ.setdefault(k, str(threads))
+    try:
+        yield
+    finally:
+        for k, v in saved.items():
+            if v is None:
+                os.environ.pop(k, None)
+            else:
+                os.environ[k] = v
 
 
 def _process_pair_or_error(job: PairJob, options: RunOptions,

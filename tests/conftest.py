@@ -1,3 +1,17 @@
+"""Shared helpers.  How the Monte Carlo checks are sized (issue 22), in one place:
+
+* a std estimated from N draws of a k-dof quantity has relative std 1 / sqrt(2 k N) (its
+  variance: sqrt(2 / (k N)));
+* a covariance S from N draws against C, in Frobenius norm: E ||S - C||^2 / ||C||^2 =
+  (1 + r) / N with r = tr(C)^2 / ||C||^2 in [1, dim] (r = 1: one dominant direction);
+* "detect a 10 % error" means a std off by 10 % (std ratio 1.1, so 1.21 in variance: a shift of
+  0.10 in a std ratio, 0.21 in a covariance's relative Frobenius distance).  With the
+  tolerance at 3 sigma (a right prediction fails 0.27 % of seeds) and 95 % power,
+  3 sigma + 1.645 sigma <= shift: N >= 1080 / k for a std ratio (tolerance 3 / sqrt(2 k N)),
+  N >= 489 (1 + r) for a Frobenius distance.
+Each test states its N, its sigma, and what it detects.
+"""
+
 import numpy as np
 import pytest
 

@@ -99,6 +99,10 @@ class TestPropagation:
                 assert abs(num - ana) < 1e-7, (name, d, num, ana)
 
     def test_covariances_match_monte_carlo(self):
+        """Sizing (conftest): 4000 draws, Frobenius sigma <= sqrt(4 / 4000) = 0.032 (3x3,
+        r <= 3), tolerance 0.15 = 4.7 sigma, power > 99.9 % against a 10 % std error; the
+        coplanarity std: 1 / sqrt(8000) = 0.011.  N >= 489 x 4 = 1960 would do; the draws
+        are cheap (no fit), so the margin stays."""
         rng = np.random.default_rng(3)
         poses = three_views(rng)
         pcs = [pair_with_cov(*relative(poses, i, j), rng, 2e-3) for i, j in ((0, 1), (1, 2), (0, 2))]
@@ -121,7 +125,13 @@ class TestEstimatedChain:
         the closure test assumes: observations shared between pairs correlate their errors and
         make the closure smaller than predicted) and refined with its own covariance: the
         Mahalanobis distances of the rotation closure follow chi2(3) (mean 3, 95% within the
-        95% quantile) and the coplanarity z-scores are standard normal."""
+        95% quantile) and the coplanarity z-scores are standard normal.
+
+        Sizing (conftest): mean(m2) / 3 of 150 chi2(3) draws has std sqrt(2 / 450) = 0.067,
+        the tolerance 0.2 is 3 sigma; std(z) of 150 normals has relative std 1 / sqrt(300) =
+        0.058, 0.2 is 3.5 sigma.  They detect 20 % errors in a variance, not 10 % (that needs
+        N >= 1440 triplets, 4300 refinements): the closure's covariance algebra itself is
+        checked to 15 % by TestPropagation's 4000 draws."""
         rng = np.random.default_rng(4)
         sigma = 1e-3
         m2, z = [], []

@@ -17,6 +17,8 @@ from conftest import actual_errors
 
 #: Trials of TestMonteCarlo.test_predicted_std_matches_empirical (its docstring sizes them).
 MC_TRIALS = 1100
+#: Draws of TestMonteCarlo.test_rotvec_covariance (sized there).
+ROTVEC_TRIALS = 1450
 
 
 def ata_h_jacobians(X1, X2, h):
@@ -244,9 +246,14 @@ class TestMonteCarlo:
         c = cv.motion_covariance(s.x1_n, s.x2_n, linear_solution(s.x1_n, s.x2_n), sigma=sigma)
         rv = np.array([estimate_motion(s.x1_n + rng.normal(scale=sigma, size=(60, 2)),
                                        s.x2_n + rng.normal(scale=sigma, size=(60, 2))).rotvec
-                       for _ in range(2000)])
+                       for _ in range(ROTVEC_TRIALS)])
         emp = np.cov(rv.T)
-        assert relerr(c.cov_rotvec, emp) < 0.15
+        # sizing (conftest): r = tr^2 / ||C||^2 = 1.94 here; 95 % power against a 10 % std
+        # error (0.21) at a 3-sigma tolerance needs N >= 489 (1 + r) = 1440: N = 1450 and
+        # tolerance 3 sqrt((1 + r) / N) = 0.135 (was 2000 draws at 0.15)
+        C = c.cov_rotvec
+        r = np.trace(C) ** 2 / np.sum(C * C)
+        assert relerr(C, emp) < 3 * np.sqrt((1 + r) / ROTVEC_TRIALS)
 
 
 class TestFig8Statistics:

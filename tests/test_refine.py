@@ -135,6 +135,11 @@ class TestJacobians:
 
 class TestRefinedCovariance:
     def test_matches_monte_carlo(self):
+        """Frobenius distances of cov_rotvec (r = 2.19) and cov_T (r = 1.83) from 1500 fits
+        (sizing: conftest): sigma = sqrt((1 + r) / N) = 0.046 / 0.043, the tolerance 0.15 is
+        3.3 / 3.5 sigma; a 10 % std error (0.21) fails with power 91 % / 93 %; 95 % power
+        at tau = 3 sigma needs N >= 489 (1 + r) = 1560 / 1380: N = 1500 kept.  T_rel, an RMS
+        of a 2-dof quantity: sigma = 1 / sqrt(4 N) = 0.013, 0.15 is 11 sigma."""
         rng = np.random.default_rng(11)
         sigma, n = 1e-3, 40
         s = make_scene(n, rounding=False, rng=rng)
@@ -201,7 +206,9 @@ class TestWeightedRefinement:
     def test_weighted_covariance_matches_monte_carlo(self):
         """Per-point noise (std 0.3-3 x 1e-3), weights 1/s_i fixed at the true motion: the
         sandwich covariance against 1500 weighted refinements; and the weighted (ML-like) fit
-        is more precise than the unweighted one on this noise."""
+        is more precise than the unweighted one on this noise.  Sizing (conftest): r = 1.99 /
+        1.77 for cov_rotvec / cov_T, sigma = 0.045 / 0.043, tolerance 0.15 = 3.3 / 3.5 sigma,
+        power 91 % / 93 % against a 10 % std error; N >= 489 (1 + r) = 1460 / 1360."""
         rng = np.random.default_rng(12)
         n = 40
         s = make_scene(n, rounding=False, rng=rng)
@@ -230,7 +237,14 @@ class TestCauchyRefinement:
         """Gaussian noise, 60 points: refined_covariance with the final Cauchy weights held
         fixed (averaged over 200 draws: the weights depend on the draw) against the spread of
         1000 Cauchy fits.  Holding the weights fixed drops the weights' own derivative (the
-        bread should use rho''), a few per cent at c = 2 on Gaussian residuals."""
+        bread should use rho''), a few per cent at c = 2 on Gaussian residuals.
+
+        Sizing (conftest): cov_T has r = 1.39, so sigma = sqrt(2.39 / 1000) = 0.049 and the
+        tolerance 0.15 is 3.1 sigma; a 10 % std error (0.21) fails with power 89 %.  95 %
+        power at tau = 3 sigma would need N >= 489 x 2.39 = 1170 fits (+17 %, the suite's
+        longest test); the few per cent of bias from the fixed weights argue against a
+        tighter tolerance.  The 200 averaged covariances add sqrt(1/200) of their own
+        spread, negligible."""
         rng = np.random.default_rng(13)
         n, sigma = 60, 1e-3
         s = make_scene(n, rounding=False, rng=rng)
@@ -352,6 +366,13 @@ class TestCalibrationUncertainty:
             assert np.linalg.norm(num - D[:, j]) < 1e-4 * np.linalg.norm(D[:, j]) + 1e-12, j
 
     def test_covariance_matches_monte_carlo_with_perturbed_K(self):
+        """The calibration share's std (sqrt of the trace) of omega and T-hat against 550 fits
+        with K drawn from N(K, cov_k).  Sizing (conftest): the RMS of a Gaussian 3-vector of
+        covariance C from N draws has relative std 1 / sqrt(2 k N) with k = r = tr(C)^2 /
+        ||C||^2 (2.14 and 2.00 here); 95 % power against a 10 % std error at a 3-sigma
+        tolerance needs N >= 1080 / k = 505 / 540: N = 550, tolerance 3 / sqrt(2 k N) = 0.062
+        / 0.064 (was 1500 fits at 0.15).  The first-order share is exact to ~1 % here (seeds
+        3, 4 at N = 1100: 0.011 / 0.001)."""
         from twoview_cli.motion.refined_covariance import calibration_covariance
         from twoview_cli.motion.linalg import rotation_log
         s, K, px = self.pixels(2)
@@ -360,14 +381,15 @@ class TestCalibrationUncertainty:
         x1, x2, m = self.fit(px, k0)
         c = calibration_covariance(x1, x2, m, self.jac(x1, k0), self.jac(x2, k0), cov_k)
         rng = np.random.default_rng(3)
-        om, T = [], []
-        for _ in range(1500):
+        om, T, n = [], [], 550
+        for _ in range(n):
             r = self.fit(px, rng.multivariate_normal(k0, cov_k))[2]
             om.append(rotation_log(m.R.T @ r.R))          # right perturbation
             T.append(r.T)
         emp_om, emp_T = np.cov(np.array(om).T), np.cov(np.array(T).T)
-        assert abs(np.sqrt(np.trace(emp_om) / np.trace(c.cov_omega)) - 1) < 0.15
-        assert abs(np.sqrt(np.trace(emp_T) / np.trace(c.cov_T)) - 1) < 0.15
+        for emp, C in ((emp_om, c.cov_omega), (emp_T, c.cov_T)):
+            k = np.trace(C) ** 2 / np.sum(C * C)
+            assert abs(np.sqrt(np.trace(emp) / np.trace(C)) - 1) < 3 / np.sqrt(2 * k * n), k
 
     def test_shares_add(self):
         from twoview_cli.motion.refined_covariance import calibration_covariance

@@ -113,6 +113,11 @@ class TestReadPair:
         assert np.array_equal(c[0], fp.colour1[0, 0]) and np.array_equal(c[1], fp.colour1[h - 1, w - 1])
         assert np.array_equal(c[2], fp.colour1[250, 500])   # (x + 0.5) / 2 - 0.5, rounded
 
+    def test_too_small_a_flow_size_is_refused_before_decoding(self, big_jpeg):
+        from twoview_cli.errors import InputError
+        with pytest.raises(InputError, match="3072x2048 .* to 80x53"):
+            read_pair(big_jpeg, big_jpeg, 80, 10 ** 8)
+
     def test_no_reduction_at_the_flow_size(self):
         fp = read_pair(SAMPLE, SAMPLE, 1536, 10 ** 8)
         g, rgb = load_image(SAMPLE)

@@ -17,9 +17,10 @@ from pathlib import Path
 
 import numpy as np
 
-from .calibration.images import image_size, load_image_reduced
+from .calibration.images import MIN_SIDE, image_size, load_image_reduced
 from .correspondences import Correspondences, Guidance, find_correspondences
 from .correspondences.guidance import apply_homography, scale_matrix
+from .errors import InputError
 
 
 @dataclass(frozen=True)
@@ -54,13 +55,18 @@ def read_pair(image1: str | Path, image2: str | Path, max_side: int | None,
               max_pixels: int, colour_side: int = 1024) -> FlowPair:
     """Both images at the flow resolution of ``max_side`` (image 2 by image 1's factor);
     image 1's colours at least ``colour_side`` px long (pipeline.OVERLAY_SIDE, flow.png).
-    Raises ImageError as load_image does."""
+    Raises ImageError as load_image does, InputError when max_side leaves a side below
+    MIN_SIDE."""
     w1, h1 = image_size(image1, max_pixels)
     w2, h2 = image_size(image2, max_pixels)
     s = flow_scale(w1, h1, max_side)
 
     def size(w, h):
         return (max(1, round(w * s)), max(1, round(h * s))) if s != 1.0 else (w, h)
+    (a1, b1), (a2, b2) = size(w1, h1), size(w2, h2)
+    if min(a1, b1, a2, b2) < MIN_SIDE:          # before decoding (DIS crashes on such sizes)
+        raise InputError(f"--max-side {max_side} reduces the {w1}x{h1} and {w2}x{h2} images to "
+                         f"{a1}x{b1} and {a2}x{b2}; the flow needs at least {MIN_SIDE} px per side")
     g1, rgb1, size1 = load_image_reduced(image1, size(w1, h1), True, max_pixels, colour_side)
     g2, _, size2 = load_image_reduced(image2, size(w2, h2), False, max_pixels)
     return FlowPair(grey1=g1, grey2=g2, colour1=rgb1, size1=size1, size2=size2, scale=s)

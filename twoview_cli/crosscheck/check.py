@@ -41,10 +41,12 @@ def check_pose(grey1: np.ndarray, grey2: np.ndarray, cal1: Calibration, cal2: Ca
                features: int = DEFAULT_FEATURES, seed: int = 0) -> CheckPose:
     """The independent estimate: COLMAP on ``matches`` (precomputed, full-size pixels; None:
     sift_matches at ``side`` px with ``features`` features), RANSAC threshold THRESHOLD_PX
-    pixels of the extraction copy, and its covariance.  grey1 (H1, W1), grey2 (H2, W2) uint8."""
+    pixels of the extraction copy, and its covariance.  grey1 (h1, w1), grey2 (h2, w2) uint8: the
+    images, full size or reduced (the matches are in the full-size pixels of cal1, cal2)."""
     if matches is None:
-        matches = sift_matches(grey1, grey2, side, features)
-    threshold = THRESHOLD_PX * max(grey1.shape) / max(1, matches.side_px)
+        matches = sift_matches(grey1, grey2, side, features,
+                               full_shapes=((cal1.height, cal1.width), (cal2.height, cal2.width)))
+    threshold = THRESHOLD_PX * max(cal1.width, cal1.height) / max(1, matches.side_px)
     pose = colmap_relative_pose(matches, cal1, cal2, threshold, seed)
     ce = None if pose is None else check_errors(pose, matches, cal1, cal2)
     record = dict(tool="pycolmap", correspondences=matches.describe(), matches=len(matches.x1_px),

@@ -69,13 +69,14 @@ def _to_full(pts: np.ndarray, reduced_shape: tuple, full_shape: tuple) -> np.nda
 
 def sift_matches(grey1: np.ndarray, grey2: np.ndarray, max_side: int | None = DEFAULT_SIDE,
                  features: int = DEFAULT_FEATURES, ratio: float = 0.8,
-                 mutual: bool = False) -> Matches:
+                 mutual: bool = False, full_shapes: tuple | None = None) -> Matches:
     """SIFT matches between grey1 (H1, W1) and grey2 (H2, W2) uint8 (sizes may differ).
 
     Both images are reduced by the same factor so that image 1's longest side is max_side
     (None: full size; never enlarged); up to ``features`` SIFT features each; Lowe's ratio
     test at ``ratio``; with ``mutual``, only pairs that are also image 2's nearest neighbour in
-    image 1.  -> Matches in full-size pixels (possibly empty).
+    image 1.  full_shapes: ((H1, W1), (H2, W2)) of the full-size images when grey1, grey2 are
+    reduced copies (None: they are full size).  -> Matches in full-size pixels (possibly empty).
     """
     import cv2
     if grey1.ndim != 2 or grey2.ndim != 2:
@@ -98,7 +99,8 @@ def sift_matches(grey1: np.ndarray, grey2: np.ndarray, max_side: int | None = DE
         good = [m for m in good if back.get(m.trainIdx) == m.queryIdx]
     p1 = np.array([k1[m.queryIdx].pt for m in good], float).reshape(-1, 2)
     p2 = np.array([k2[m.trainIdx].pt for m in good], float).reshape(-1, 2)
-    return Matches(_to_full(p1, r1.shape, grey1.shape), _to_full(p2, r2.shape, grey2.shape),
+    f1, f2 = full_shapes or (grey1.shape, grey2.shape)
+    return Matches(_to_full(p1, r1.shape, f1), _to_full(p2, r2.shape, f2),
                    method, side, int(features))
 
 

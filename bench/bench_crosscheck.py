@@ -56,17 +56,17 @@ def fault(kind, shape):
 
 def run_twoview(img1, img2, cal, kind, shape):
     """run_pair without its cross-check, the flow's x2_px perturbed by ``kind``."""
-    real, f = pipeline.find_correspondences, fault(kind, shape)
+    real, f = pipeline.pair_correspondences, fault(kind, shape)
 
     def perturbed(*a, **k):
         corr = real(*a, **k)
         from dataclasses import replace
         return replace(corr, x2_px=f(corr.x2_px))
-    pipeline.find_correspondences = perturbed
+    pipeline.pair_correspondences = perturbed
     try:
         return pipeline.run_pair(img1, img2, cal, options=RunOptions(crosscheck=False))
     finally:
-        pipeline.find_correspondences = real
+        pipeline.pair_correspondences = real
 
 
 def main():

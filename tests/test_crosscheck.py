@@ -202,17 +202,17 @@ class TestCrossCheck:
 def _run(kind, monkeypatch):
     """run_pair on the bundled 0004-0005 with the flow's x2_px perturbed (the check's SIFT
     is not): "scale" 1% about the centre, "shear" vertical, 1 px at the left and right edges."""
-    real = pipeline.find_correspondences
+    real = pipeline.pair_correspondences
 
-    def perturbed(g1, g2, **kw):
-        corr = real(g1, g2, **kw)
-        h, w = g2.shape
+    def perturbed(pair, *args, **kw):
+        corr = real(pair, *args, **kw)
+        w, h = pair.size2
         c = np.array([(w - 1) / 2, (h - 1) / 2])
         x = corr.x2_px
         x = c + 1.01 * (x - c) if kind == "scale" else x + np.column_stack(
             [0 * x[:, 0], (x[:, 0] - c[0]) / (w / 2)]) if kind == "shear" else x
         return replace(corr, x2_px=x)
-    monkeypatch.setattr(pipeline, "find_correspondences", perturbed)
+    monkeypatch.setattr(pipeline, "pair_correspondences", perturbed)
     return pipeline.run_pair(SAMPLES / "0004.jpg", SAMPLES / "0005.jpg", read_calibration(CALIB),
                              options=RunOptions())
 

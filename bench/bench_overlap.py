@@ -8,7 +8,7 @@ Cases (built here; the real photographs from ../shared/data):
   unrelated fountain vs chessboard vs panorama vs grail (each with its own calibration),
             DSC07320 vs DSC07325, and views of one scene too far apart to overlap (fountain
             0-10, Sony 25-30 and 28-32, grail 0-5 and 3-8 at f = 760 px).
-Each pair goes through the pipeline's own stages (pipeline.load_pair, find_correspondences,
+Each pair goes through the pipeline's own stages (pipeline.load_pair, pair_correspondences,
 reject_outliers, overlap.overlap_evidence) with the default RunOptions, then, where at least 8
 samples survive, the estimation stage: the linear (Section II) vs refined disagreement over its
 sigma and the points behind a camera (the conditioning evidence of conditioning.py).
@@ -29,7 +29,7 @@ DATA = ROOT.parent / "shared" / "data"
 
 from twoview_cli.calibration import Calibration, read_calibration
 from twoview_cli.conditioning import assess, linear_disagreement
-from twoview_cli.correspondences import find_correspondences
+from twoview_cli.flow_resolution import pair_correspondences
 from twoview_cli.errors import EstimationError
 from twoview_cli.estimation import estimate
 from twoview_cli.overlap import overlap_evidence, overlaps
@@ -134,12 +134,11 @@ def truth(p1, p2, cal):
 
 def measure(p1, p2, cal1, cal2, options):
     """-> dict of the evidence of one pair (the pipeline's stages, module docstring)."""
-    g1, g2, _, c1, c2 = load_pair(p1, p2, cal1, cal2, options.max_pixels)
+    pair, c1, c2 = load_pair(p1, p2, cal1, cal2, options.max_pixels, options.max_side)
     o = options
-    corr = find_correspondences(g1, g2, grid=o.grid, method=o.flow, preset=o.preset,
-                                max_side=o.max_side, fb_threshold_px=o.fb_threshold_px,
-                                guidance=o.guidance, sampling=o.sampling, fb_check=o.fb_check,
-                                seed=o.seed)
+    corr = pair_correspondences(pair, o.fb_threshold_px, grid=o.grid, method=o.flow,
+                                preset=o.preset, guidance=o.guidance, sampling=o.sampling,
+                                fb_check=o.fb_check, seed=o.seed)
     row = {}
     try:
         inl, _ = reject_outliers(corr, c1, c2, o)

@@ -60,7 +60,7 @@ def main(max_spacing=5, data=Path(__file__).resolve().parents[1].parent / "share
     cal = Calibration(K, np.zeros(5), 1536, 1024)
     pairs = [(names[i], names[i + k], k) for k in range(1, max_spacing + 1)
              for i in range(len(names) - k)]
-    orig = pipemod.find_correspondences     # the name run_pair calls: spied for the timings
+    orig = pipemod.pair_correspondences     # the name run_pair calls: spied for the timings
     results = {}
     last = {}
 
@@ -69,7 +69,7 @@ def main(max_spacing=5, data=Path(__file__).resolve().parents[1].parent / "share
         last["c"] = c
         return c
 
-    pipemod.find_correspondences = spy
+    pipemod.pair_correspondences = spy
     for label in chosen:
         opts = RunOptions(crosscheck=False, **CONFIGS[label])
         run_pair(data / "images" / names[0], data / "images" / names[1], cal,
@@ -86,7 +86,7 @@ def main(max_spacing=5, data=Path(__file__).resolve().parents[1].parent / "share
             except TwoviewError:
                 rows.append((k, np.nan, np.nan, {}))
         results[label] = rows
-    pipemod.find_correspondences = orig
+    pipemod.pair_correspondences = orig
     rows = []
     for a, b, k in pairs:
         R, T = relative_motion(gt, a, b)

@@ -209,7 +209,8 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
                                     preset=options.preset, max_side=options.max_side,
                                     fb_threshold_px=options.fb_threshold_px,
                                     guidance=options.guidance, sampling=options.sampling,
-                                    fb_check=options.fb_check, seed=options.seed)
+                                    fb_check=options.fb_check, seed=options.seed,
+                                    sparse=options.sparse)
     with stage("rejection"):
         inl, counts = reject_outliers(corr, cal1, cal2, options)
 

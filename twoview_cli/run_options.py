@@ -10,7 +10,7 @@ class RunOptions:
     grid: samples (columns, rows).  The default 40 x 30 puts samples ~38 px apart at 1536 x
     1024 (almost five DIS patches of 8 px); the correlation left between neighbours is
     measured per pair (noise.correlation_inflation, ``correlated_noise``).
-    max_side, guidance, sampling, fb_check: the correspondence stage (correspondences/);
+    max_side, guidance, sampling, sparse, fb_check: the correspondence stage (correspondences/);
     noise: "structure" (per-point covariances) or "isotropic"; loss: the Sampson refinement's
     loss, "squared" or "cauchy" (motion/robust.py; not the default: bench/README.md); configuration,
     max_h_inlier_ratio, min_parallax_px: the scene's verdict (configuration.py); calib_std:
@@ -21,8 +21,9 @@ class RunOptions:
     preset: str = "medium"
     grid: tuple = (40, 30)
     max_side: "int | None" = 1536
-    guidance: str = "homography"
-    sampling: str = "texture"
+    guidance: str = "auto"
+    sampling: str = "spread"
+    sparse: str = "auto"
     fb_check: str = "lk"
     noise: str = "structure"
     fb_threshold_px: float = 1.0

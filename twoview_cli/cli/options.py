@@ -159,14 +159,21 @@ def run_options(f):
                      help="Compute the flow with the longest side reduced to this many pixels "
                           "(samples are mapped back to full-size pixels); larger than the image: "
                           "full size."),
-        click.option("--guidance", type=click.Choice(["homography", "none"]), default="homography",
+        click.option("--guidance", type=click.Choice(["auto", "homography", "interpolated", "none"]),
+                     default="auto", show_default=True,
+                     help="Pre-align image 2 before the dense flow: by a SIFT + MAGSAC homography, "
+                          "by a dense map interpolated from the SIFT matches, auto (the homography, "
+                          "and the map too where the flow then follows under half the samples); "
+                          "none: plain flow."),
+        click.option("--sampling", type=click.Choice(["spread", "texture", "grid"]),
+                     default="spread", show_default=True,
+                     help="Where the grid's budget of samples goes: where the image has texture, "
+                          "spread out over the whole image (spread); one per cell at its "
+                          "strongest-texture point (texture); cell centres (grid, the paper's)."),
+        click.option("--sparse", type=click.Choice(["auto", "always", "never"]), default="auto",
                      show_default=True,
-                     help="Pre-align image 2 by a SIFT + MAGSAC homography before the dense flow "
-                          "(wide baselines); none: plain flow."),
-        click.option("--sampling", type=click.Choice(["texture", "grid"]), default="texture",
-                     show_default=True,
-                     help="One sample per grid cell: its strongest-texture point, or the cell "
-                          "centre (grid, the paper's)."),
+                     help="Add the guidance's SIFT matches, re-tracked by LK, as correspondences: "
+                          "where the flow follows under half the samples (auto), always, never."),
         click.option("--fb-check", type=click.Choice(["lk", "dense"]), default="lk",
                      show_default=True,
                      help="Forward-backward check: sparse LK back at the samples, or a second "
@@ -238,7 +245,8 @@ def build_run_options(kw):
     from ..run_options import RunOptions
     return RunOptions(flow=kw.pop("flow"), preset=kw.pop("preset"), grid=kw.pop("grid"),
                       max_side=kw.pop("max_side"), guidance=kw.pop("guidance"),
-                      sampling=kw.pop("sampling"), fb_check=kw.pop("fb_check"),
+                      sampling=kw.pop("sampling"), sparse=kw.pop("sparse"),
+                      fb_check=kw.pop("fb_check"),
                       noise=kw.pop("noise"), loss=kw.pop("loss"),
                       fb_threshold_px=kw.pop("fb_threshold"),
                       ransac_threshold_px=kw.pop("ransac_threshold"), algorithm=kw.pop("algorithm"),

@@ -9,10 +9,12 @@ import numpy as np
 
 from ..errors import InputError
 from ..calibration.images import MIN_SIDE
-from .guidance import (GUIDANCE_MODES, Guidance, apply_homography, guidance_homography,
-                       scale_matrix, size_homography, warp_to_image1)
+from .guidance import GUIDANCE_MODES, Guidance, apply_homography, scale_matrix, warp_to_image1
+from .guided import AUTO_FOLLOWED, guide_and_track
+from .sparse import SPARSE_MODES, sift_tracks
+from .interpolated import sample_field as sample
 from .noise import covariance_shapes
-from .sampling import SAMPLING_MODES, grid_points, textured_points
+from .sampling import SAMPLING_MODES, grid_points, spread_points, textured_points
 from .subpixel import lk_track
 
 DIS_PRESETS = {"ultrafast": 0, "fast": 1, "medium": 2}
@@ -34,15 +36,6 @@ def compute_flow(grey1: np.ndarray, grey2: np.ndarray, method: str = "dis",
     raise InputError(f"flow method must be 'dis' or 'farneback', got {method!r}")
 
 
-def sample(flow: np.ndarray, pts: np.ndarray) -> np.ndarray:
-    """Bilinear sample of flow (H, W, 2) at pixel positions pts (N, 2) -> (N, 2); NaN outside."""
-    import cv2
-    m = np.nan_to_num(pts, nan=-1e6).astype(np.float32).reshape(-1, 1, 2)
-    out = cv2.remap(flow, m[..., 0], m[..., 1], cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT,
-                    borderValue=(np.nan, np.nan))
-    return out.reshape(-1, 2).astype(np.float64)
-
-
 @dataclass(frozen=True)
 class Correspondences:
     """Sampled correspondences, each image in its own full-resolution pixels.
@@ -51,7 +44,11 @@ class Correspondences:
     tests; rejected: reason -> count; fb_error_px (N,): forward-backward error (image-1 px).
     cov1_px, cov2_px (N, 2, 2): unit-sigma covariance shapes of x1 and x2 (noise.py): the
     covariance in pixels is sigma_px**2 * cov, one sigma_px per pair.  guidance: the Guidance
-    used (H maps image-1 to image-2 pixels).  timing_s: seconds per sub-stage.
+    used (H maps image-1 to image-2 pixels), which kind, why, and the SIFT matches.
+    timing_s: seconds per sub-stage.  reason (N,) str: "" for the kept samples, else
+    "out_of_image" or "forward_backward" (why the flow could not follow there).  source (N,)
+    str: "flow" (a sample of the dense flow) or "sift" (a guidance match re-tracked by LK,
+    sparse.py), the "sift" ones last.
     """
 
     x1_px: np.ndarray
@@ -63,6 +60,8 @@ class Correspondences:
     cov2_px: "np.ndarray | None" = None
     guidance: "Guidance | None" = None
     timing_s: dict = field(default_factory=dict)
+    reason: "np.ndarray | None" = None
+    source: "np.ndarray | None" = None
 
 
 def _check(name, value, allowed):
@@ -84,98 +83,147 @@ def _reduce(grey, s):
     return cv2.resize(out, size, interpolation=cv2.INTER_AREA)
 
 
-def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32, 32),
-                         method: str = "dis", preset: str = "medium",
-                         max_side: int | None = None,
-                         fb_threshold_px: float = 1.0, guidance: str = "homography",
-                         sampling: str = "texture", subpixel: str = "none",
-                         fb_check: str = "lk", guidance_side: int = 640,
-                         noise_window: int = 21, seed: int = 0) -> Correspondences:
-    """Correspondences from image 1 (H1, W1) to image 2 (H2, W2), uint8 grey; sizes may differ.
-
-    0. with max_side, both images are first reduced by the same factor (longest side of
-       image 1 = max_side); everything below runs at that flow resolution and the results
-       are mapped back to full-size pixels.
-    1. guidance "homography": SIFT + MAGSAC++ homography H on images reduced to guidance_side
-       (guidance.py); image 2 is resampled on image 1's grid through H (through the size ratio
-       alone for "none", a no-op for equal sizes: today's plain flow).
-    2. samples: one per cell of grid (columns, rows): "texture" = largest min-eigenvalue of
-       the structure tensor in the cell's centre, "grid" = the paper's cell centres.
-    3. dense flow image 1 -> aligned image 2, sampled bilinearly; subpixel "lk" re-tracks
-       each sample with LK at full size (measured no gain: bench/README.md; off by default).
-    4. forward-backward at the samples: fb_check "lk" tracks each target back with sparse LK;
-       "dense" computes the backward dense flow (today's check, twice the flow time).
-       Rejected beyond fb_threshold_px, or when the target falls outside image 2.
-    5. x2 = H (x1 + flow), in image 2's pixels; noise shapes from structure tensors over
-       noise_window x noise_window (noise.py).  -> Correspondences.
-    """
-    _check("guidance", guidance, GUIDANCE_MODES)
-    _check("sampling", sampling, SAMPLING_MODES)
-    _check("subpixel", subpixel, SUBPIXEL_MODES)
-    _check("fb_check", fb_check, FB_MODES)
-    if grey1.ndim != 2 or grey2.ndim != 2:
-        raise InputError(f"grey images expected, got shapes {grey1.shape} and {grey2.shape}")
-    t = {}
-    t0 = time.perf_counter()
+def _flow_images(grey1, grey2, max_side):
+    """Both images reduced by the same factor s (longest side of image 1 = max_side).
+    -> (g1, r2, A1, A2 (3, 3) full -> flow-resolution pixels, s)."""
     h, w = grey1.shape
     h2, w2 = grey2.shape
-    # flow resolution: both images reduced by the same factor, image 2 warped at that size
     s = max_side / max(h, w) if max_side and max(h, w) > max_side else 1.0
     g1, r2 = (grey1, grey2) if s == 1.0 else (_reduce(grey1, s), _reduce(grey2, s))
     if min(g1.shape + r2.shape) < MIN_SIDE:        # DIS crashes on images a few dozen px high
         raise InputError(f"--max-side {max_side} reduces the {w}x{h} and {w2}x{h2} images to "
                          f"{g1.shape[1]}x{g1.shape[0]} and {r2.shape[1]}x{r2.shape[0]}; the flow "
                          f"needs at least {MIN_SIDE} px per side")
-    A1 = scale_matrix(g1.shape[1] / w, g1.shape[0] / h)      # full -> flow-resolution pixels
-    A2 = scale_matrix(r2.shape[1] / w2, r2.shape[0] / h2)
-    if guidance == "homography":                             # SIFT on the reduced copies
-        gr = guidance_homography(g1, r2, guidance_side, seed=seed)
-        guide = Guidance(np.linalg.inv(A2) @ gr.H @ A1, gr.kind, gr.matches, gr.inliers)
-    else:
-        guide = Guidance(size_homography(grey1.shape, grey2.shape), "scale", 0, 0)
-    Hr = A2 @ guide.H @ np.linalg.inv(A1)                    # flow-res image 1 -> image 2
-    identity = np.allclose(Hr, np.eye(3), atol=1e-12)
-    g2 = r2 if identity else warp_to_image1(r2, Hr, g1.shape)
-    t["guidance"] = time.perf_counter() - t0
+    return (g1, r2, scale_matrix(g1.shape[1] / w, g1.shape[0] / h),
+            scale_matrix(r2.shape[1] / w2, r2.shape[0] / h2), s)
 
-    t0 = time.perf_counter()
+
+def _samples(g1, A1, full_shape, grid, sampling, points1_px):
+    """Sample positions (N, 2) in flow-resolution pixels of image 1: the budget of
+    grid[0] * grid[1] by `sampling`, then the given full-size points1_px (M, 2), if any."""
+    h, w = full_shape
     if sampling == "grid":
         p1 = apply_homography(A1, grid_points(w, h, grid))   # full-size cell centres
-    else:
+    elif sampling == "texture":
         p1 = textured_points(g1, grid)
+    else:
+        p1 = spread_points(g1, grid[0] * grid[1])
+    if points1_px is not None and len(points1_px):
+        p1 = np.concatenate([p1, apply_homography(A1, np.asarray(points1_px, float))])
+    return p1
+
+
+def _tracker(g1, p1, method, preset, fb_check, s, r2_shape, fb_threshold_px):
+    """The Tracker of guided.py: dense flow g1 -> aligned image 2 sampled at p1, mapped into
+    image 2 by to2, with the forward-backward error in full-size image-1 pixels."""
+    h2, w2 = r2_shape
+
+    def track(g2, to2):
+        f = sample(compute_flow(g1, g2, method, preset), p1)
+        q = p1 + f                                               # target, aligned frame
+        if fb_check == "dense":
+            fb = np.linalg.norm(f + sample(compute_flow(g2, g1, method, preset), q), axis=1)
+        else:
+            fb = np.linalg.norm(lk_track(g2, g1, q, p1) - p1, axis=1)
+        x2 = to2(q)
+        inside = (np.isfinite(x2).all(1) & (x2[:, 0] >= -0.5) & (x2[:, 0] <= w2 - 0.5)
+                  & (x2[:, 1] >= -0.5) & (x2[:, 1] <= h2 - 0.5))
+        fb = np.where(np.isfinite(fb), fb / s, np.inf)
+        return np.where(inside[:, None], x2, np.nan), fb, inside & (fb <= fb_threshold_px)
+    return track
+
+
+def _join_sparse(g1, r2, A1, A2, guide, p1, q2, fb, consistent, s, fb_threshold_px,
+                 full_shape, grid):
+    """The guidance's F-inlier SIFT matches re-tracked by LK (sparse.py) appended to the
+    flow's samples (all flow-resolution px).  -> (p1, q2, fb, consistent), longer."""
+    if guide.sift1_px is None or not guide.sift_inliers.any():
+        return p1, q2, fb, consistent
+    inl = guide.sift_inliers
+    m1 = apply_homography(A1, guide.sift1_px[inl])
+    m2 = apply_homography(A2, guide.sift2_px[inl])
+    spacing = 0.25 * np.sqrt(g1.shape[0] * g1.shape[1] / (grid[0] * grid[1]))
+    a, b, e = sift_tracks(g1, r2, m1, m2, p1[consistent], spacing, s, fb_threshold_px)
+    h2, w2 = r2.shape
+    inside = (np.isfinite(b).all(1) & (b[:, 0] >= -0.5) & (b[:, 0] <= w2 - 0.5)
+              & (b[:, 1] >= -0.5) & (b[:, 1] <= h2 - 0.5))
+    b = np.where(inside[:, None], b, np.nan)
+    return (np.concatenate([p1, a]), np.concatenate([q2, b]), np.concatenate([fb, e]),
+            np.concatenate([consistent, inside & (e <= fb_threshold_px)]))
+
+
+def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32, 32),
+                         method: str = "dis", preset: str = "medium",
+                         max_side: int | None = None,
+                         fb_threshold_px: float = 1.0, guidance: str = "auto",
+                         sampling: str = "spread", subpixel: str = "none",
+                         fb_check: str = "lk", guidance_side: int = 640,
+                         noise_window: int = 21, seed: int = 0,
+                         points1_px: "np.ndarray | None" = None,
+                         sparse: str = "auto") -> Correspondences:
+    """Correspondences from image 1 (H1, W1) to image 2 (H2, W2), uint8 grey; sizes may differ.
+
+    0. with max_side, both images are first reduced by the same factor (longest side of
+       image 1 = max_side); everything below runs at that flow resolution and the results
+       are mapped back to full-size pixels.
+    1. samples: the budget grid[0] * grid[1] placed by `sampling`: "spread" = where the
+       structure tensor's min-eigenvalue is largest, spread out by non-maximum suppression
+       over the whole image (sampling.spread_points); "texture" = one per cell of grid
+       (columns, rows) at its most textured pixel; "grid" = the paper's cell centres.  Then
+       points1_px (M, 2) full-size image-1 pixels, if given: the last M samples.
+    2. guidance (guided.py): SIFT on images reduced to guidance_side; "homography" pre-aligns
+       image 2 by one MAGSAC++ homography, "interpolated" by a dense map interpolated from the
+       fundamental matrix's inlier matches, "auto" tries the homography and adds the map
+       where the flow follows too few samples, "none" only the size ratio (plain flow).
+    3. dense flow image 1 -> aligned image 2, sampled bilinearly; forward-backward at the
+       samples: fb_check "lk" tracks each target back with sparse LK, "dense" computes the
+       backward dense flow.  Rejected beyond fb_threshold_px, or outside image 2.
+       subpixel "lk" re-tracks with LK at full size (homography guidance only; measured no
+       gain: bench/README.md).
+    4. sparse "always", or "auto" where the flow followed fewer than guided.AUTO_FOLLOWED of
+       the samples: the guidance's fundamental-matrix SIFT inliers re-tracked by LK at the
+       flow resolution join as samples of their own (source "sift", sparse.py).
+    5. noise shapes from structure tensors over noise_window x noise_window (noise.py).
+    -> Correspondences (reason per sample; guidance with the SIFT matches).
+    """
+    for name, value, allowed in (("guidance", guidance, GUIDANCE_MODES),
+                                 ("sampling", sampling, SAMPLING_MODES),
+                                 ("subpixel", subpixel, SUBPIXEL_MODES),
+                                 ("fb_check", fb_check, FB_MODES),
+                                 ("sparse", sparse, SPARSE_MODES)):
+        _check(name, value, allowed)
+    if grey1.ndim != 2 or grey2.ndim != 2:
+        raise InputError(f"grey images expected, got shapes {grey1.shape} and {grey2.shape}")
+    t = {}
+    g1, r2, A1, A2, s = _flow_images(grey1, grey2, max_side)
+    t0 = time.perf_counter()
+    p1 = _samples(g1, A1, grey1.shape, grid, sampling, points1_px)
     t["sampling"] = time.perf_counter() - t0
-
+    track = _tracker(g1, p1, method, preset, fb_check, s, r2.shape, fb_threshold_px)
+    guide, q2, fb, consistent = guide_and_track(g1, r2, A1, A2, (grey1.shape, grey2.shape),
+                                                guidance, track, guidance_side, seed, t)
     t0 = time.perf_counter()
-    f = sample(compute_flow(g1, g2, method, preset), p1)
-    q = p1 + f                                               # target, aligned flow-res frame
-    t["flow"] = time.perf_counter() - t0
+    n_flow = len(p1)
+    if sparse == "always" or sparse == "auto" and consistent.sum() < AUTO_FOLLOWED * n_flow:
+        p1, q2, fb, consistent = _join_sparse(g1, r2, A1, A2, guide, p1, q2, fb, consistent,
+                                              s, fb_threshold_px, grey1.shape, grid)
+    t["sparse"] = time.perf_counter() - t0
     t0 = time.perf_counter()
-    if fb_check == "dense":
-        fb = np.linalg.norm(f + sample(compute_flow(g2, g1, method, preset), q), axis=1) / s
-    else:
-        fb = np.linalg.norm(lk_track(g2, g1, q, p1) - p1, axis=1) / s
     x1 = apply_homography(np.linalg.inv(A1), p1)
-    if subpixel == "lk":                                     # LK at full size from the flow
-        a2 = grey2 if np.allclose(guide.H, np.eye(3), atol=1e-12) else warp_to_image1(
-            grey2, guide.H, grey1.shape)
+    x2 = apply_homography(np.linalg.inv(A2), q2)
+    if subpixel == "lk" and guide.kind != "interpolated":    # LK at full size from the flow
+        a2 = warp_to_image1(grey2, guide.H, grey1.shape)
         x2 = apply_homography(guide.H, lk_track(grey1, a2, x1, apply_homography(
-            np.linalg.inv(A1), q)))
-    else:
-        x2 = apply_homography(np.linalg.inv(A2) @ Hr, q)
-    t["forward_backward"] = time.perf_counter() - t0
-
-    t0 = time.perf_counter()
-    inside = (np.isfinite(x2).all(1) & (x2[:, 0] >= -0.5) & (x2[:, 0] <= w2 - 0.5)
-              & (x2[:, 1] >= -0.5) & (x2[:, 1] <= h2 - 0.5))
-    fb = np.where(np.isfinite(fb), fb, np.inf)
-    consistent = inside & (fb <= fb_threshold_px)
+            np.linalg.inv(guide.H), x2)))
+    inside = np.isfinite(x2).all(1)
+    reason = np.where(consistent, "", np.where(inside, "forward_backward", "out_of_image"))
     rejected = {"out_of_image": int((~inside).sum()),
                 "forward_backward": int((inside & ~consistent).sum())}
-    x2 = np.where(inside[:, None], x2, np.nan)
     # structure tensors where the flow matched (flow resolution), shapes in full-size pixels
-    cov1, cov2 = covariance_shapes(g1, p1, r2, apply_homography(A2, x2), consistent,
-                                   noise_window, (A1[0, 0], A1[1, 1]), (A2[0, 0], A2[1, 1]))
+    cov1, cov2 = covariance_shapes(g1, p1, r2, q2, consistent, noise_window,
+                                   (A1[0, 0], A1[1, 1]), (A2[0, 0], A2[1, 1]))
     t["noise"] = time.perf_counter() - t0
     return Correspondences(x1_px=x1, x2_px=x2, keep=consistent, rejected=rejected,
                            fb_error_px=np.where(inside, fb, np.nan), cov1_px=cov1, cov2_px=cov2,
-                           guidance=guide, timing_s=t)
+                           guidance=guide, timing_s=t, reason=reason.astype("<U16"),
+                           source=np.where(np.arange(len(p1)) < n_flow, "flow", "sift"))

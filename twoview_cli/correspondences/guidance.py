@@ -5,23 +5,41 @@ to follow the residual parallax (issue 12: plain DIS loses track beyond ~3 fount
 All homographies map image-1 pixels to image-2 pixels, x2 ~ H @ [x1, 1], pixel centres at
 integer coordinates (OpenCV)."""
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-GUIDANCE_MODES = ("homography", "none")
+GUIDANCE_MODES = ("auto", "homography", "interpolated", "none")
 
 
 @dataclass(frozen=True)
 class Guidance:
-    """H (3, 3): image-1 pixels -> image-2 pixels; kind: "homography" (from matches) or
-    "scale" (the image-size ratio only: no guidance asked, or too few matches);
-    matches / inliers: SIFT matches after the ratio test / MAGSAC++ inliers."""
+    """What pre-aligned image 2 for the flow, as used.
+
+    H (3, 3): image-1 pixels -> image-2 pixels (the global homography, also fitted when the
+    interpolated map was used; the size ratio for kind "scale"); kind: "homography",
+    "interpolated" (dense map from the SIFT matches, interpolated.py) or "scale" (the
+    image-size ratio only); matches / inliers: SIFT matches after the ratio test / the
+    homography's MAGSAC++ inliers.  requested: the mode asked for; fallback: why kind is not
+    what was asked ("" when it is; for "auto" the evidence that decided); h_fraction: share of
+    the fundamental matrix's inliers that the homography explains (NaN without matches);
+    followed: {kind tried: samples that passed the flow's checks with it}.
+    sift1_px, sift2_px (M, 2): the ratio-test SIFT matches in each image's full-size pixels,
+    sift_inliers (M,) bool: those MAGSAC++ keeps for one fundamental matrix (None when no SIFT
+    ran): shared with whoever wants sparse matches of the pair (the cross-check).
+    """
 
     H: np.ndarray
     kind: str
     matches: int
     inliers: int
+    requested: str = "homography"
+    fallback: str = ""
+    h_fraction: float = float("nan")
+    followed: dict = field(default_factory=dict)
+    sift1_px: "np.ndarray | None" = None
+    sift2_px: "np.ndarray | None" = None
+    sift_inliers: "np.ndarray | None" = None
 
 
 def scale_matrix(sx: float, sy: float) -> np.ndarray:
@@ -60,43 +78,101 @@ def _plausible(H, shape1, shape2):
     return bool((np.all(cross > 0) or np.all(cross < 0)) and 0.05 < ratio < 20)
 
 
+@dataclass(frozen=True)
+class SiftMatches:
+    """Ratio-test SIFT matches on reduced copies: r1, r2 uint8 the copies, A1, A2 (3, 3)
+    input -> reduced pixels, p1, p2 (M, 2) the matches in the copies' pixels."""
+
+    r1: np.ndarray
+    r2: np.ndarray
+    A1: np.ndarray
+    A2: np.ndarray
+    p1: np.ndarray
+    p2: np.ndarray
+
+
+def texture_box(grey: np.ndarray, side: int = 256, quality: float = 0.01,
+                margin: float = 0.05) -> tuple[int, int, int, int]:
+    """(x0, y0, x1, y1): the box of the image (H, W) that holds its texture, from the
+    min-eigenvalue of a copy reduced to `side` px: the 1-99 % extent of the pixels above
+    `quality` times the strongest, widened by `margin` of the image's size on each side.
+    The whole image for a scene textured all over; the object for one on a black
+    background."""
+    import cv2
+    r, A = _reduce(grey, side)
+    lam = cv2.cornerMinEigenVal(r, 3)
+    ys, xs = np.nonzero(lam > quality * lam.max()) if lam.max() > 0 else ([], [])
+    h, w = grey.shape
+    if len(xs) < 10:
+        return 0, 0, w, h
+    lo = (np.percentile(np.column_stack([xs, ys]), 1, axis=0) + 0.5) / A[0, 0]
+    hi = (np.percentile(np.column_stack([xs, ys]), 99, axis=0) + 0.5) / A[0, 0]
+    mx, my = margin * w, margin * h
+    return (int(max(0, lo[0] - mx)), int(max(0, lo[1] - my)),
+            int(min(w, hi[0] + mx + 1)), int(min(h, hi[1] + my + 1)))
+
+
+def _reduce_box(grey, max_side):
+    """The image's texture box reduced to max_side: (copy, (3, 3) input -> copy pixels)."""
+    x0, y0, x1, y1 = texture_box(grey)
+    r, A = _reduce(np.ascontiguousarray(grey[y0:y1, x0:x1]), max_side)
+    return r, A @ np.array([[1.0, 0, -x0], [0, 1, -y0], [0, 0, 1]])
+
+
+def sift_matches(grey1: np.ndarray, grey2: np.ndarray, max_side: int = 640,
+                 ratio: float = 0.8, n_features: int = 2000) -> SiftMatches:
+    """SIFT (n_features) on each image's texture box (texture_box) reduced to max_side,
+    Lowe's ratio test: an object filling a fifth of the frame is seen at five times the
+    pixels of the whole image at max_side.  grey1 (H1, W1), grey2 (H2, W2) uint8, sizes may
+    differ.  -> SiftMatches."""
+    import cv2
+    r1, A1 = _reduce_box(grey1, max_side)
+    r2, A2 = _reduce_box(grey2, max_side)
+    sift = cv2.SIFT_create(nfeatures=n_features)
+    k1, d1 = sift.detectAndCompute(r1, None)
+    k2, d2 = sift.detectAndCompute(r2, None)
+    good = []
+    if d1 is not None and d2 is not None and len(k1) >= 2 and len(k2) >= 2:
+        knn = cv2.BFMatcher(cv2.NORM_L2).knnMatch(d1, d2, k=2)
+        good = [m[0] for m in knn if len(m) == 2 and m[0].distance < ratio * m[1].distance]
+    p1 = np.float64([k1[m.queryIdx].pt for m in good]).reshape(-1, 2)
+    p2 = np.float64([k2[m.trainIdx].pt for m in good]).reshape(-1, 2)
+    return SiftMatches(r1, r2, A1, A2, p1, p2)
+
+
+def fit_homography(m: SiftMatches, shape1: tuple, shape2: tuple, threshold_px: float = 6.0,
+                   min_inliers: int = 15, seed: int = 0) -> tuple[Guidance, np.ndarray]:
+    """Global homography of the matches (MAGSAC++ at threshold_px reduced pixels: generous,
+    since a homography only approximates a 3-D scene and the flow absorbs the parallax), in the
+    input images' pixels (shapes shape1, shape2).  Falls back to the size ratio (kind "scale")
+    when fewer than min_inliers survive or the homography folds the image.
+    -> (Guidance, (M,) bool inlier mask)."""
+    import cv2
+    fallback = size_homography(shape1, shape2)
+    n = len(m.p1)
+    if n < min_inliers:
+        return Guidance(fallback, "scale", n, 0, fallback="too few SIFT matches"), np.zeros(n, bool)
+    cv2.setRNGSeed(int(seed))
+    Hr, mask = cv2.findHomography(m.p1, m.p2, cv2.USAC_MAGSAC, threshold_px, confidence=0.999,
+                                  maxIters=2000)
+    inl = np.zeros(n, bool) if mask is None else mask.ravel().astype(bool)
+    if Hr is None or inl.sum() < min_inliers:
+        return Guidance(fallback, "scale", n, int(inl.sum()), fallback="no homography"), inl
+    H = np.linalg.inv(m.A2) @ Hr @ m.A1
+    H = H / H[2, 2]
+    if not _plausible(H, shape1, shape2):
+        return Guidance(fallback, "scale", n, int(inl.sum()),
+                        fallback="the homography folds the image"), inl
+    return Guidance(H, "homography", n, int(inl.sum())), inl
+
+
 def guidance_homography(grey1: np.ndarray, grey2: np.ndarray, max_side: int = 640,
                         ratio: float = 0.8, threshold_px: float = 6.0, min_inliers: int = 15,
                         seed: int = 0) -> Guidance:
-    """Global homography image 1 -> image 2 from SIFT on images reduced to max_side.
-
-    grey1 (H1, W1), grey2 (H2, W2) uint8, sizes may differ.  Lowe's ratio test, then
-    cv2.findHomography with USAC_MAGSAC at threshold_px (reduced pixels: generous, since a
-    homography only approximates a 3-D scene and the flow absorbs the parallax).  Falls back to
-    the size ratio (kind "scale") when fewer than min_inliers survive or the homography folds
-    the image.  -> Guidance.
-    """
-    import cv2
-    r1, A1 = _reduce(grey1, max_side)
-    r2, A2 = _reduce(grey2, max_side)
-    fallback = size_homography(grey1.shape, grey2.shape)
-    sift = cv2.SIFT_create(nfeatures=2000)
-    k1, d1 = sift.detectAndCompute(r1, None)
-    k2, d2 = sift.detectAndCompute(r2, None)
-    if d1 is None or d2 is None or len(k1) < 2 or len(k2) < 2:
-        return Guidance(fallback, "scale", 0, 0)
-    knn = cv2.BFMatcher(cv2.NORM_L2).knnMatch(d1, d2, k=2)
-    good = [m[0] for m in knn if len(m) == 2 and m[0].distance < ratio * m[1].distance]
-    if len(good) < min_inliers:
-        return Guidance(fallback, "scale", len(good), 0)
-    p1 = np.float64([k1[m.queryIdx].pt for m in good])
-    p2 = np.float64([k2[m.trainIdx].pt for m in good])
-    cv2.setRNGSeed(int(seed))
-    Hr, mask = cv2.findHomography(p1, p2, cv2.USAC_MAGSAC, threshold_px, confidence=0.999,
-                                  maxIters=2000)
-    n_in = 0 if mask is None else int(mask.sum())
-    if Hr is None or n_in < min_inliers:
-        return Guidance(fallback, "scale", len(good), n_in)
-    H = np.linalg.inv(A2) @ Hr @ A1
-    H = H / H[2, 2]
-    if not _plausible(H, grey1.shape, grey2.shape):
-        return Guidance(fallback, "scale", len(good), n_in)
-    return Guidance(H, "homography", len(good), n_in)
+    """Global homography image 1 -> image 2 from SIFT on images reduced to max_side
+    (sift_matches, then fit_homography).  -> Guidance."""
+    m = sift_matches(grey1, grey2, max_side, ratio)
+    return fit_homography(m, grey1.shape, grey2.shape, threshold_px, min_inliers, seed)[0]
 
 
 def apply_homography(H: np.ndarray, pts: np.ndarray) -> np.ndarray:

@@ -1,0 +1,149 @@
+"""Correspondences where one homography cannot guide (issue 20): `run_pair` on fountain-P11
+(spacings 1-5), fountain masked to the sculpture on black (spacings 2-5) and two turntable
+renders (25 degrees apart), side by side with PoseLib on full-size SIFT, against ground truth.
+
+Usage: python bench/bench_objects.py [CONFIGS] [SETS] [DATA_DIR]
+  CONFIGS: comma-separated indices into CONFIGS (default all); SETS: comma-separated names
+  (fountain, fountain-masked, turntable-box, turntable-cylinder; default all).
+Needs the bench extra (poselib).  Prints per set and spacing: pairs posed, median / max errors,
+pairs whose rotation error exceeds 3 of its own estimated std, which guidance was used, and the
+mean seconds of the correspondence stage.  One run, not a test.
+"""
+
+import sys
+import tempfile
+from collections import Counter
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).parent))
+import twoview_cli.pipeline as pipemod                              # noqa: E402
+from bench_peers import poselib_pose                               # noqa: E402
+from object_pairs import masked_fountain, turntable                # noqa: E402
+from twoview_cli.calibration import Calibration                    # noqa: E402
+from twoview_cli.errors import TwoviewError                        # noqa: E402
+from twoview_cli.ground_truth import load_ground_truth, relative_motion  # noqa: E402
+from twoview_cli.metrics import rotation_error_deg, translation_error_deg  # noqa: E402
+from twoview_cli.run_options import RunOptions                     # noqa: E402
+
+DATA = Path(__file__).resolve().parents[1].parent / "shared/data/fountain-P11"
+#: RunOptions fields of each configuration (crosscheck off).
+CONFIGS = {
+    "previous default (homography, texture per cell)": dict(guidance="homography",
+                                                            sampling="texture", sparse="never"),
+    "homography, spread": dict(guidance="homography", sparse="never"),
+    "auto guidance, spread, no SIFT tracks": dict(sparse="never"),
+    "default (auto guidance, spread, SIFT tracks where the flow fails)": dict(),
+    "auto guidance, spread, SIFT tracks always": dict(sparse="always"),
+}
+SPACINGS = {"fountain": (1, 2, 3, 4, 5), "fountain-masked": (2, 3, 4, 5),
+            "turntable-box": (1,), "turntable-cylinder": (1,)}
+
+
+def build_sets(names, root: Path) -> dict[str, Path]:
+    out = {}
+    for n in names:
+        if n == "fountain":
+            out[n] = DATA
+        elif n == "fountain-masked":
+            out[n] = masked_fountain(DATA, root / n)
+        else:
+            out[n] = turntable(DATA, root / n, n.split("-")[1])
+    return out
+
+
+def run_set(folder: Path, spacings, opts: RunOptions):
+    """[(spacing, rot err, transl err, z = rot err / rotation std, guidance, stage s)]."""
+    gt = load_ground_truth(folder / "cameras.json")
+    names = sorted(gt)
+    K = gt[names[0]][0]
+    cal = Calibration(K, np.zeros(5), 1536, 1024)
+    last, orig = {}, pipemod.find_correspondences
+
+    def spy(*a, **kw):
+        last["c"] = orig(*a, **kw)
+        return last["c"]
+
+    pipemod.find_correspondences = spy
+    rows = []
+    try:
+        for k in spacings:
+            for i in range(len(names) - k):
+                a, b = names[i], names[i + k]
+                R, T = relative_motion(gt, a, b)
+                last.clear()
+                try:
+                    r = pipemod.run_pair(folder / "images" / a, folder / "images" / b, cal,
+                                         options=opts)
+                except TwoviewError:
+                    c = last.get("c")
+                    rows.append((k, np.nan, np.nan, np.nan, _kind(c), _secs(c)))
+                    continue
+                er = rotation_error_deg(r.motion.R, R)
+                et = translation_error_deg(r.motion.T, T) if r.motion.T is not None else np.nan
+                sd = r.errors.rotation_std_deg if r.errors is not None else np.nan
+                rows.append((k, er, et, er / sd, _kind(last["c"]), _secs(last["c"])))
+    finally:
+        pipemod.find_correspondences = orig
+    return rows
+
+
+def _kind(c):
+    g = getattr(c, "guidance", None)
+    return "failed" if g is None else getattr(g, "kind", "?")
+
+
+def _secs(c):
+    return np.nan if c is None else sum(c.timing_s.values())
+
+
+def peer_set(folder: Path, spacings):
+    gt = load_ground_truth(folder / "cameras.json")
+    names = sorted(gt)
+    rows = []
+    for k in spacings:
+        for i in range(len(names) - k):
+            a, b = names[i], names[i + k]
+            R, T = relative_motion(gt, a, b)
+            Rp, tp, sec = poselib_pose(folder / "images" / a, folder / "images" / b, gt[a][0])
+            rows.append((k, rotation_error_deg(Rp, R), translation_error_deg(tp, T), np.nan,
+                         "sift", np.nan))
+    return rows
+
+
+def report(set_name, label, rows, spacings):
+    for k in spacings:
+        e = [r for r in rows if r[0] == k]
+        a = np.array([r[1:4] for r in e], float)
+        ok = np.isfinite(a[:, 0])
+        med = (f"{np.median(a[ok, 0]):.3f} | {np.median(a[ok, 1]):.3f} | {a[ok, 0].max():.3f} | "
+               f"{a[ok, 1].max():.3f}") if ok.any() else "— | — | — | —"
+        z = a[ok, 2]
+        flag = "—" if np.isnan(z).all() else f"{int(np.sum(z > 3))}"
+        kinds = ", ".join(f"{n} {c}" for n, c in Counter(r[4] for r in e).most_common())
+        secs = np.array([r[5] for r in e], float)
+        s = f"{np.nanmean(secs):.3f}" if np.isfinite(secs).any() else "—"
+        print(f"| {set_name} | {label} | {k} | {ok.sum()}/{len(e)} | {med} | {flag} | {kinds} | {s} |")
+
+
+def main(configs=None, sets=None, data=None):
+    global DATA
+    DATA = Path(data) if data else DATA
+    chosen = list(CONFIGS) if configs in (None, "all") else [list(CONFIGS)[int(i)]
+                                                              for i in configs.split(",")]
+    set_names = list(SPACINGS) if sets in (None, "all") else sets.split(",")
+    print("| set | method | spacing | posed | median rot ° | median transl ° | max rot ° | "
+          "max transl ° | rot > 3σ̂ | guidance | corr. s |")
+    print("|---|---|---|---|---|---|---|---|---|---|---|")
+    with tempfile.TemporaryDirectory() as tmp:
+        folders = build_sets(set_names, Path(tmp))
+        for n, folder in folders.items():
+            for label in chosen:
+                opts = RunOptions(crosscheck=False, **CONFIGS[label])
+                report(n, label, run_set(folder, SPACINGS[n], opts), SPACINGS[n])
+            report(n, "PoseLib (full-size SIFT)", peer_set(folder, SPACINGS[n]), SPACINGS[n])
+
+
+if __name__ == "__main__":
+    main(*sys.argv[1:])

@@ -1,0 +1,44 @@
+"""The guidance's SIFT matches as correspondences of their own, where the dense flow cannot
+follow (a less textured object turning by 20-30 degrees: the flow keeps a few dozen of 1200
+samples).  Each fundamental-matrix inlier match is re-tracked by pyramidal LK at the flow
+resolution from its SIFT position (SIFT on 640 px copies locates to ~1 px there; LK to a
+tenth) and kept when LK tracks it back to where it started: so it is a correspondence of the
+same kind as the flow's, with the same structure-tensor noise model (noise.py), and the
+forward-backward test means the same."""
+
+import numpy as np
+
+from .subpixel import lk_track
+
+#: "auto": add the SIFT tracks when the guided flow followed fewer than this share of samples.
+SPARSE_MODES = ("auto", "always", "never")
+
+
+def sift_tracks(g1: np.ndarray, r2: np.ndarray, p1: np.ndarray, p2_init: np.ndarray,
+                away_from: np.ndarray, min_distance: float, scale: float,
+                fb_threshold_px: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """LK tracks of matches p1 (M, 2) in g1 -> r2 from p2_init (M, 2) (flow-resolution px).
+
+    Matches closer than min_distance to a point of away_from (K, 2) (the samples the flow
+    already followed) or to a stronger-ranked match are dropped first, so the samples stay
+    roughly independent.  -> (p1 kept (L, 2), p2 (L, 2) NaN where lost, fb (L,) forward-
+    backward error in full-size px: the tracked point brought back by LK, over `scale`)."""
+    keep = np.ones(len(p1), bool)
+    for i in range(0, len(away_from), 256):            # (M, 256) distances at a time
+        d = np.linalg.norm(p1[:, None, :] - away_from[None, i:i + 256, :], axis=2)
+        keep &= d.min(axis=1) >= min_distance
+    idx = np.flatnonzero(keep)
+    chosen = []
+    tree_pts = []
+    for i in idx:                      # greedy thinning among the matches themselves
+        if tree_pts and np.min(np.linalg.norm(np.array(tree_pts) - p1[i], axis=1)) < min_distance:
+            continue
+        chosen.append(i)
+        tree_pts.append(p1[i])
+    q1 = p1[chosen].reshape(-1, 2)
+    if not len(q1):
+        return q1, q1.copy(), np.zeros(0)
+    q2 = lk_track(g1, r2, q1, p2_init[chosen].reshape(-1, 2), levels=0)
+    back = lk_track(r2, g1, q2, q1, levels=0)
+    fb = np.linalg.norm(back - q1, axis=1) / scale
+    return q1, q2, np.where(np.isfinite(fb), fb, np.inf)

@@ -2,7 +2,7 @@
 (spacings 1-5), fountain masked to the sculpture on black (spacings 2-5) and two turntable
 renders (25 degrees apart), side by side with PoseLib on full-size SIFT, against ground truth.
 
-Usage: python bench/bench_objects.py [CONFIGS] [SETS] [DATA_DIR]
+Usage: python bench/bench_objects.py [CONFIGS] [SETS] [DATA_DIR] [peers|nopeers]
   CONFIGS: comma-separated indices into CONFIGS (default all); SETS: comma-separated names
   (fountain, fountain-masked, turntable-box, turntable-cylinder; default all).
 Needs the bench extra (poselib).  Prints per set and spacing: pairs posed, median / max errors,
@@ -127,7 +127,7 @@ def report(set_name, label, rows, spacings):
         print(f"| {set_name} | {label} | {k} | {ok.sum()}/{len(e)} | {med} | {flag} | {kinds} | {s} |")
 
 
-def main(configs=None, sets=None, data=None):
+def main(configs=None, sets=None, data=None, peers="peers"):
     global DATA
     DATA = Path(data) if data else DATA
     chosen = list(CONFIGS) if configs in (None, "all") else [list(CONFIGS)[int(i)]
@@ -142,7 +142,8 @@ def main(configs=None, sets=None, data=None):
             for label in chosen:
                 opts = RunOptions(crosscheck=False, **CONFIGS[label])
                 report(n, label, run_set(folder, SPACINGS[n], opts), SPACINGS[n])
-            report(n, "PoseLib (full-size SIFT)", peer_set(folder, SPACINGS[n]), SPACINGS[n])
+            if peers != "nopeers":
+                report(n, "PoseLib (full-size SIFT)", peer_set(folder, SPACINGS[n]), SPACINGS[n])
 
 
 if __name__ == "__main__":

@@ -135,6 +135,12 @@ def reject_outliers(corr: Correspondences, cal1: Calibration, cal2: Calibration,
     counts = {"sampled": int(len(corr.x1_px)),
               "rejected": {**corr.rejected, "robust_outlier": int(len(idx) - inl.sum())},
               "used": int(inl.sum())}
+    if corr.guidance is not None:
+        counts["guidance"] = corr.guidance.summary()
+    if corr.source is not None:
+        counts["sources"] = {k: {"sampled": int(np.sum(corr.source == k)),
+                                 "essential_inliers": int(np.sum(corr.source[idx[inl]] == k))}
+                             for k in ("flow", "sift")}
     if counts["used"] < 8:
         raise EstimationError(f"only {counts['used']} usable correspondences (need 8): "
                               f"{counts['rejected']}; the images may not overlap")

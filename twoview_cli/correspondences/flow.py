@@ -3,7 +3,7 @@ grid cell, with forward-backward and out-of-image rejection and a per-point nois
 Flow arrays are (H, W, 2) with [..., 0] = dx, in pixels."""
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -194,9 +194,8 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
         _check(name, value, allowed)
     if grey1.ndim != 2 or grey2.ndim != 2:
         raise InputError(f"grey images expected, got shapes {grey1.shape} and {grey2.shape}")
-    t = {}
+    t, t0 = {}, time.perf_counter()
     g1, r2, A1, A2, s = _flow_images(grey1, grey2, max_side)
-    t0 = time.perf_counter()
     p1 = _samples(g1, A1, grey1.shape, grid, sampling, points1_px)
     t["sampling"] = time.perf_counter() - t0
     track = _tracker(g1, p1, method, preset, fb_check, s, r2.shape, fb_threshold_px)
@@ -207,8 +206,17 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
     if sparse == "always" or sparse == "auto" and consistent.sum() < AUTO_FOLLOWED * n_flow:
         p1, q2, fb, consistent = _join_sparse(g1, r2, A1, A2, guide, p1, q2, fb, consistent,
                                               s, fb_threshold_px, grey1.shape, grid)
-    t["sparse"] = time.perf_counter() - t0
-    t0 = time.perf_counter()
+    t["sparse"], t0 = time.perf_counter() - t0, time.perf_counter()
+    c = _assemble(grey1, grey2, g1, r2, A1, A2, guide, p1, q2, fb, consistent, n_flow,
+                  subpixel, noise_window)
+    t["noise"] = time.perf_counter() - t0
+    return replace(c, timing_s=t)
+
+
+def _assemble(grey1, grey2, g1, r2, A1, A2, guide, p1, q2, fb, consistent, n_flow, subpixel,
+              noise_window):
+    """Samples (flow-resolution px) -> Correspondences in full-size pixels, with reasons,
+    sources and noise shapes."""
     x1 = apply_homography(np.linalg.inv(A1), p1)
     x2 = apply_homography(np.linalg.inv(A2), q2)
     if subpixel == "lk" and guide.kind != "interpolated":    # LK at full size from the flow
@@ -222,8 +230,7 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
     # structure tensors where the flow matched (flow resolution), shapes in full-size pixels
     cov1, cov2 = covariance_shapes(g1, p1, r2, q2, consistent, noise_window,
                                    (A1[0, 0], A1[1, 1]), (A2[0, 0], A2[1, 1]))
-    t["noise"] = time.perf_counter() - t0
     return Correspondences(x1_px=x1, x2_px=x2, keep=consistent, rejected=rejected,
                            fb_error_px=np.where(inside, fb, np.nan), cov1_px=cov1, cov2_px=cov2,
-                           guidance=guide, timing_s=t, reason=reason.astype("<U16"),
+                           guidance=guide, reason=reason.astype("<U16"),
                            source=np.where(np.arange(len(p1)) < n_flow, "flow", "sift"))

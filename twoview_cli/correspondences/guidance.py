@@ -10,6 +10,8 @@ from dataclasses import dataclass, field
 import numpy as np
 
 GUIDANCE_MODES = ("auto", "homography", "interpolated", "none")
+#: A texture box over this share of the image is taken as the whole image.
+WHOLE_IMAGE_SHARE = 0.8
 
 
 @dataclass(frozen=True)
@@ -40,6 +42,16 @@ class Guidance:
     sift1_px: "np.ndarray | None" = None
     sift2_px: "np.ndarray | None" = None
     sift_inliers: "np.ndarray | None" = None
+
+    def summary(self) -> dict:
+        """The report's record of the guidance: what was asked, what was used and why."""
+        return {"requested": self.requested, "used": self.kind, "fallback": self.fallback,
+                "followed": dict(self.followed), "sift_matches": self.matches,
+                "homography_inliers": self.inliers,
+                "fundamental_inliers": None if self.sift_inliers is None
+                else int(self.sift_inliers.sum()),
+                "h_fraction": None if self.h_fraction != self.h_fraction
+                else round(self.h_fraction, 4)}
 
 
 def scale_matrix(sx: float, sy: float) -> np.ndarray:
@@ -96,8 +108,8 @@ def texture_box(grey: np.ndarray, side: int = 256, quality: float = 0.01,
     """(x0, y0, x1, y1): the box of the image (H, W) that holds its texture, from the
     min-eigenvalue of a copy reduced to `side` px: the 1-99 % extent of the pixels above
     `quality` times the strongest, widened by `margin` of the image's size on each side.
-    The whole image for a scene textured all over; the object for one on a black
-    background."""
+    The whole image for a scene textured all over (a box over WHOLE_IMAGE_SHARE of it); the
+    object for one on a black background."""
     import cv2
     r, A = _reduce(grey, side)
     lam = cv2.cornerMinEigenVal(r, 3)
@@ -108,8 +120,11 @@ def texture_box(grey: np.ndarray, side: int = 256, quality: float = 0.01,
     lo = (np.percentile(np.column_stack([xs, ys]), 1, axis=0) + 0.5) / A[0, 0]
     hi = (np.percentile(np.column_stack([xs, ys]), 99, axis=0) + 0.5) / A[0, 0]
     mx, my = margin * w, margin * h
-    return (int(max(0, lo[0] - mx)), int(max(0, lo[1] - my)),
-            int(min(w, hi[0] + mx + 1)), int(min(h, hi[1] + my + 1)))
+    box = (int(max(0, lo[0] - mx)), int(max(0, lo[1] - my)),
+           int(min(w, hi[0] + mx + 1)), int(min(h, hi[1] + my + 1)))
+    if (box[2] - box[0]) * (box[3] - box[1]) > WHOLE_IMAGE_SHARE * w * h:
+        return 0, 0, w, h                  # textured all over: SIFT sees the whole image
+    return box
 
 
 def _reduce_box(grey, max_side):

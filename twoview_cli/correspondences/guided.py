@@ -52,6 +52,20 @@ def _to_full(g: Guidance, m, A1, A2, f_inl) -> Guidance:
                    sift_inliers=f_inl)
 
 
+def _unguided(g1, r2, A1, A2, full_shapes, track, timing):
+    """guide_and_track for mode "none": the size ratio alone (plain flow)."""
+    import time
+    t0 = time.perf_counter()
+    Hs = size_homography(*full_shapes)
+    aligned = homography_alignment(g1.shape, r2, A2 @ Hs @ np.linalg.inv(A1))
+    timing["guidance"] = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    x2, fb, ok = track(*aligned)
+    timing["flow"] = time.perf_counter() - t0
+    g = Guidance(Hs, "scale", 0, 0, requested="none", followed={"scale": int(ok.sum())})
+    return g, x2, fb, ok
+
+
 def guide_and_track(g1: np.ndarray, r2: np.ndarray, A1: np.ndarray, A2: np.ndarray,
                     full_shapes: tuple, mode: str, track: Tracker, side: int = 640,
                     seed: int = 0, timing: dict | None = None):
@@ -65,14 +79,7 @@ def guide_and_track(g1: np.ndarray, r2: np.ndarray, A1: np.ndarray, A2: np.ndarr
     t0 = time.perf_counter()
     to_full = lambda Hr: np.linalg.inv(A2) @ Hr @ A1          # noqa: E731
     if mode == "none":
-        Hs = size_homography(*full_shapes)
-        g = Guidance(Hs, "scale", 0, 0, requested="none")
-        aligned = homography_alignment(g1.shape, r2, A2 @ Hs @ np.linalg.inv(A1))
-        timing["guidance"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        x2, fb, ok = track(*aligned)
-        timing["flow"] = time.perf_counter() - t0
-        return replace(g, followed={"scale": int(ok.sum())}), x2, fb, ok
+        return _unguided(g1, r2, A1, A2, full_shapes, track, timing)
     m = sift_matches(g1, r2, side)
     gh, h_inl = fit_homography(m, g1.shape, r2.shape, seed=seed)
     f_inl = fundamental_inliers(m.p1, m.p2, F_THRESHOLD_PX, seed)

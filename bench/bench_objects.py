@@ -5,6 +5,7 @@ renders (25 degrees apart), side by side with PoseLib on full-size SIFT, against
 Usage: python bench/bench_objects.py [CONFIGS] [SETS] [DATA_DIR] [peers|nopeers]
   CONFIGS: comma-separated indices into CONFIGS (default all); SETS: comma-separated names
   (fountain, fountain-masked, turntable-box, turntable-cylinder; default all).
+  CONFIGS "timing": best of 3 seconds per correspondence sub-stage on two pairs per set.
 Needs the bench extra (poselib).  Prints per set and spacing: pairs posed, median / max errors,
 pairs whose rotation error exceeds 3 of its own estimated std, which guidance was used, and the
 mean seconds of the correspondence stage.  One run, not a test.
@@ -127,12 +128,32 @@ def report(set_name, label, rows, spacings):
         print(f"| {set_name} | {label} | {k} | {ok.sum()}/{len(e)} | {med} | {flag} | {kinds} | {s} |")
 
 
+def timing(folder: Path, pairs, repeats: int = 3, **kw):
+    """Best of `repeats` seconds per correspondence sub-stage (grey images loaded once)."""
+    import cv2
+    from twoview_cli.correspondences import find_correspondences
+    for a, b in pairs:
+        g1, g2 = (cv2.cvtColor(cv2.imread(str(folder / "images" / n)), cv2.COLOR_BGR2GRAY)
+                  for n in (a, b))
+        ts = [find_correspondences(g1, g2, grid=(40, 30), max_side=1536, **kw).timing_s
+              for _ in range(repeats)]
+        best = {k: min(t[k] for t in ts) for k in ts[0]}
+        print(f"| {folder.name} {a}-{b} | " + " | ".join(f"{k} {v:.3f}" for k, v in best.items())
+              + f" | sum {min(sum(t.values()) for t in ts):.3f} |")
+
+
 def main(configs=None, sets=None, data=None, peers="peers"):
     global DATA
     DATA = Path(data) if data else DATA
     chosen = list(CONFIGS) if configs in (None, "all") else [list(CONFIGS)[int(i)]
                                                               for i in configs.split(",")]
     set_names = list(SPACINGS) if sets in (None, "all") else sets.split(",")
+    if configs == "timing":
+        with tempfile.TemporaryDirectory() as tmp:
+            for n, folder in build_sets(set_names, Path(tmp)).items():
+                names = sorted(load_ground_truth(folder / "cameras.json"))
+                timing(folder, [(names[0], names[1]), (names[3], names[5])])
+        return
     print("| set | method | spacing | posed | median rot ° | median transl ° | max rot ° | "
           "max transl ° | rot > 3σ̂ | guidance | corr. s |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")

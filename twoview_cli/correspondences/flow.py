@@ -9,7 +9,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..calibration.images import MIN_SIDE
-from .guidance import GUIDANCE_MODES, Guidance, apply_homography, scale_matrix, warp_to_image1
+from .guidance import (GUIDANCE_MODES, Guidance, apply_homography, scale_matrix, texture_box,
+                       warp_to_image1)
 from .guided import AUTO_FOLLOWED, guide_and_track
 from .sparse import SPARSE_MODES, sift_tracks
 from .interpolated import sample_field as sample
@@ -104,8 +105,8 @@ def _samples(g1, A1, full_shape, grid, sampling, points1_px):
     h, w = full_shape
     if sampling == "grid":
         p1 = apply_homography(A1, grid_points(w, h, grid))   # full-size cell centres
-    elif sampling == "texture":
-        p1 = textured_points(g1, grid)
+    elif sampling == "texture" or texture_box(g1) == (0, 0, g1.shape[1], g1.shape[0]):
+        p1 = textured_points(g1, grid)       # "spread" on an image textured all over
     else:
         p1 = spread_points(g1, grid[0] * grid[1])
     if points1_px is not None and len(points1_px):
@@ -168,7 +169,9 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
        are mapped back to full-size pixels.
     1. samples: the budget grid[0] * grid[1] placed by `sampling`: "spread" = where the
        structure tensor's min-eigenvalue is largest, spread out by non-maximum suppression
-       over the whole image (sampling.spread_points); "texture" = one per cell of grid
+       over the whole image (sampling.spread_points), or "texture" where the image is
+       textured all over (guidance.texture_box is the whole image: there one sample per cell
+       measured better on fountain-P11, bench/README.md); "texture" = one per cell of grid
        (columns, rows) at its most textured pixel; "grid" = the paper's cell centres.  Then
        points1_px (M, 2) full-size image-1 pixels, if given: the last M samples.
     2. guidance (guided.py): SIFT on images reduced to guidance_side; "homography" pre-aligns

@@ -38,7 +38,7 @@ CONFIGS = {
     "default (auto guidance, spread, SIFT tracks where the flow fails)": dict(),
     "auto guidance, spread, SIFT tracks always": dict(sparse="always"),
 }
-SPACINGS = {"fountain": (1, 2, 3, 4, 5), "fountain-masked": (2, 3, 4, 5),
+SPACINGS = {"fountain": tuple(int(k) for k in __import__("os").environ.get("FOUNTAIN_SPACINGS", "12345")), "fountain-masked": (2, 3, 4, 5),
             "turntable-box": (1,), "turntable-cylinder": (1,)}
 
 

@@ -11,8 +11,8 @@ from ..errors import InputError
 from ..calibration.images import MIN_SIDE
 from .guidance import (GUIDANCE_MODES, Guidance, apply_homography, scale_matrix, texture_box,
                        warp_to_image1)
-from .guided import AUTO_FOLLOWED, guide_and_track
-from .sparse import SPARSE_MODES, sift_tracks
+from .guided import guide_and_track
+from .sparse import SPARSE_FOLLOWED, SPARSE_MODES, sift_tracks
 from .interpolated import sample_field as sample
 from .noise import covariance_shapes
 from .sampling import SAMPLING_MODES, grid_points, spread_points, textured_points
@@ -183,8 +183,8 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
        backward dense flow.  Rejected beyond fb_threshold_px, or outside image 2.
        subpixel "lk" re-tracks with LK at full size (homography guidance only; measured no
        gain: bench/README.md).
-    4. sparse "always", or "auto" where the flow followed fewer than guided.AUTO_FOLLOWED of
-       the samples: the guidance's fundamental-matrix SIFT inliers re-tracked by LK at the
+    4. sparse "always", or "auto" where the flow followed fewer than sparse.SPARSE_FOLLOWED
+       (1/8) of the samples: the guidance's fundamental-matrix SIFT inliers re-tracked by LK at the
        flow resolution join as samples of their own (source "sift", sparse.py).
     5. noise shapes from structure tensors over noise_window x noise_window (noise.py).
     -> Correspondences (reason per sample; guidance with the SIFT matches).
@@ -206,7 +206,7 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
                                                 guidance, track, guidance_side, seed, t)
     t0 = time.perf_counter()
     n_flow = len(p1)
-    if sparse == "always" or sparse == "auto" and consistent.sum() < AUTO_FOLLOWED * n_flow:
+    if sparse == "always" or sparse == "auto" and consistent.sum() < SPARSE_FOLLOWED * n_flow:
         p1, q2, fb, consistent = _join_sparse(g1, r2, A1, A2, guide, p1, q2, fb, consistent,
                                               s, fb_threshold_px, grey1.shape, grid)
     t["sparse"], t0 = time.perf_counter() - t0, time.perf_counter()

@@ -11,6 +11,7 @@ pairs whose rotation error exceeds 3 of its own estimated std, which guidance wa
 mean seconds of the correspondence stage.  One run, not a test.
 """
 
+import os
 import sys
 import tempfile
 from collections import Counter
@@ -38,7 +39,9 @@ CONFIGS = {
     "default (auto guidance, spread, SIFT tracks where the flow fails)": dict(),
     "auto guidance, spread, SIFT tracks always": dict(sparse="always"),
 }
-SPACINGS = {"fountain": tuple(int(k) for k in __import__("os").environ.get("FOUNTAIN_SPACINGS", "12345")), "fountain-masked": (2, 3, 4, 5),
+#: fountain's spacings: FOUNTAIN_SPACINGS="2345" in the environment runs a subset.
+SPACINGS = {"fountain": tuple(int(k) for k in os.environ.get("FOUNTAIN_SPACINGS", "12345")),
+            "fountain-masked": (2, 3, 4, 5),
             "turntable-box": (1,), "turntable-cylinder": (1,)}
 
 

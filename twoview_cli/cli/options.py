@@ -173,7 +173,7 @@ def run_options(f):
         click.option("--sparse", type=click.Choice(["auto", "always", "never"]), default="auto",
                      show_default=True,
                      help="Add the guidance's SIFT matches, re-tracked by LK, as correspondences: "
-                          "where the flow follows under half the samples (auto), always, never."),
+                          "where the flow follows under 1/4 of the grid's samples (auto), always, never."),
         click.option("--fb-check", type=click.Choice(["lk", "dense"]), default="lk",
                      show_default=True,
                      help="Forward-backward check: sparse LK back at the samples, or a second "

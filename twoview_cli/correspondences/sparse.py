@@ -12,10 +12,11 @@ from .subpixel import lk_track
 
 SPARSE_MODES = ("auto", "always", "never")
 #: "auto": add the SIFT tracks when the guided flow followed fewer than this share of the
-#: samples.  Measured (bench/README.md): at 0.5 they joined on fountain-P11 pairs 2-3 apart,
-#: where the flow still follows hundreds of samples, and made them worse (0.027 -> 0.030 deg,
-#: 0.042 -> 0.076 deg 2 apart); a turning cylinder's flow follows 20-40 of ~500.
-SPARSE_FOLLOWED = 0.125
+#: sample budget (grid cells).  Measured (bench/README.md): at half the samples they joined on
+#: fountain-P11 pairs 2-3 apart, where the flow follows ~400 of 1200, and made them worse
+#: (0.027 -> 0.030 deg, 0.042 -> 0.076 deg 2 apart); on the masked fountain 3-5 apart the
+#: flow follows 160-200 and they help; a turning cylinder's flow follows 20-40.
+SPARSE_FOLLOWED = 0.25
 
 
 def sift_tracks(g1: np.ndarray, r2: np.ndarray, p1: np.ndarray, p2_init: np.ndarray,

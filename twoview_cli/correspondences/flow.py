@@ -183,8 +183,8 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
        backward dense flow.  Rejected beyond fb_threshold_px, or outside image 2.
        subpixel "lk" re-tracks with LK at full size (homography guidance only; measured no
        gain: bench/README.md).
-    4. sparse "always", or "auto" where the flow followed fewer than sparse.SPARSE_FOLLOWED
-       (1/4) of the budget grid[0] * grid[1]: the guidance's fundamental-matrix SIFT inliers re-tracked by LK at the
+    4. sparse "always", or "auto" where the flow followed under sparse.SPARSE_FOLLOWED (1/4)
+       of the budget: the guidance's fundamental-matrix SIFT inliers re-tracked by LK at the
        flow resolution join as samples of their own (source "sift", sparse.py).
     5. noise shapes from structure tensors over noise_window x noise_window (noise.py).
     -> Correspondences (reason per sample; guidance with the SIFT matches).
@@ -204,10 +204,9 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
     track = _tracker(g1, p1, method, preset, fb_check, s, r2.shape, fb_threshold_px)
     guide, q2, fb, consistent = guide_and_track(g1, r2, A1, A2, (grey1.shape, grey2.shape),
                                                 guidance, track, guidance_side, seed, t)
-    t0 = time.perf_counter()
-    n_flow = len(p1)
-    budget = grid[0] * grid[1]
-    if sparse == "always" or sparse == "auto" and consistent.sum() < SPARSE_FOLLOWED * budget:
+    t0, n_flow = time.perf_counter(), len(p1)
+    few = consistent.sum() < SPARSE_FOLLOWED * grid[0] * grid[1]
+    if sparse == "always" or sparse == "auto" and few:
         p1, q2, fb, consistent = _join_sparse(g1, r2, A1, A2, guide, p1, q2, fb, consistent,
                                               s, fb_threshold_px, grey1.shape, grid)
     t["sparse"], t0 = time.perf_counter() - t0, time.perf_counter()

@@ -212,8 +212,7 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
     t["sparse"], t0 = time.perf_counter() - t0, time.perf_counter()
     c = _assemble(grey1, grey2, g1, r2, A1, A2, guide, p1, q2, fb, consistent, n_flow,
                   subpixel, noise_window)
-    t["noise"] = time.perf_counter() - t0
-    return replace(c, timing_s=t)
+    return replace(c, timing_s={**t, "noise": time.perf_counter() - t0})
 
 
 def _assemble(grey1, grey2, g1, r2, A1, A2, guide, p1, q2, fb, consistent, n_flow, subpixel,

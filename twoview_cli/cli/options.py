@@ -163,7 +163,7 @@ def run_options(f):
                      default="auto", show_default=True,
                      help="Pre-align image 2 before the dense flow: by a SIFT + MAGSAC homography, "
                           "by a dense map interpolated from the SIFT matches, auto (the homography, "
-                          "and the map too where the flow then follows under half the samples); "
+                          "and the map too where the flow then follows under 1/4 of the samples); "
                           "none: plain flow."),
         click.option("--sampling", type=click.Choice(["spread", "texture", "grid"]),
                      default="spread", show_default=True,

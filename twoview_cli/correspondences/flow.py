@@ -177,18 +177,17 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
     2. guidance (guided.py): SIFT on images reduced to guidance_side; "homography" pre-aligns
        image 2 by one MAGSAC++ homography, "interpolated" by a dense map interpolated from the
        fundamental matrix's inlier matches, "auto" tries the homography and adds the map
-       where the flow follows too few samples, "none" only the size ratio (plain flow).
+       where the flow follows under guided.AUTO_FOLLOWED (1/4) of the budget, "none" only
+       the size ratio (plain flow).
     3. dense flow image 1 -> aligned image 2, sampled bilinearly; forward-backward at the
        samples: fb_check "lk" tracks each target back with sparse LK, "dense" computes the
        backward dense flow.  Rejected beyond fb_threshold_px, or outside image 2.
-       subpixel "lk" re-tracks with LK at full size (homography guidance only; measured no
-       gain: bench/README.md).
+       subpixel "lk": LK again at full size (not after a map; no gain: bench/README.md).
     4. sparse "always", or "auto" where the flow followed under sparse.SPARSE_FOLLOWED (1/4)
        of the budget: the guidance's fundamental-matrix SIFT inliers re-tracked by LK at the
        flow resolution join as samples of their own (source "sift", sparse.py).
     5. noise shapes from structure tensors over noise_window x noise_window (noise.py).
-    -> Correspondences (reason per sample; guidance with the SIFT matches).
-    """
+    -> Correspondences (reason per sample; guidance with the SIFT matches)."""
     for name, value, allowed in (("guidance", guidance, GUIDANCE_MODES),
                                  ("sampling", sampling, SAMPLING_MODES),
                                  ("subpixel", subpixel, SUBPIXEL_MODES),
@@ -202,8 +201,9 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
     p1 = _samples(g1, A1, grey1.shape, grid, sampling, points1_px)
     t["sampling"] = time.perf_counter() - t0
     track = _tracker(g1, p1, method, preset, fb_check, s, r2.shape, fb_threshold_px)
-    guide, q2, fb, consistent = guide_and_track(g1, r2, A1, A2, (grey1.shape, grey2.shape),
-                                                guidance, track, guidance_side, seed, t)
+    guide, q2, fb, consistent = guide_and_track(
+        g1, r2, A1, A2, (grey1.shape, grey2.shape), guidance, track, guidance_side, seed, t,
+        grid[0] * grid[1])
     t0, n_flow = time.perf_counter(), len(p1)
     few = consistent.sum() < SPARSE_FOLLOWED * grid[0] * grid[1]
     if sparse == "always" or sparse == "auto" and few:

@@ -4,7 +4,7 @@ flow tracked through it.
 "homography": one SIFT + MAGSAC++ homography (guidance.py); "interpolated": the SIFT matches
 of one fundamental matrix interpolated to a dense map (interpolated.py); "auto" (default):
 the homography first, and where the flow then follows fewer than AUTO_FOLLOWED of the
-samples (an object turning in front of the camera, a corner of a courtyard: one homography
+sample budget (an object turning in front of the camera, a corner of a courtyard: one homography
 cannot bring image 2 onto image 1), the interpolated map too, keeping whichever the flow
 follows at more samples.  The flow's own forward-backward verdict is the evidence: the share
 of SIFT inliers one homography explains does not separate the cases (0.95 on a turning
@@ -21,8 +21,9 @@ from .guidance import (Guidance, apply_homography, fit_homography, sift_matches,
 from .interpolated import fundamental_inliers, interpolated_map, remap_to_image1, sample_field
 
 #: "auto" also tries the interpolated map when the homography-guided flow follows fewer than
-#: this share of the samples.
-AUTO_FOLLOWED = 0.5
+#: this share of the sample budget (at 0.5 it ran on nearly every fountain-P11 pair, whose
+#: flow follows ~600 of 1200, for nothing: 0.4 s more per pair, the map chosen on 1 of 45).
+AUTO_FOLLOWED = 0.25
 #: Fewest fundamental-matrix inliers for an interpolated map.
 MIN_MAP_MATCHES = 15
 #: MAGSAC++ threshold of the fundamental matrix, in pixels of the reduced guidance images.
@@ -68,11 +69,12 @@ def _unguided(g1, r2, A1, A2, full_shapes, track, timing):
 
 def guide_and_track(g1: np.ndarray, r2: np.ndarray, A1: np.ndarray, A2: np.ndarray,
                     full_shapes: tuple, mode: str, track: Tracker, side: int = 640,
-                    seed: int = 0, timing: dict | None = None):
+                    seed: int = 0, timing: dict | None = None, budget: int | None = None):
     """Guidance of the flow-resolution pair (g1, r2) by `mode` (module docstring), and the
     samples tracked through it.  A1, A2 (3, 3): full-size -> flow-resolution pixels of each
-    image; full_shapes: both images' full (h, w).  -> (Guidance with H in full-size pixels,
-    x2 (N, 2) flow-res image-2 px, fb (N,), followed (N,) bool).  timing gets "guidance"
+    image; full_shapes: both images' full (h, w); budget: the samples asked for (default:
+    those tracked), against which AUTO_FOLLOWED is counted.  -> (Guidance with H in full-size
+    pixels, x2 (N, 2) flow-res image-2 px, fb (N,), followed (N,) bool).  timing gets "guidance"
     (SIFT, fits, maps) and "flow" (every flow tracked) seconds."""
     import time
     timing = {} if timing is None else timing
@@ -106,7 +108,7 @@ def guide_and_track(g1: np.ndarray, r2: np.ndarray, A1: np.ndarray, A2: np.ndarr
 
     first = "interpolated" if mode == "interpolated" and can_map else gh.kind
     followed = {first: run(first)}
-    n = len(tried[first][2])
+    n = budget or len(tried[first][2])
     note = gh.fallback
     if mode == "interpolated" and not can_map:
         note = f"{int(f_inl.sum())} fundamental-matrix inliers (< {MIN_MAP_MATCHES}): no map"

@@ -108,6 +108,13 @@ class TestSpreadSamples:
         assert d.min() >= 0.5 * np.sqrt(texture.size / n) - 1e-9
         assert 0.9 * n <= len(p) <= n
 
+    def test_spread_is_one_per_cell_on_an_image_textured_all_over(self, texture):
+        pair = homography_pair(texture, similarity(texture.shape, 2, 1.0, 10, 5))
+        a, b = (find_correspondences(pair.image1, pair.image2, grid=(20, 15), sampling=m,
+                                     sparse="never") for m in ("spread", "texture"))
+        assert texture_box(texture) == (0, 0, texture.shape[1], texture.shape[0])
+        np.testing.assert_array_equal(a.x1_px, b.x1_px)
+
     def test_texture_box_holds_the_object(self, box_views):
         img = box_views[0].image
         x0, y0, x1, y1 = texture_box(img)

@@ -72,10 +72,10 @@ class TestMatches:
         g1 = cv2.imread(str(SAMPLES / "0004.jpg"), cv2.IMREAD_GRAYSCALE)
         g2 = cv2.warpAffine(g1, np.array([[1.0, 0, 12.0], [0, 1.0, -7.0]]), (g1.shape[1], g1.shape[0]))
         corr = find_correspondences(g1, g2, grid=(16, 12), max_side=768)   # guidance on a 768 copy
-        m = matches_from_guidance(corr.guidance, 640)
+        m = matches_from_guidance(corr.guidance, 640, g1.shape[1])
         assert m is not None and m.side_px == 640
         assert np.allclose(np.median(m.x2_px - m.x1_px, axis=0), [12.0, -7.0], atol=0.3)
-        assert matches_from_guidance(corr.guidance, 641) is None          # found on a smaller copy
+        assert matches_from_guidance(corr.guidance, 641, g1.shape[1]) is None          # found on a smaller copy
 
 
 class TestColmapRelativePose:

@@ -87,9 +87,9 @@ def pair_correspondences(pair: FlowPair, fb_threshold_px: float = 1.0,
         return c
     g = c.guidance
     guide = g if g is None else replace(
-        g, H=B2 @ g.H @ np.linalg.inv(B1),
-        **({} if g.points1_px is None else dict(points1_px=apply_homography(B1, g.points1_px),
-                                                 points2_px=apply_homography(B2, g.points2_px))))
+        g, H=B2 @ g.H @ np.linalg.inv(B1), sift_scale=g.sift_scale * s,
+        **({} if g.sift1_px is None else dict(sift1_px=apply_homography(B1, g.sift1_px),
+                                               sift2_px=apply_homography(B2, g.sift2_px))))
     cov1, cov2 = c.cov1_px, c.cov2_px
     if cov1 is not None:
         cov1, cov2 = _rescaled_shapes(cov1, cov2, c.keep, np.diag(B1)[:2], np.diag(B2)[:2])

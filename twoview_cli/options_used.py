@@ -50,13 +50,13 @@ def options_used(options: RunOptions, est: Any, guidance: Any) -> OptionsUsed:
     correspondences.Guidance (None: none computed).  -> OptionsUsed."""
     general = bool(est.linear_determined)
     refined = general and est.linear is not None
-    guided = guidance is not None and guidance.kind == "homography"
+    guided = guidance is not None and guidance.kind in ("homography", "interpolated")
     own_rotation = ESTIMATORS[options.algorithm].rotation
     noise = est.noise
     return OptionsUsed(
         flow=options.flow, preset=options.preset if options.flow == "dis" else None,
-        guidance="homography" if guided else "none",
-        guidance_fallback=bool(options.guidance == "homography" and not guided),
+        guidance=guidance.kind if guided else "none",
+        guidance_fallback=bool(options.guidance != "none" and not guided),
         algorithm=options.algorithm, path="general" if general else "homography",
         refine=bool(refined), loss=options.loss if refined else None,
         rotation_method="sampson refinement" if refined else est.rotation_method,
@@ -72,7 +72,7 @@ def option_warnings(options: RunOptions, used: OptionsUsed, guidance: Any) -> li
     out = []
     if used.guidance_fallback:
         m, i = (0, 0) if guidance is None else (guidance.matches, guidance.inliers)
-        out.append(f"the homography guidance fell back to plain flow ({m} SIFT matches, {i} "
+        out.append(f"the guidance fell back to plain flow ({m} SIFT matches, {i} "
                    "homography inliers): wide baselines may not be followed")
     if options.noise == "structure" and used.noise != "structure" and used.path == "general":
         out.append("the structure-tensor noise model was not available here: isotropic noise used")

@@ -151,6 +151,12 @@ def reject_outliers(corr: Correspondences, cal1: Calibration, cal2: Calibration,
     counts = {"sampled": int(len(corr.x1_px)),
               "rejected": {**corr.rejected, "robust_outlier": int(len(idx) - inl.sum())},
               "used": int(inl.sum())}
+    if corr.guidance is not None:
+        counts["guidance"] = corr.guidance.summary()
+    if corr.source is not None:
+        counts["sources"] = {k: {"sampled": int(np.sum(corr.source == k)),
+                                 "essential_inliers": int(np.sum(corr.source[idx[inl]] == k))}
+                             for k in ("flow", "sift")}
     if counts["used"] < 8:
         raise EstimationError(f"only {counts['used']} usable correspondences (need 8): "
                               f"{counts['rejected']}; the images may not overlap")
@@ -204,7 +210,8 @@ def independent_check(pair: FlowPair, cal1: Calibration, cal2: Calibration,
     share moves both estimates alike.  Its own SIFT runs on the pair at the flow resolution
     (pair.grey1, pair.grey2), its matches in full-size pixels (cal1, cal2 are full size)."""
     noise_errors = est.errors if est.noise_errors is None else est.noise_errors
-    shared = matches_from_guidance(corr.guidance, min(CHECK_SIDE, max(pair.size1)))
+    shared = matches_from_guidance(corr.guidance, min(CHECK_SIDE, max(pair.size1)),
+                                   max(pair.size1))
     return cross_check(pair.grey1, pair.grey2, cal1, cal2, est.motion, noise_errors,
                        compare_translation=est.linear_determined, matches=shared, seed=seed)
 
@@ -232,7 +239,7 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
                                     method=options.flow, preset=options.preset,
                                     guidance=options.guidance, sampling=options.sampling,
                                     fb_check=options.fb_check, seed=options.seed,
-                                    points1_px=points1_px)
+                                    points1_px=points1_px, sparse=options.sparse)
     with stage("rejection"):
         inl, counts = reject_outliers(corr, cal1, cal2, options)
         overlap = overlap_evidence(len(corr.x1_px), corr.keep, inl.essential, corr.guidance)

@@ -104,11 +104,16 @@ def sift_matches(grey1: np.ndarray, grey2: np.ndarray, max_side: int | None = DE
                    method, side, int(features))
 
 
-def matches_from_guidance(guidance: "Guidance | None", min_side: int) -> Matches | None:
+def matches_from_guidance(guidance: "Guidance | None", min_side: int,
+                          full_side: int) -> Matches | None:
     """The guidance stage's ratio-test SIFT matches as Matches (full-size pixels), when it kept
-    them and found them on copies of at least min_side px (a flow run at a reduced --max-side
-    runs its guidance smaller); else None."""
-    if guidance is None or guidance.points1_px is None or guidance.side_px < min_side:
+    them and found them on copies of at least min_side px for image 1's full_side px (its
+    sift_scale times full_side; a flow run at a reduced --max-side runs its guidance smaller);
+    else None."""
+    if guidance is None or guidance.sift1_px is None:
         return None
-    return Matches(np.asarray(guidance.points1_px, float), np.asarray(guidance.points2_px, float),
-                   "sift", int(guidance.side_px), GUIDANCE_FEATURES)
+    side = int(round(guidance.sift_scale * full_side))
+    if side < min_side:
+        return None
+    return Matches(np.asarray(guidance.sift1_px, float), np.asarray(guidance.sift2_px, float),
+                   "sift", side, GUIDANCE_FEATURES)

@@ -170,10 +170,14 @@ class TestGuidance:
         assert np.median(sampson_px(c.x1_px[k], c.x2_px[k], R, t)) < 0.5
         assert np.isfinite(c.cov1_px[k]).all()
 
-    def test_given_points_are_sampled_last(self, texture):
+    def test_given_points_are_sampled_in_their_cells(self, texture):
+        """On an image textured all over the samples stay one per cell (the correlation
+        inflation is measured on that grid): each given point replaces its cell's sample."""
         pair = homography_pair(texture, similarity(texture.shape, 3, 1.0, 12, 5))
         pts = np.array([[200.25, 150.5], [400.0, 300.0], [600.5, 100.75]])
         c = find_correspondences(pair.image1, pair.image2, grid=(20, 15), points1_px=pts,
                                  sparse="never")
-        np.testing.assert_allclose(c.x1_px[-3:], pts, atol=1e-9)
-        assert np.all(np.linalg.norm(c.x2_px[-3:] - pair.to2(pts), axis=1) < 0.5)
+        assert len(c.x1_px) == 20 * 15
+        at = [int(np.argmin(np.linalg.norm(c.x1_px - p, axis=1))) for p in pts]
+        np.testing.assert_allclose(c.x1_px[at], pts, atol=1e-9)
+        assert np.all(np.linalg.norm(c.x2_px[at] - pair.to2(pts), axis=1) < 0.5)

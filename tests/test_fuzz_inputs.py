@@ -112,8 +112,10 @@ def testjpeg_bomb_refused_before_decoding(tmp_path, small, monkeypatch):
     out = tmp_path / "out"
     r = run_cli(["run", bomb, small[1], "--calib", CALIB, "--out", out, *FAST])
     assert "3600.0 MP" in check_run(r, out, "bad")
-    r = run_cli(["run", bomb, small[1], "--calib", CALIB, "--out", out, "--max-pixels", str(10 ** 10), *FAST])
-    assert r.exit_code == 2 and "(decoded)" in r.output       # under the raised limit: decoded
+    # under the raised limit it is decoded (both images the bomb: a small second image would be
+    # refused first, reduced below the flow's minimum size by the bomb's factor)
+    r = run_cli(["run", bomb, bomb, "--calib", CALIB, "--out", out, "--max-pixels", str(10 ** 10), *FAST])
+    assert r.exit_code == 2 and "(decoded)" in r.output
 
 
 def test_image_suite_size():

@@ -181,3 +181,16 @@ class TestGuidance:
         at = [int(np.argmin(np.linalg.norm(c.x1_px - p, axis=1))) for p in pts]
         np.testing.assert_allclose(c.x1_px[at], pts, atol=1e-9)
         assert np.all(np.linalg.norm(c.x2_px[at] - pair.to2(pts), axis=1) < 0.5)
+
+
+class TestLKSizes:
+    def test_images_of_different_sizes_track(self):
+        """LK between images of different sizes (unrelated scenes through the sparse stage):
+        a shifted crop is followed exactly where it overlaps."""
+        from twoview_cli.correspondences.subpixel import lk_track
+        rng = np.random.default_rng(3)
+        big = cv2.GaussianBlur((rng.random((200, 300)) * 255).astype(np.uint8), (0, 0), 2)
+        small = np.ascontiguousarray(big[5:125, 7:167])           # x_small = x_big - (7, 5)
+        pa = np.array([[60.0, 40.0], [100.0, 80.0]])
+        got = lk_track(big, small, pa, pa - [7.0, 5.0] + 0.8)
+        np.testing.assert_allclose(got, pa - [7.0, 5.0], atol=0.05)

@@ -86,3 +86,25 @@ def assess(est, inlier_fraction: float,
         reasons.append(f"only {inlier_fraction:.0%} of the samples fit one motion")
     return Conditioning(z_R=zr, z_T=zt, negative_depths=neg, inlier_fraction=float(inlier_fraction),
                         reasons=tuple(reasons))
+
+
+def general_weakness(general, options: ConditioningOptions = ConditioningOptions()) -> str:
+    """Why the general model (an estimation.Estimate) is not supported ("" when it is): its
+    linear and refined estimates disagree beyond max_disagreement_z times their sigma, points
+    lie behind a camera, or its motion is undetermined."""
+    z = np.nanmax([*linear_disagreement(general), -np.inf])
+    out = []
+    if z > options.max_disagreement_z:
+        out.append(f"the general model's linear and refined estimates differ by {z:.1f} sigma")
+    if "negative_depths" in general.motion.flags:
+        out.append("the general model puts points behind a camera")
+    if undetermined(general):
+        out.append("the general model's motion is not determined (degenerate covariance)")
+    return "; ".join(out)
+
+
+def undetermined(general) -> bool:
+    """The general model's motion is not determined: a degenerate covariance, or A^T A rank
+    deficient (what a plane or a pure rotation does to E, Sec. II)."""
+    return bool(any(c is not None and c.degenerate for c in (general.errors, general.linear_errors))
+                or "rank_deficient" in general.motion.flags)

@@ -16,7 +16,7 @@ import numpy as np
 from .calibration.uncertainty import calibration_inputs
 from .calibration import Calibration
 from .errors import EstimationError, InputError
-from .conditioning import ConditioningOptions, linear_disagreement
+from .conditioning import general_weakness, undetermined
 from .configuration import ConfigurationEvidence, ConfigurationOptions, classify
 from .motion import ESTIMATORS, LinearSolution, MotionResult
 from .motion.covariance import MotionCovariance, motion_covariance
@@ -250,30 +250,15 @@ def estimate_homography(inl: Inliers, n_samples: int, cal1: Calibration, cal2: C
                         if options.loss != "squared" else ()))
 
 
-def general_weakness(general: Estimate, options: ConditioningOptions = ConditioningOptions()) -> str:
-    """Why the general model is not supported ("" when it is): its linear and refined
-    estimates disagree beyond max_disagreement_z times their sigma, points lie behind a
-    camera (conditioning.py), or its covariance or A^T A is rank deficient."""
-    z = np.nanmax([*linear_disagreement(general), -np.inf])
-    out = []
-    if z > options.max_disagreement_z:
-        out.append(f"the general model's linear and refined estimates differ by {z:.1f} sigma")
-    if "negative_depths" in general.motion.flags:
-        out.append("the general model puts points behind a camera")
-    if (any(c is not None and c.degenerate for c in (general.errors, general.linear_errors))
-            or "rank_deficient" in general.motion.flags):
-        out.append("the general model's motion is not determined (degenerate covariance)")
-    return "; ".join(out)
-
-
 def estimate(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,
              options: RunOptions, alpha: float, threshold_n: float, focal_px: float,
              intrinsics: IntrinsicsStd) -> Estimate:
     """The configuration's verdict, then its path (module docstring).  Near the threshold
-    (h_e_ratio in (near_planar_ratio, max_h_inlier_ratio]) both models are fitted: the
-    general one stands unless general_weakness finds it unsupported, or the homography is a
-    rotation under another focal (focal_mismatch), then the homography's (its
-    homography_configuration) is reported as ``near_planar``."""
+    (h_e_ratio in (near_planar_ratio, max_h_inlier_ratio]) both models are fitted: the general
+    one stands unless general_weakness finds it unsupported, or the homography is a rotation
+    under another focal (focal_mismatch); then the homography's motion is reported as
+    ``near_planar``, or as ``pure_rotation`` when it is a rotation under the calibration's own
+    focal and the general motion is undetermined (the evidence is then not ambiguous)."""
     evidence = decide_configuration(inl, threshold_n, focal_px, options)
     homography = lambda ev: estimate_homography(inl, n_samples, cal1, cal2, options, alpha,
                                                 focal_px, ev, intrinsics)
@@ -293,9 +278,12 @@ def estimate(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,
                   "(a general motion under a wrong focal length)")
     if not reason:
         return general
+    conf = evidence.homography_configuration
     try:
-        near = homography(replace(evidence, configuration=evidence.homography_configuration))
+        near = homography(replace(evidence, configuration=conf))
     except EstimationError:
         return general
+    if conf == "pure_rotation" and not evidence.focal_mismatch and undetermined(general):
+        return near
     return replace(near, configuration=replace(evidence, configuration="near_planar",
                                                near_planar_reason=reason))

@@ -114,3 +114,14 @@ def colours_at(pair: FlowPair, x1_px: np.ndarray) -> np.ndarray:
     b = scale_matrix(w / pair.size1[0], h / pair.size1[1])
     xy = np.clip(np.round(apply_homography(b, x1_px)).astype(int), 0, [w - 1, h - 1])
     return pair.colour1[xy[:, 1], xy[:, 0]]
+
+
+def overlay_image(pair: FlowPair, max_side: int) -> tuple[np.ndarray, float]:
+    """Image 1's colours reduced to at most max_side px (INTER_AREA), for flow.png.
+    -> (rgb (h, w, 3) uint8, its size over the full-size image's)."""
+    import cv2
+    rgb = pair.colour1
+    s = min(1.0, max_side / max(rgb.shape[:2]))
+    if s < 1.0:
+        rgb = cv2.resize(rgb, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
+    return rgb, s * pair.colour1.shape[1] / pair.size1[0]

@@ -23,7 +23,7 @@ from .errors import EstimationError, ImageSizeError, InputError
 from .conditioning import Conditioning, assess
 from .configuration import ConfigurationEvidence
 from .estimation import Estimate, Inliers, IntrinsicsStd, estimate
-from .flow_resolution import FlowPair, colours_at, pair_correspondences, read_pair
+from .flow_resolution import FlowPair, colours_at, overlay_image, pair_correspondences, read_pair
 from .motion import LinearSolution, MotionResult
 from .motion.covariance import MotionCovariance
 from .noise import NoiseModel
@@ -216,6 +216,25 @@ def independent_check(pair: FlowPair, cal1: Calibration, cal2: Calibration,
                        compare_translation=est.linear_determined, matches=shared, seed=seed)
 
 
+def correspond(pair: FlowPair, options: RunOptions, points1_px: np.ndarray | None) -> Correspondences:
+    """The correspondence stage with the run's options (flow_resolution.pair_correspondences)."""
+    return pair_correspondences(pair, options.fb_threshold_px, grid=options.grid,
+                                method=options.flow, preset=options.preset,
+                                guidance=options.guidance, sampling=options.sampling,
+                                fb_check=options.fb_check, seed=options.seed,
+                                points1_px=points1_px, sparse=options.sparse)
+
+
+def count_used(counts: dict, est: Estimate, inl: Inliers) -> None:
+    """counts["used"] from the estimate; on the homography paths, E's inliers the homography
+    leaves out are "off_homography" (none for a degenerate verdict)."""
+    counts["used"] = int(est.used.sum())
+    conf = None if est.configuration is None else est.configuration.configuration
+    if conf is not None and conf != "general":
+        counts["rejected"]["off_homography"] = (0 if conf == "degenerate" else
+                                                max(0, int(inl.essential.sum()) - counts["used"]))
+
+
 def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
              calib2: Calibration | None = None, options: RunOptions = RunOptions(),
              progress: Callable[[str], None] | None = None,
@@ -235,11 +254,7 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
                                      options.max_side)
         check_grid(options.grid, *pair.size1)
     with stage("flow"):
-        corr = pair_correspondences(pair, options.fb_threshold_px, grid=options.grid,
-                                    method=options.flow, preset=options.preset,
-                                    guidance=options.guidance, sampling=options.sampling,
-                                    fb_check=options.fb_check, seed=options.seed,
-                                    points1_px=points1_px, sparse=options.sparse)
+        corr = correspond(pair, options, points1_px)
     with stage("rejection"):
         inl, counts = reject_outliers(corr, cal1, cal2, options)
         overlap = overlap_evidence(len(corr.x1_px), corr.keep, inl.essential, corr.guidance)
@@ -251,10 +266,7 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
                        options.ransac_threshold_px / f_mean, f_mean,
                        intrinsics_std(cal1, cal2, calib2 is None, options))
     motion, errors = est.motion, est.errors
-    counts["used"] = int(est.used.sum())
-    if est.configuration is not None and est.configuration.configuration != "general":
-        counts["rejected"]["off_homography"] = max(0, int(inl.essential.sum()) - counts["used"]) \
-            if est.configuration.configuration != "degenerate" else 0
+    count_used(counts, est, inl)
     cond = assess(est, overlap.inlier_fraction) if est.linear_determined else None
     degenerate = is_degenerate(est, cond)
     used_options = options_used(options, est, corr.guidance)
@@ -270,8 +282,7 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
 
     used = est.used
     reason = sample_reasons(corr, inl, used)
-    overlay, scale = thumbnail(pair.colour1, OVERLAY_SIDE)
-    scale *= pair.colour1.shape[1] / pair.size1[0]          # overlay over full-size pixels
+    overlay, scale = overlay_image(pair, OVERLAY_SIDE)
     return PairResult(
         image1=str(image1), image2=str(image2), calib1=cal1, calib2=cal2, options=options,
         x1_px=corr.x1_px, x2_px=corr.x2_px, used=used, reason=reason, counts=counts, motion=motion,
@@ -283,12 +294,3 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
         linear_solution=est.linear_solution, internals=est.internals, crosscheck=cross,
         colours=colours_at(pair, corr.x1_px[used]), overlay=overlay, overlay_scale=scale,
         timing_s=stage.timing_s, warnings=tuple(warnings))
-
-
-def thumbnail(rgb: np.ndarray, max_side: int) -> tuple[np.ndarray, float]:
-    """rgb (H, W, 3) reduced to at most max_side px (INTER_AREA).  -> (image, scale <= 1)."""
-    import cv2
-    s = min(1.0, max_side / max(rgb.shape[:2]))
-    if s >= 1.0:
-        return rgb, 1.0
-    return cv2.resize(rgb, None, fx=s, fy=s, interpolation=cv2.INTER_AREA), s

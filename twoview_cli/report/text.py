@@ -9,10 +9,22 @@ def _vec(v):
 
 
 def format_text(report: dict) -> str:
-    """Human-readable table (stdout)."""
-    m, e, ie, c = report["motion"], report["estimated_errors"], report["image_error"], report["correspondences"]
+    """Human-readable table (stdout): the motion (Table I's rows), the estimated errors and
+    the verdict, the cross-check, timings, warnings and the files written."""
+    m = report["motion"]
     lines = [f"twoview {report['versions']['twoview']}   {report['images'][0]} -> {report['images'][1]}",
              f"algorithm: {m['algorithm']} (rotation {m['rotation_method']})   x2 = R x1 + T", ""]
+    lines += _motion_lines(report) + [""] + _error_lines(report) + _check_lines(report)
+    lines.append("time               " + ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in report["timing_s"].items()))
+    lines += [f"warning: {w}" for w in report["warnings"]]
+    lines += [f"wrote {k:<14s} {p}" for k, p in report["outputs"].items()]
+    return "\n".join(lines)
+
+
+def _motion_lines(report: dict) -> list[str]:
+    """Correspondences, configuration, T-hat, the rotation's axis and angle, image error."""
+    m, ie, c = report["motion"], report["image_error"], report["correspondences"]
+    lines = []
     rej = ", ".join(f"{k.replace('_', '-')} {v}" for k, v in c["rejected"].items())
     lines.append(f"correspondences    {c['sampled']} sampled, {c['used']} used (rejected: {rej})")
     if report["configuration"] is not None:
@@ -27,9 +39,14 @@ def format_text(report: dict) -> str:
     if ie["focal_units"] is not None:
         lines.append(f"image error        {ie['focal_units']:.6f} focal units = {ie['pixels']:.3f} px"
                      f"   (pixel width {ie['pixel_width_focal_units']:.6f})")
-    lines.append("")
-    lines.append(f"sigma              {e['sigma_px']:.3f} px ({e['sigma_source']}); variance x "
-                 f"{e['correlation_inflation']:.2f} for the residuals' spatial correlation")
+    return lines
+
+
+def _error_lines(report: dict) -> list[str]:
+    """sigma, the estimated errors and their shares, the linear estimate, the verdict."""
+    m, e = report["motion"], report["estimated_errors"]
+    lines = [f"sigma              {e['sigma_px']:.3f} px ({e['sigma_source']}); variance x "
+             f"{e['correlation_inflation']:.2f} for the residuals' spatial correlation"]
     if e["R_rel"] is not None:
         lines.append(f"estimated error R  {e['R_rel']:.2e} relative, {e['rotation_std_deg']:.4f} deg"
                      f" (angle std {e['rotation_angle_std_deg']:.4f} deg)")
@@ -61,7 +78,12 @@ def format_text(report: dict) -> str:
             "DEGENERATE or nearly degenerate" if e["degenerate"]
             else "well conditioned, but the cross-check DISAGREES" if x is not None and x["disagrees"]
             else "well conditioned"))
-    x = report["crosscheck"]
+    return lines
+
+
+def _check_lines(report: dict) -> list[str]:
+    """The cross-check: what it used, the differences, the chi-square test, the verdict."""
+    x, lines = report["crosscheck"], []
     if x is not None:
         lines.append(f"cross-check        {x['tool']} on {x['correspondences']}, {x['inliers']} inliers")
     if x is not None and x["rotation_diff_deg"] is not None:
@@ -71,9 +93,4 @@ def format_text(report: dict) -> str:
                      + (f", chi2 {chi2:.1f} (limit {x['chi2_limit']:.1f}, {x['dof']} dof)"
                         if chi2 is not None else "")
                      + ("  DISAGREES" if x["disagrees"] else "  agrees"))
-    lines.append("time               " + ", ".join(f"{k} {v * 1e3:.0f} ms" for k, v in report["timing_s"].items()))
-    for w in report["warnings"]:
-        lines.append(f"warning: {w}")
-    for k, p in report["outputs"].items():
-        lines.append(f"wrote {k:<14s} {p}")
-    return "\n".join(lines)
+    return lines

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from twoview_cli.motion import estimate_motion, estimate_motion_lt
-from twoview_cli.motion.linalg import homogeneous, skew
+from twoview_cli.motion.linalg import homogeneous, rotation_log, skew
 from twoview_cli.motion.refine import (_retract, coordinate_gradients, pencil_starts, refine_motion,
                                        refine_rt, residual_jacobian, sampson_residuals)
 from twoview_cli.motion.refined_covariance import point_variances, refined_covariance
@@ -16,6 +16,18 @@ def noisy(scene, sigma, rng):
     n = len(scene.x1_n)
     return (scene.x1_n + rng.normal(scale=sigma, size=(n, 2)),
             scene.x2_n + rng.normal(scale=sigma, size=(n, 2)))
+
+
+def local_fit(x1, x2, weights=None):
+    """(rotvec (3,), T (3,)): refine_rt from the linear solution alone.  The Monte Carlo
+    checks of the covariance use it instead of refine_motion (which also runs LM from the
+    pencil starts and keeps the lowest cost, 8x the time): the covariance under test is
+    the first-order spread of the optimum around the truth, the one the linear start
+    reaches at sigma = 1e-3; test_global_equals_local checks that refine_motion keeps that
+    same optimum on such draws."""
+    lin = estimate_motion(x1, x2)
+    R, T, _, _ = refine_rt(homogeneous(x1), homogeneous(x2), lin.R, lin.T, weights=weights)
+    return rotation_log(R), T
 
 
 class TestRefineMotion:
@@ -136,7 +148,7 @@ class TestJacobians:
 class TestRefinedCovariance:
     def test_matches_monte_carlo(self):
         """Frobenius distances of cov_rotvec (r = 2.19) and cov_T (r = 1.83) from 1500 fits
-        (sizing: conftest): sigma = sqrt((1 + r) / N) = 0.046 / 0.043, the tolerance 0.15 is
+        (local_fit: LM from the linear start, the optimum refine_motion keeps; sizing: conftest): sigma = sqrt((1 + r) / N) = 0.046 / 0.043, the tolerance 0.15 is
         3.3 / 3.5 sigma; a 10 % std error (0.21) fails with power 91 % / 93 %; 95 % power
         at tau = 3 sigma needs N >= 489 (1 + r) = 1560 / 1380: N = 1500 kept.  T_rel, an RMS
         of a 2-dof quantity: sigma = 1 / sqrt(4 N) = 0.013, 0.15 is 11 sigma."""
@@ -145,18 +157,28 @@ class TestRefinedCovariance:
         s = make_scene(n, rounding=False, rng=rng)
         ref = refine_motion(s.x1_n, s.x2_n, estimate_motion(s.x1_n, s.x2_n))
         c = refined_covariance(s.x1_n, s.x2_n, ref, sigma=sigma)
-        rv, T, ang = [], [], []
-        for _ in range(1500):
-            x1, x2 = noisy(s, sigma, rng)
-            m = refine_motion(x1, x2, estimate_motion(x1, x2))
-            rv.append(m.rotvec)
-            T.append(m.T)
-        rv, T = np.array(rv), np.array(T)
+        rv, T = map(np.array, zip(*(local_fit(*noisy(s, sigma, rng)) for _ in range(1500))))
         emp_rv, emp_T = np.cov(rv.T), np.cov(T.T)
         assert np.linalg.norm(c.cov_rotvec - emp_rv) < 0.15 * np.linalg.norm(emp_rv)
         assert np.linalg.norm(c.cov_T - emp_T) < 0.15 * np.linalg.norm(emp_T)
         t = s.T / np.linalg.norm(s.T)
         assert c.T_rel == pytest.approx(np.sqrt(np.mean(np.sum((T - t) ** 2, 1))), rel=0.15)
+
+    @pytest.mark.parametrize("weighted", [False, True])
+    def test_global_equals_local(self, weighted):
+        """On 20 draws of the Monte Carlo set-ups (n = 40, sigma = 1e-3 / the per-point noise
+        and weights of TestWeightedRefinement), refine_motion's global search keeps the
+        optimum that LM from the linear start reaches (local_fit), to the convergence
+        tolerance: the cheaper fit measures the spread of the same estimator."""
+        rng = np.random.default_rng(21)
+        s = make_scene(40, rounding=False, rng=rng)
+        sig = heteroscedastic(40, rng)[0] if weighted else np.full(40, 1e-3)
+        w = 1.0 / sig ** 2 if weighted else None
+        for _ in range(20):
+            x1, x2 = (x + rng.normal(size=(40, 2)) * sig[:, None] for x in (s.x1_n, s.x2_n))
+            m = refine_motion(x1, x2, estimate_motion(x1, x2), weights=w)
+            rv, T = local_fit(x1, x2, w)
+            assert np.abs(m.rotvec - rv).max() < 1e-7 and np.abs(m.T - T).max() < 1e-7
 
     def test_anisotropic_noise(self):
         s = make_scene(30, rounding=False, rng=np.random.default_rng(2))
@@ -205,7 +227,7 @@ class TestWeightedRefinement:
 
     def test_weighted_covariance_matches_monte_carlo(self):
         """Per-point noise (std 0.3-3 x 1e-3), weights 1/s_i fixed at the true motion: the
-        sandwich covariance against 1500 weighted refinements; and the weighted (ML-like) fit
+        sandwich covariance against 1500 weighted refinements (local_fit); and the weighted (ML-like) fit
         is more precise than the unweighted one on this noise.  Sizing (conftest): r = 1.99 /
         1.77 for cov_rotvec / cov_T, sigma = 0.045 / 0.043, tolerance 0.15 = 3.3 / 3.5 sigma,
         power 91 % / 93 % against a 10 % std error; N >= 489 (1 + r) = 1460 / 1360."""
@@ -219,13 +241,9 @@ class TestWeightedRefinement:
         ref = refine_motion(s.x1_n, s.x2_n, estimate_motion(s.x1_n, s.x2_n), weights=w)
         c = refined_covariance(s.x1_n, s.x2_n, ref, cov1=cov, cov2=cov, weights=w)
         plain = refined_covariance(s.x1_n, s.x2_n, ref, cov1=cov, cov2=cov)
-        rv, T = [], []
-        for _ in range(1500):
-            x1 = s.x1_n + rng.normal(size=(n, 2)) * sig[:, None]
-            x2 = s.x2_n + rng.normal(size=(n, 2)) * sig[:, None]
-            m = refine_motion(x1, x2, estimate_motion(x1, x2), weights=w)
-            rv.append(m.rotvec)
-            T.append(m.T)
+        draws = ((s.x1_n + rng.normal(size=(n, 2)) * sig[:, None],
+                  s.x2_n + rng.normal(size=(n, 2)) * sig[:, None]) for _ in range(1500))
+        rv, T = zip(*(local_fit(x1, x2, w) for x1, x2 in draws))
         emp_rv, emp_T = np.cov(np.array(rv).T), np.cov(np.array(T).T)
         assert np.linalg.norm(c.cov_rotvec - emp_rv) < 0.15 * np.linalg.norm(emp_rv)
         assert np.linalg.norm(c.cov_T - emp_T) < 0.15 * np.linalg.norm(emp_T)
@@ -236,7 +254,9 @@ class TestCauchyRefinement:
     def test_sandwich_covariance_matches_monte_carlo(self):
         """Gaussian noise, 60 points: refined_covariance with the final Cauchy weights held
         fixed (averaged over 200 draws: the weights depend on the draw) against the spread of
-        1000 Cauchy fits.  Holding the weights fixed drops the weights' own derivative (the
+        1000 Cauchy fits (global_start=False: the unweighted start from the linear solution
+        alone, the optimum the global search keeps at this noise, test_global_start_changes_
+        nothing).  Holding the weights fixed drops the weights' own derivative (the
         bread should use rho''), a few per cent at c = 2 on Gaussian residuals.
 
         Sizing (conftest): cov_T has r = 1.39, so sigma = sqrt(2.39 / 1000) = 0.049 and the
@@ -251,13 +271,25 @@ class TestCauchyRefinement:
         T, covs = [], []
         for i in range(1000):
             x1, x2 = noisy(s, sigma, rng)
-            m = refine_motion_robust(x1, x2, estimate_motion(x1, x2))
+            m = refine_motion_robust(x1, x2, estimate_motion(x1, x2), global_start=False)
             T.append(m.T)
             if i < 200:
                 covs.append(refined_covariance(x1, x2, m, sigma=sigma,
                                                weights=robust_weights(x1, x2, m)).cov_T)
         emp, c = np.cov(np.array(T).T), np.mean(covs, axis=0)
         assert np.linalg.norm(c - emp) < 0.15 * np.linalg.norm(emp)
+
+    def test_global_start_changes_nothing(self):
+        """On 20 draws of the Monte Carlo set-up (60 points, sigma = 1e-3) the Cauchy fit from
+        the global start equals the one from the linear start alone, to the LM tolerance."""
+        rng = np.random.default_rng(23)
+        s = make_scene(60, rounding=False, rng=rng)
+        for _ in range(20):
+            x1, x2 = noisy(s, 1e-3, rng)
+            lin = estimate_motion(x1, x2)
+            a = refine_motion_robust(x1, x2, lin)
+            b = refine_motion_robust(x1, x2, lin, global_start=False)
+            assert np.abs(a.R - b.R).max() < 1e-7 and np.abs(a.T - b.T).max() < 1e-7
 
     def test_weights_are_the_loss_derivative_over_r(self):
         """w(r) = rho'(r) / r for rho(r) = (c s)^2 / 2 log(1 + (r / (c s))^2), by central

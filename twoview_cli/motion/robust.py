@@ -40,15 +40,19 @@ def robust_weights(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult,
 
 def refine_motion_robust(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult,
                          alpha: float = 1e-9, c: float = CAUCHY_C, rounds: int = ROUNDS,
-                         max_iter: int = 50) -> MotionResult:
+                         max_iter: int = 50, global_start: bool = True) -> MotionResult:
     """Refine a motion by the Cauchy loss on the Sampson distances (module docstring).
     -> MotionResult (algorithm "weng+cauchy"), as refine.refine_motion; a result without
-    T-hat is returned unchanged.  x1_n, x2_n (N, 2) calibrated coordinates."""
+    T-hat is returned unchanged.  x1_n, x2_n (N, 2) calibrated coordinates.  global_start
+    False: the unweighted start is refine_rt from the result alone (no pencil starts)."""
     if result.T is None:
         return result
     x1, x2 = check_correspondences(x1_n, x2_n)
     X1, X2 = homogeneous(x1), homogeneous(x2)
-    R, T, _ = refine_global(X1, X2, result.R, result.T, max_iter)
+    if global_start:
+        R, T, _ = refine_global(X1, X2, result.R, result.T, max_iter)
+    else:
+        R, T, _, _ = refine_rt(X1, X2, result.R, result.T, max_iter)
     for _ in range(rounds):
         w = cauchy_weights(sampson_residuals(X1, X2, skew(T) @ R), c)
         R, T, _, _ = refine_rt(X1, X2, R, T, max_iter, weights=w)

@@ -34,14 +34,28 @@ def undistort_px(x_px, K, dist, model):
     return cv2.undistortPoints(x, K, dist, None, eye, eye, crit).reshape(-1, 2)
 
 
+_RAYS = {}
+
+
+def pixel_rays(K, dist, model, size):
+    """Pinhole-normalised rays (4 w h, 2) of the 2x2 supersampled pixel grid, by undistort_px:
+    they depend on the camera alone, not the pose, so they are computed once per camera (the
+    undistortion of 1.2 M points is most of a render)."""
+    key = (np.asarray(K, float).tobytes(), np.asarray(dist, float).tobytes(), model, tuple(size))
+    if key not in _RAYS:
+        w, h = size
+        u, v = np.meshgrid((np.arange(2 * w) + 0.5) / 2 - 0.5, (np.arange(2 * h) + 0.5) / 2 - 0.5)
+        _RAYS[key] = undistort_px(np.column_stack([u.ravel(), v.ravel()]), K, dist, model)
+    return _RAYS[key]
+
+
 def render(texture, texel_per_unit, origin_texel, K, dist, model, rvec, tvec, size, rng,
            noise=2.0, background=110):
     """Grey image (h, w) uint8 of the board texture (H, W) uint8 whose board point (x, y, 0) is
     at texel origin_texel + texel_per_unit (x, y), seen from pose (rvec, tvec)."""
     import cv2
     w, h = size
-    u, v = np.meshgrid((np.arange(2 * w) + 0.5) / 2 - 0.5, (np.arange(2 * h) + 0.5) / 2 - 0.5)
-    xn = undistort_px(np.column_stack([u.ravel(), v.ravel()]), K, dist, model)
+    xn = pixel_rays(K, dist, model, size)
     R = cv2.Rodrigues(np.asarray(rvec, float))[0]
     H = np.column_stack([R[:, 0], R[:, 1], tvec])
     b = np.linalg.solve(H, np.column_stack([xn, np.ones(len(xn))]).T).T

@@ -149,6 +149,14 @@ class TestSummarize:
         assert "translation" not in st["ground_truth"]
 
 
+def reference_copy(reference, tmp_path):
+    """(seq, out): the reference run's views and a copy of its output folder (a finished
+    --jobs 1 run over them), for the tests that change a finished run."""
+    seq, out = reference
+    shutil.copytree(out, tmp_path / "out", copy_function=shutil.copy2)
+    return seq, tmp_path / "out"
+
+
 class TestBatchCommand:
     def test_outputs_and_summary(self, reference):
         seq, out = reference
@@ -182,9 +190,8 @@ class TestBatchCommand:
         r = batch(seq, out)
         assert r.exit_code == 2 and "--resume" in r.output
 
-    def test_resume_redoes_exactly_the_deleted_pair(self, seq, tmp_path):
-        out = tmp_path / "out"
-        assert batch(seq, out).exit_code == 0
+    def test_resume_redoes_exactly_the_deleted_pair(self, reference, tmp_path):
+        seq, out = reference_copy(reference, tmp_path)
         kept = (out / "seq" / "0005__0006" / "report.json").stat().st_mtime_ns
         shutil.rmtree(out / "seq" / "0004__0005")
         (out / "seq" / ".0004__0005.partial-dead").mkdir()     # left by a killed run
@@ -196,18 +203,16 @@ class TestBatchCommand:
         assert (out / "seq" / "0005__0006" / "report.json").stat().st_mtime_ns == kept
         assert not (out / "seq" / ".0004__0005.partial-dead").exists()
 
-    def test_resume_redoes_pairs_made_with_other_options(self, seq, tmp_path):
-        out = tmp_path / "out"
-        assert batch(seq, out).exit_code == 0
+    def test_resume_redoes_pairs_made_with_other_options(self, reference, tmp_path):
+        seq, out = reference_copy(reference, tmp_path)
         r = batch(seq, out, "--resume", "--grid", "30x20")
         assert r.exit_code == 0
         rows = read_csv(out / "summary.csv")
         assert [r["resumed"] for r in rows] == ["false", "false"]
         assert all(int(r["used"]) <= 600 for r in rows)
 
-    def test_overwrite(self, seq, tmp_path):
-        out = tmp_path / "out"
-        assert batch(seq, out).exit_code == 0
+    def test_overwrite(self, reference, tmp_path):
+        seq, out = reference_copy(reference, tmp_path)
         r = batch(seq, out, "--overwrite")
         assert r.exit_code == 0 and "0 from an earlier run" in r.output
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from twoview_cli.motion import estimate_motion, estimate_motion_lt
-from twoview_cli.motion.linalg import homogeneous, rotation_log, skew
+from twoview_cli.motion.linalg import homogeneous, rotation_exp, rotation_log, skew
 from twoview_cli.motion.refine import (_retract, coordinate_gradients, pencil_starts, refine_motion,
                                        refine_rt, residual_jacobian, sampson_residuals)
 from twoview_cli.motion.refined_covariance import point_variances, refined_covariance
@@ -399,7 +399,7 @@ class TestCalibrationUncertainty:
 
     def test_covariance_matches_monte_carlo_with_perturbed_K(self):
         """The calibration share's std (sqrt of the trace) of omega and T-hat against 550 fits
-        with K drawn from N(K, cov_k).  Sizing (conftest): the RMS of a Gaussian 3-vector of
+        (local_fit) with K drawn from N(K, cov_k).  Sizing (conftest): the RMS of a Gaussian 3-vector of
         covariance C from N draws has relative std 1 / sqrt(2 k N) with k = r = tr(C)^2 /
         ||C||^2 (2.14 and 2.00 here); 95 % power against a 10 % std error at a 3-sigma
         tolerance needs N >= 1080 / k = 505 / 540: N = 550, tolerance 3 / sqrt(2 k N) = 0.062
@@ -414,10 +414,15 @@ class TestCalibrationUncertainty:
         c = calibration_covariance(x1, x2, m, self.jac(x1, k0), self.jac(x2, k0), cov_k)
         rng = np.random.default_rng(3)
         om, T, n = [], [], 550
-        for _ in range(n):
-            r = self.fit(px, rng.multivariate_normal(k0, cov_k))[2]
-            om.append(rotation_log(m.R.T @ r.R))          # right perturbation
-            T.append(r.T)
+        for i in range(n):
+            k = rng.multivariate_normal(k0, cov_k)
+            a, b = self.normalise(px[0], k), self.normalise(px[1], k)
+            rv, t = local_fit(a, b)                       # the optimum refine_motion keeps:
+            if i < 20:                                    # checked on the first 20 draws
+                g = refine_motion(a, b, estimate_motion(a, b))
+                assert np.abs(g.rotvec - rv).max() < 1e-7 and np.abs(g.T - t).max() < 1e-7
+            om.append(rotation_log(m.R.T @ rotation_exp(rv)))     # right perturbation
+            T.append(t)
         emp_om, emp_T = np.cov(np.array(om).T), np.cov(np.array(T).T)
         for emp, C in ((emp_om, c.cov_omega), (emp_T, c.cov_T)):
             k = np.trace(C) ** 2 / np.sum(C * C)

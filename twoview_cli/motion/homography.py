@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from .covariance import _noise_blocks
 from .linalg import homogeneous
 
 
@@ -161,3 +162,21 @@ def calibration_sensitivity(J: np.ndarray, G: np.ndarray, dx1_dk: np.ndarray,
     if not np.linalg.cond(JtJ) <= 1e14:
         return np.zeros((J.shape[2], dr.shape[2]))
     return -np.linalg.solve(JtJ, Jf.T @ dr.reshape(-1, dr.shape[2]))
+
+
+def noise_share(J: np.ndarray, G: np.ndarray, sigma: float | None = None,
+                cov1: np.ndarray | None = None, cov2: np.ndarray | None = None
+                ) -> tuple[np.ndarray, float]:
+    """The image noise's share of a transfer-error fit's parameters: sandwich_covariance with
+    one ``sigma`` or cov1, cov2 (2, 2) or (N, 2, 2), focal units.  -> (cov_p (P, P), cond)."""
+    c1, c2 = _noise_blocks(len(J), sigma, cov1, cov2)
+    return sandwich_covariance(J, G, c1, c2)
+
+
+def calibration_share(J: np.ndarray, G: np.ndarray, dx1_dk: np.ndarray, dx2_dk: np.ndarray,
+                      cov_k: np.ndarray) -> tuple[np.ndarray, float]:
+    """The calibration's share ``(dp/dk) cov_k (dp/dk)^T`` (calibration_sensitivity) and the
+    condition number of J^T J.  -> (cov_p (P, P), cond)."""
+    D = calibration_sensitivity(J, G, dx1_dk, dx2_dk)
+    Jf = J.reshape(-1, J.shape[2])
+    return D @ np.asarray(cov_k, float) @ D.T, float(np.linalg.cond(Jf.T @ Jf))

@@ -23,9 +23,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import EstimationError, InputError
-from .covariance import DEGENERACY_THRESHOLD, _noise_blocks
-from .homography import (calibration_sensitivity, coordinate_gradients, levenberg_marquardt,
-                         sandwich_covariance, transfer_jacobian, transfer_residuals)
+from .covariance import DEGENERACY_THRESHOLD
+from .homography import (calibration_share, coordinate_gradients, levenberg_marquardt,
+                         noise_share, transfer_jacobian, transfer_residuals)
 from .linalg import check_correspondences, homogeneous, rotation_axis, rotation_exp, rotation_log, skew
 from .refine import tangent_basis
 
@@ -232,10 +232,7 @@ def planar_covariance(x1_n: np.ndarray, x2_n: np.ndarray, motion: PlanarMotion,
     """First-order covariance of a refined PlanarMotion (homography.py's sandwich, O(n)).
 
     Noise: one ``sigma`` (focal units) or cov1, cov2 (2, 2) or (N, 2, 2), focal units."""
-    J, G = planar_linearization(x1_n, x2_n, motion)
-    c1, c2 = _noise_blocks(len(J), sigma, cov1, cov2)
-    cov_p, cond = sandwich_covariance(J, G, c1, c2)
-    return planar_parameter_covariance(motion, cov_p, cond)
+    return planar_parameter_covariance(motion, *noise_share(*planar_linearization(x1_n, x2_n, motion), sigma, cov1, cov2))
 
 
 def planar_calibration_covariance(x1_n: np.ndarray, x2_n: np.ndarray, motion: PlanarMotion,
@@ -246,11 +243,8 @@ def planar_calibration_covariance(x1_n: np.ndarray, x2_n: np.ndarray, motion: Pl
     theorem at the transfer-error optimum).  dx1_dk, dx2_dk (N, 2, m): d x_n / d k of each
     image (calibration.uncertainty.calibration_inputs); cov_k (m, m).  Independent of the
     image noise to first order: the two shares add."""
-    J, G = planar_linearization(x1_n, x2_n, motion)
-    D = calibration_sensitivity(J, G, dx1_dk, dx2_dk)
-    Jf = J.reshape(-1, J.shape[2])
-    return planar_parameter_covariance(motion, D @ np.asarray(cov_k, float) @ D.T,
-                                       np.linalg.cond(Jf.T @ Jf))
+    return planar_parameter_covariance(motion, *calibration_share(*planar_linearization(x1_n, x2_n, motion), dx1_dk, dx2_dk,
+                                                 cov_k))
 
 
 def transfer_sigma(residuals: np.ndarray, n_params: int) -> float:

@@ -12,10 +12,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import InputError
-from .covariance import _noise_blocks
-from .homography import (calibration_sensitivity, coordinate_gradients, levenberg_marquardt,
-                         nearest_rotation, sandwich_covariance, transfer_jacobian,
-                         transfer_residuals)
+from .homography import (calibration_share, coordinate_gradients, levenberg_marquardt,
+                         nearest_rotation, noise_share, transfer_jacobian, transfer_residuals)
 from .linalg import check_correspondences, homogeneous, rotation_exp, rotation_log, skew
 from .planar import HomographyCovariance
 
@@ -93,10 +91,8 @@ def rotation_covariance(x1_n: np.ndarray, x2_n: np.ndarray, motion: RotationMoti
     """First-order covariance of a refined RotationMotion (cov_T and cov_normal None).
 
     Noise: one ``sigma`` (focal units) or cov1, cov2 (2, 2) or (N, 2, 2), focal units."""
-    J, G = rotation_linearization(x1_n, x2_n, motion)
-    c1, c2 = _noise_blocks(len(J), sigma, cov1, cov2)
-    cov_p, cond = sandwich_covariance(J, G, c1, c2)
-    return _from_cov_p(motion, cov_p, cond)
+    return _from_cov_p(motion, *noise_share(*rotation_linearization(x1_n, x2_n, motion), sigma,
+                                            cov1, cov2))
 
 
 def rotation_calibration_covariance(x1_n: np.ndarray, x2_n: np.ndarray, motion: RotationMotion,
@@ -104,7 +100,5 @@ def rotation_calibration_covariance(x1_n: np.ndarray, x2_n: np.ndarray, motion: 
                                     cov_k: np.ndarray) -> HomographyCovariance:
     """The calibration's share of a refined RotationMotion's covariance (as
     planar.planar_calibration_covariance: dx1_dk, dx2_dk (N, 2, m), cov_k (m, m))."""
-    J, G = rotation_linearization(x1_n, x2_n, motion)
-    D = calibration_sensitivity(J, G, dx1_dk, dx2_dk)
-    Jf = J.reshape(-1, J.shape[2])
-    return _from_cov_p(motion, D @ np.asarray(cov_k, float) @ D.T, np.linalg.cond(Jf.T @ Jf))
+    return _from_cov_p(motion, *calibration_share(*rotation_linearization(x1_n, x2_n, motion),
+                                                  dx1_dk, dx2_dk, cov_k))

@@ -8,7 +8,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..errors import InputError
-from ..calibration.images import MIN_SIDE
+from ..calibration.images import MIN_SIDE, reduce_to
 from .guidance import (GUIDANCE_MODES, Guidance, apply_homography, scale_matrix, texture_box,
                        warp_to_image1)
 from .guided import guide_and_track
@@ -72,17 +72,10 @@ def _check(name, value, allowed):
 
 
 def _reduce(grey, s):
-    """grey reduced by the factor s (< 1) with area averaging: exact 2x2 halvings while the
-    sides are even (OpenCV's fast integer path: 6000 x 4000 -> 1536 x 1024 in ~15 ms instead
-    of ~60 ms), then one INTER_AREA step."""
-    import cv2
+    """grey reduced by the factor s (< 1) with area averaging (calibration.images.reduce_to:
+    exact 2x2 halvings while the sides are even, then one INTER_AREA step)."""
     h, w = grey.shape
-    size = (max(1, round(w * s)), max(1, round(h * s)))
-    out = grey
-    while (out.shape[1] >= 2 * size[0] and out.shape[0] >= 2 * size[1]
-           and out.shape[0] % 2 == 0 and out.shape[1] % 2 == 0):     # exact halvings only
-        out = cv2.resize(out, None, fx=0.5, fy=0.5, interpolation=cv2.INTER_AREA)
-    return cv2.resize(out, size, interpolation=cv2.INTER_AREA)
+    return reduce_to(grey, (max(1, round(w * s)), max(1, round(h * s))))
 
 
 def _flow_images(grey1, grey2, max_side):

@@ -142,19 +142,31 @@ def sift_matches(grey1: np.ndarray, grey2: np.ndarray, max_side: int = 640,
     Lowe's ratio test: an object filling a fifth of the frame is seen at five times the
     pixels of the whole image at max_side.  grey1 (H1, W1), grey2 (H2, W2) uint8, sizes may
     differ.  -> SiftMatches."""
-    import cv2
     r1, A1 = _reduce_box(grey1, max_side)
     r2, A2 = _reduce_box(grey2, max_side)
-    sift = cv2.SIFT_create(nfeatures=n_features)
+    return SiftMatches(r1, r2, A1, A2, *ratio_matches(r1, r2, n_features, ratio))
+
+
+def ratio_matches(r1: np.ndarray, r2: np.ndarray, n_features: int, ratio: float,
+                  mutual: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """SIFT (n_features per image) on r1, r2 (uint8 grey), brute-force L2 matching with Lowe's
+    ratio test at ``ratio``; with ``mutual``, only pairs that are also r2's nearest neighbour
+    in r1.  -> (p1, p2) (M, 2) float64 in r1's and r2's pixels (M = 0 without features)."""
+    import cv2
+    sift = cv2.SIFT_create(nfeatures=int(n_features))
     k1, d1 = sift.detectAndCompute(r1, None)
     k2, d2 = sift.detectAndCompute(r2, None)
     good = []
     if d1 is not None and d2 is not None and len(k1) >= 2 and len(k2) >= 2:
-        knn = cv2.BFMatcher(cv2.NORM_L2).knnMatch(d1, d2, k=2)
-        good = [m[0] for m in knn if len(m) == 2 and m[0].distance < ratio * m[1].distance]
+        bf = cv2.BFMatcher(cv2.NORM_L2)
+        good = [m[0] for m in bf.knnMatch(d1, d2, k=2)
+                if len(m) == 2 and m[0].distance < ratio * m[1].distance]
+        if mutual and good:
+            back = {m.queryIdx: m.trainIdx for m in bf.match(d2, d1)}
+            good = [m for m in good if back.get(m.trainIdx) == m.queryIdx]
     p1 = np.float64([k1[m.queryIdx].pt for m in good]).reshape(-1, 2)
     p2 = np.float64([k2[m.trainIdx].pt for m in good]).reshape(-1, 2)
-    return SiftMatches(r1, r2, A1, A2, p1, p2)
+    return p1, p2
 
 
 def fit_homography(m: SiftMatches, shape1: tuple, shape2: tuple, threshold_px: float = 6.0,

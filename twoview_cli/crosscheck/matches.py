@@ -78,27 +78,13 @@ def sift_matches(grey1: np.ndarray, grey2: np.ndarray, max_side: int | None = DE
     image 1.  full_shapes: ((H1, W1), (H2, W2)) of the full-size images when grey1, grey2 are
     reduced copies (None: they are full size).  -> Matches in full-size pixels (possibly empty).
     """
-    import cv2
+    from ..correspondences.guidance import ratio_matches
     if grey1.ndim != 2 or grey2.ndim != 2:
         raise InputError(f"grey images expected, got shapes {grey1.shape} and {grey2.shape}")
     s = 1.0 if not max_side else min(1.0, max_side / max(grey1.shape))
     r1, r2 = _reduced(grey1, s), _reduced(grey2, s)
-    sift = cv2.SIFT_create(nfeatures=int(features))
-    k1, d1 = sift.detectAndCompute(r1, None)
-    k2, d2 = sift.detectAndCompute(r2, None)
-    method = "sift+mutual" if mutual else "sift"
-    side = int(max(r1.shape))
-    if d1 is None or d2 is None or len(k1) < 2 or len(k2) < 2:
-        empty = np.zeros((0, 2))
-        return Matches(empty, empty.copy(), method, side, int(features))
-    bf = cv2.BFMatcher(cv2.NORM_L2)
-    knn = bf.knnMatch(d1, d2, k=2)
-    good = [m[0] for m in knn if len(m) == 2 and m[0].distance < ratio * m[1].distance]
-    if mutual and good:
-        back = {m.queryIdx: m.trainIdx for m in bf.match(d2, d1)}
-        good = [m for m in good if back.get(m.trainIdx) == m.queryIdx]
-    p1 = np.array([k1[m.queryIdx].pt for m in good], float).reshape(-1, 2)
-    p2 = np.array([k2[m.trainIdx].pt for m in good], float).reshape(-1, 2)
+    p1, p2 = ratio_matches(r1, r2, features, ratio, mutual)
+    method, side = ("sift+mutual" if mutual else "sift"), int(max(r1.shape))
     f1, f2 = full_shapes or (grey1.shape, grey2.shape)
     return Matches(_to_full(p1, r1.shape, f1), _to_full(p2, r2.shape, f2),
                    method, side, int(features))

@@ -27,13 +27,14 @@ import numpy as np
 
 from twoview_cli import pipeline
 from twoview_cli.calibration import load_image, read_calibration
-from twoview_cli.correspondences.guidance import guidance_homography
 from twoview_cli.crosscheck import matches_from_guidance, sift_matches
 from twoview_cli.crosscheck.check import INFLATION, MIN_SHARED_INLIERS, check_pose, verdict
 from twoview_cli.ground_truth import load_ground_truth, relative_motion
 from twoview_cli.metrics import rotation_error_deg, translation_error_deg
 from twoview_cli.motion.linalg import rotation_exp
 from twoview_cli.run_options import RunOptions
+
+from bench_fountain import GT_FLOOR_DEG
 
 ROOT = Path(__file__).resolve().parents[1]
 FEATURES = {640: 2000, 1024: 4000, None: 8000}
@@ -55,16 +56,19 @@ def fault(kind, shape):
 
 
 def run_twoview(img1, img2, cal, kind, shape):
-    """run_pair without its cross-check, the flow's x2_px perturbed by ``kind``."""
+    """run_pair without its cross-check, the flow's x2_px perturbed by ``kind``.
+    -> (PairResult, the correspondence stage's Guidance: its SIFT matches are the check's)."""
     real, f = pipeline.pair_correspondences, fault(kind, shape)
+    seen = []
 
     def perturbed(*a, **k):
         corr = real(*a, **k)
+        seen.append(corr.guidance)
         from dataclasses import replace
         return replace(corr, x2_px=f(corr.x2_px))
     pipeline.pair_correspondences = perturbed
     try:
-        return pipeline.run_pair(img1, img2, cal, options=RunOptions(crosscheck=False))
+        return pipeline.run_pair(img1, img2, cal, options=RunOptions(crosscheck=False)), seen[0]
     finally:
         pipeline.pair_correspondences = real
 
@@ -94,10 +98,12 @@ def main():
             c1, c2 = cal.scaled_to(g1.shape[1], g1.shape[0]), cal.scaled_to(g2.shape[1], g2.shape[0])
             R, T = relative_motion(gt, n1, n2)
             runs = {kind: run_twoview(p1, p2, cal, kind, g2.shape) for kind in faults}
+            guide = runs["none"][1]
+            runs = {kind: r for kind, (r, _) in runs.items()}
             for side in sides:
                 w0, c0 = time.perf_counter(), time.process_time()
                 if side == "guidance":      # run_pair shares these: not part of the check's cost
-                    m = matches_from_guidance(guidance_homography(g1, g2), 0)
+                    m = matches_from_guidance(guide, 0, max(g1.shape))
                 else:
                     m = sift_matches(g1, g2, side, FEATURES[side])
                 if side == "guidance":
@@ -118,10 +124,33 @@ def main():
                                      inliers=x.inliers, err_r=ce[0], err_t=ce[1],
                                      tv_r=rotation_error_deg(r.motion.R, R),
                                      tv_t=translation_error_deg(r.motion.T, T), wall=wall, cpu=cpu,
+                                     tv_std_r=r.errors.rotation_std_deg,
+                                     tv_std_t=r.errors.translation_direction_std_deg,
+                                     degenerate=bool(r.degenerate),
                                      std_r=x.check_rotation_std_deg, std_t=x.check_translation_std_deg))
                     print(" ".join(f"{k_}={v}" if not isinstance(v, float) else f"{k_}={v:.4g}"
                                    for k_, v in rows[-1].items()), flush=True)
     summarize(rows + pipeline_rows(rows), faults)
+    silent_wrong(pipeline_rows(rows) or rows, faults)
+
+
+def silent_wrong(rows, faults):
+    """Issue 18's target on these rows: results whose error exceeds 3 sigma-hat (the ground
+    truth's own error, bench_gt_floor.py, added in quadrature) in R or in T-hat, and how many
+    of them nothing flags (neither degenerate nor the check's disagreement at INFLATION)."""
+    print()
+    print(f"| fault | pairs | error > 3 std (ground truth's {GT_FLOOR_DEG} deg in quadrature) "
+          "| of them flagged | unflagged | flagged with error <= 3 std |")
+    print("|---|---|---|---|---|---|")
+    for f in faults:
+        sel = [r for r in rows if r["fault"] == f]
+        big = [np.isfinite(r["tv_r"]) and (
+               r["tv_r"] > 3 * np.hypot(r["tv_std_r"], GT_FLOOR_DEG[0])
+               or r["tv_t"] > 3 * np.hypot(r["tv_std_t"], GT_FLOOR_DEG[1])) for r in sel]
+        flag = [r["degenerate"] or r[f"dis{INFLATION:g}"] for r in sel]
+        print(f"| {f} | {len(sel)} | {sum(big)} | {sum(b and g for b, g in zip(big, flag))} | "
+              f"{sum(b and not g for b, g in zip(big, flag))} | "
+              f"{sum(g and not b for b, g in zip(big, flag))} |")
 
 
 def pipeline_rows(rows):

@@ -26,11 +26,11 @@ from twoview_cli.report import build_report
 
 
 #: The ground truth's own error per pair (rotation, translation direction), degrees, as
-#: measured by bench/bench_gt_floor.py (2026-12-16, 19 pairs at spacings 1-2: the mean dot
-#: product of two independent estimators' errors): point estimate, and the bootstrap 84th
+#: measured by bench/bench_gt_floor.py (2026-12-16 16:40, 19 pairs at spacings 1-2: the mean
+#: dot product of two independent estimators' errors): point estimate, and the bootstrap 84th
 #: percentile.
-GT_FLOOR_DEG = (0.0, 0.031)
-GT_FLOOR_HIGH_DEG = (0.013, 0.055)
+GT_FLOOR_DEG = (0.025, 0.065)
+GT_FLOOR_HIGH_DEG = (0.030, 0.080)
 
 
 def main(data=Path(__file__).resolve().parents[1].parent / "shared/data/fountain-P11"):

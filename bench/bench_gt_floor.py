@@ -20,28 +20,27 @@ import cv2
 import numpy as np
 
 from twoview_cli.calibration import Calibration
-from twoview_cli.colmap import colmap_relative_pose
+from twoview_cli.crosscheck import Matches
+from twoview_cli.crosscheck.colmap_pose import colmap_relative_pose
 from twoview_cli.ground_truth import load_ground_truth, relative_motion
 from twoview_cli.motion.linalg import rotation_log
 from twoview_cli.pipeline import run_pair
 from twoview_cli.run_options import RunOptions
 
 
-def sift_pose(p1, p2, K, size):
-    """SIFT 8k + ratio 0.8 + pycolmap on the (already undistorted) images: (R, t) or None."""
+def sift_pose(p1, p2, cal):
+    """SIFT 8k + ratio 0.8 + pycolmap (the cross-check's COLMAP pose: LO-RANSAC, trimmed
+    inliers, refinement) on the (already undistorted) images: (R, T) or None."""
     sift = cv2.SIFT_create(nfeatures=8000)
     g1, g2 = (cv2.imread(str(p), cv2.IMREAD_GRAYSCALE) for p in (p1, p2))
     k1, d1 = sift.detectAndCompute(g1, None)
     k2, d2 = sift.detectAndCompute(g2, None)
     matches = cv2.BFMatcher(cv2.NORM_L2).knnMatch(d1, d2, k=2)
     good = [m for m, n in (p for p in matches if len(p) == 2) if m.distance < 0.8 * n.distance]
-    Kinv = np.linalg.inv(K)
-    def norm(pts):
-        return (np.column_stack([pts, np.ones(len(pts))]) @ Kinv.T)[:, :2]
-    a = norm(np.float64([k1[m.queryIdx].pt for m in good]))
-    b = norm(np.float64([k2[m.trainIdx].pt for m in good]))
-    out = colmap_relative_pose(a, b, K, size, K, size, 1.0)
-    return None if out is None else out[:2]
+    a = np.float64([k1[m.queryIdx].pt for m in good])
+    b = np.float64([k2[m.trainIdx].pt for m in good])
+    out = colmap_relative_pose(Matches(a, b, "sift", max(g1.shape), 8000), cal, cal, 1.0)
+    return None if out is None else (out.R, out.T)
 
 
 def error_vectors(R, T, R_gt, T_gt):
@@ -79,7 +78,7 @@ def main():
             R_gt, T_gt = relative_motion(gt, n1, n2)
             r = run_pair(data / "images" / n1, data / "images" / n2, cal,
                          options=RunOptions(crosscheck=False))
-            b = sift_pose(data / "images" / n1, data / "images" / n2, K, (1536, 1024))
+            b = sift_pose(data / "images" / n1, data / "images" / n2, cal)
             if b is None:
                 print(f"{n1[:4]}-{n2[:4]} | SIFT + pycolmap found no pose")
                 continue

@@ -141,17 +141,17 @@ def measure(p1, p2, cal1, cal2, options):
                                 fb_check=o.fb_check, seed=o.seed)
     row = {}
     try:
-        inl, _ = reject_outliers(corr, c1, c2, o)
-        ess = inl.essential
+        kept, _ = reject_outliers(corr, c1, c2, o)
+        ess = kept.essential
     except EstimationError:
-        inl, ess = None, np.zeros(int(corr.keep.sum()), bool)
+        kept, ess = None, np.zeros(int(corr.keep.sum()), bool)
     ev = overlap_evidence(len(corr.x1_px), corr.keep, ess, corr.guidance)
     row.update(kept=ev.kept_fraction, inl=ev.inlier_fraction, ratio=ev.inlier_ratio,
                sift=ev.guidance_inliers, kind=ev.guidance, refused=not overlaps(ev))
-    if inl is None:
+    if kept is None:
         return row
     f = mean_focal(c1, c2)
-    est = estimate(inl, len(corr.x1_px), c1, c2, o, o.alpha_px / f, o.ransac_threshold_px / f,
+    est = estimate(kept, len(corr.x1_px), c1, c2, o, o.alpha_px / f, o.ransac_threshold_px / f,
                    f, intrinsics_std(c1, c2, cal2 is None, o))
     gt = truth(p1, p2, cal1)
     if gt is not None:

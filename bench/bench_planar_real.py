@@ -123,16 +123,16 @@ def estimate_pair(g1, g2, m1, m2, cal, std, options):
                                 guidance=options.guidance, sampling=options.sampling,
                                 fb_check=options.fb_check, seed=options.seed)
     corr = replace(corr, keep=corr.keep & inside(m1, corr.x1_px) & inside(m2, corr.x2_px))
-    inl, _ = reject_outliers(corr, cal, cal, options)
+    kept, _ = reject_outliers(corr, cal, cal, options)
     f = mean_focal(cal, cal)
-    ev = decide_configuration(inl, options.ransac_threshold_px / f, f, options)
+    ev = decide_configuration(kept, options.ransac_threshold_px / f, f, options)
     if ev.H is None:
         raise EstimationError("no homography")
-    est = estimate_homography(inl, len(corr.x1_px), cal, cal, options, options.alpha_px / f, f,
+    est = estimate_homography(kept, len(corr.x1_px), cal, cal, options, options.alpha_px / f, f,
                               replace(ev, configuration="planar"),
                               IntrinsicsStd(std, None, True))
     m = ev.homography_inliers
-    return ev.configuration, est, planar_motion(inl.x1_n[m], inl.x2_n[m], ev.H)
+    return ev.configuration, est, planar_motion(kept.x1_n[m], kept.x2_n[m], ev.H)
 
 
 def main():

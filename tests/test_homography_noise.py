@@ -11,7 +11,7 @@ import numpy as np
 from twoview_cli.calibration import Calibration
 from twoview_cli.calibration.uncertainty import calibration_inputs, intrinsics, with_intrinsics
 from twoview_cli.configuration import ConfigurationEvidence, ConfigurationOptions
-from twoview_cli.estimation import Inliers, IntrinsicsStd, estimate_homography
+from twoview_cli.estimation import ConsistentSamples, IntrinsicsStd, estimate_homography
 from twoview_cli.motion.linalg import homogeneous, rotation_log
 from twoview_cli.motion.homography import calibration_sensitivity
 from twoview_cli.motion.planar import (planar_calibration_covariance, planar_covariance,
@@ -178,15 +178,15 @@ class TestTransferStructureNoise:
         assert noise.kind == "structure" and noise.cov1_n.shape == (n, 2, 2)
 
 
-def _inliers(cal, x1, x2, rng, sigma_px, shapes):
+def _consistent(cal, x1, x2, rng, sigma_px, shapes):
     n = len(x1)
     p1, p2 = _pixels(cal, x1), _pixels(cal, x2)
     c = np.linalg.cholesky(shapes)
     p1 = p1 + sigma_px * np.einsum("nij,nj->ni", c, rng.normal(size=(n, 2)))
     p2 = p2 + sigma_px * np.einsum("nij,nj->ni", c[::-1], rng.normal(size=(n, 2)))
-    return Inliers(idx=np.arange(n), x1_px=p1, x2_px=p2, x1_n=cal.undistort(p1),
-                   x2_n=cal.undistort(p2), essential=np.ones(n, bool), cov1_px=shapes,
-                   cov2_px=shapes[::-1].copy())
+    return ConsistentSamples(idx=np.arange(n), x1_px=p1, x2_px=p2, x1_n=cal.undistort(p1),
+                             x2_n=cal.undistort(p2), essential=np.ones(n, bool), cov1_px=shapes,
+                             cov2_px=shapes[::-1].copy())
 
 
 def _evidence(Hn, n, kind="planar"):
@@ -212,10 +212,10 @@ class TestEstimateHomography:
         k0, out, pred = intrinsics(cal), [], []
         for _ in range(150):     # 150 trials: each std within ~6 %
             c = with_intrinsics(cal, k0 + np.concatenate([rng.normal(size=5) * std, np.zeros(4)]))
-            inl = _inliers(cal, x1, x2, rng, 1.0, shapes)
-            inl = Inliers(**{**inl.__dict__, "x1_n": c.undistort(inl.x1_px),
-                             "x2_n": c.undistort(inl.x2_px)})
-            est = estimate_homography(inl, n, cal, cal, opts, 1e-3, F, _evidence(Hn, n),
+            kept = _consistent(cal, x1, x2, rng, 1.0, shapes)
+            kept = ConsistentSamples(**{**kept.__dict__, "x1_n": c.undistort(kept.x1_px),
+                                        "x2_n": c.undistort(kept.x2_px)})
+            est = estimate_homography(kept, n, cal, cal, opts, 1e-3, F, _evidence(Hn, n),
                                       IntrinsicsStd(std, None, True))
             out.append(np.concatenate([rotation_log(est.motion.R @ R0.T), est.motion.T]))
             pred.append([est.errors.rotation_std_deg, est.errors.translation_direction_std_deg])
@@ -234,18 +234,18 @@ class TestEstimateHomography:
         gx, gy = 20, 12
         x1, x2, Hn = _scene("rotation", gx, gy)
         n = len(x1)
-        inl = _inliers(cal, x1, x2, rng, 0.5, np.tile(np.eye(2), (n, 1, 1)))
-        no_shapes = Inliers(**{**inl.__dict__, "cov1_px": None, "cov2_px": None})
+        kept = _consistent(cal, x1, x2, rng, 0.5, np.tile(np.eye(2), (n, 1, 1)))
+        no_shapes = ConsistentSamples(**{**kept.__dict__, "cov1_px": None, "cov2_px": None})
         opts = RunOptions(grid=(gx, gy), noise="structure", correlated_noise=True)
         est = estimate_homography(no_shapes, n, cal, cal, opts, 1e-3, F,
                                   _evidence(Hn, n, "pure_rotation"))
         assert est.noise.kind == "isotropic" and any("--noise structure" in w for w in est.warnings)
         assert est.calibration_errors is None and est.noise.inflation >= 1.0
-        est = estimate_homography(inl, n + 1, cal, cal, opts, 1e-3, F,
+        est = estimate_homography(kept, n + 1, cal, cal, opts, 1e-3, F,
                                   _evidence(Hn, n, "pure_rotation"))
         assert est.noise.kind == "structure" and est.noise.inflation == 1.0
         assert any("--correlated-noise" in w for w in est.warnings)
         assert not any("--loss" in w for w in est.warnings)
-        est = estimate_homography(inl, n, cal, cal, replace(opts, loss="cauchy"), 1e-3, F,
+        est = estimate_homography(kept, n, cal, cal, replace(opts, loss="cauchy"), 1e-3, F,
                                   _evidence(Hn, n, "pure_rotation"))
         assert any("--loss cauchy" in w for w in est.warnings)

@@ -443,32 +443,33 @@ class TestCalibrationUncertainty:
 class TestEstimationLoss:
     """estimation.estimate_general with RunOptions.loss."""
 
-    def inliers(self, seed):
+    def samples(self, seed):
         from twoview_cli.calibration import Calibration
-        from twoview_cli.estimation import Inliers
+        from twoview_cli.estimation import ConsistentSamples
         rng = np.random.default_rng(seed)
         s = make_scene(80, rounding=False, rng=rng)
         x1, x2 = noisy(s, 1e-3, rng)
         K = np.array([[800.0, 0, 320], [0, 800, 240], [0, 0, 1]])
         n = len(x1)
-        inl = Inliers(idx=np.arange(n), x1_px=x1 * 800 + [320, 240], x2_px=x2 * 800 + [320, 240],
-                      x1_n=x1, x2_n=x2, essential=np.ones(n, bool))
-        return s, inl, Calibration(K, np.zeros(5), 640, 480)
+        kept = ConsistentSamples(idx=np.arange(n), x1_px=x1 * 800 + [320, 240],
+                                 x2_px=x2 * 800 + [320, 240], x1_n=x1, x2_n=x2,
+                                 essential=np.ones(n, bool))
+        return s, kept, Calibration(K, np.zeros(5), 640, 480)
 
     def run(self, seed, **kw):
         from twoview_cli.estimation import IntrinsicsStd, estimate_general
         from twoview_cli.run_options import RunOptions
-        s, inl, cal = self.inliers(seed)
-        return s, estimate_general(inl, len(inl.idx), cal, cal, RunOptions(**kw), 1e-9, None,
+        s, kept, cal = self.samples(seed)
+        return s, estimate_general(kept, len(kept.idx), cal, cal, RunOptions(**kw), 1e-9, None,
                                    IntrinsicsStd(None, None, True))
 
     def test_cauchy_path_and_its_sandwich_covariance(self):
         from twoview_cli.run_options import RunOptions
         s, est = self.run(0, loss="cauchy")
         assert est.motion.algorithm == "weng+cauchy" and est.linear.algorithm == "weng"
-        _, inl, _ = self.inliers(0)
-        w = robust_weights(inl.x1_n, inl.x2_n, est.motion)
-        c = refined_covariance(inl.x1_n, inl.x2_n, est.motion, cov1=est.noise.cov1_n,
+        _, kept, _ = self.samples(0)
+        w = robust_weights(kept.x1_n, kept.x2_n, est.motion)
+        c = refined_covariance(kept.x1_n, kept.x2_n, est.motion, cov1=est.noise.cov1_n,
                                cov2=est.noise.cov2_n, weights=w)
         assert np.allclose(est.errors.cov_T, c.cov_T, rtol=1e-12, atol=0)
         assert RunOptions().loss == "squared"

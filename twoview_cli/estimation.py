@@ -41,7 +41,7 @@ PLANAR_PARAMS, ROTATION_PARAMS = 8, 3
 
 
 @dataclass(frozen=True)
-class Inliers:
+class ConsistentSamples:
     """The flow-consistent samples: idx (K,) their indices among all samples, x1_px, x2_px
     (K, 2) in pixels, x1_n, x2_n (K, 2) undistorted, essential (K,) bool MAGSAC's
     essential-matrix inliers; cov1_px, cov2_px (K, 2, 2): their unit-sigma noise shapes (None
@@ -92,7 +92,7 @@ class Estimate:
     warnings: tuple[str, ...] = ()
 
 
-def decide_configuration(inl: Inliers, threshold_n: float, focal_px: float,
+def decide_configuration(kept: ConsistentSamples, threshold_n: float, focal_px: float,
                          options: RunOptions) -> ConfigurationEvidence | None:
     """The verdict from the evidence (configuration.classify), or None with
     ``--configuration general`` (the paper's algorithm whatever the scene)."""
@@ -100,7 +100,8 @@ def decide_configuration(inl: Inliers, threshold_n: float, focal_px: float,
         return None
     copts = ConfigurationOptions(max_h_inlier_ratio=options.max_h_inlier_ratio,
                                  min_parallax_px=options.min_parallax_px)
-    return classify(inl.x1_n, inl.x2_n, inl.essential, threshold_n, focal_px, options.seed, copts)
+    return classify(kept.x1_n, kept.x2_n, kept.essential, threshold_n, focal_px, options.seed,
+                    copts)
 
 
 def _linear(x1, x2, options: RunOptions, alpha: float):
@@ -109,29 +110,29 @@ def _linear(x1, x2, options: RunOptions, alpha: float):
     return est, motion, internals
 
 
-def _calibration_inputs(inl: Inliers, mask: np.ndarray, cal1: Calibration, cal2: Calibration,
-                        intrinsics: IntrinsicsStd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+def _calibration_inputs(kept: ConsistentSamples, mask: np.ndarray, cal1: Calibration,
+                        cal2: Calibration, intrinsics: IntrinsicsStd) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """calibration_inputs (dx1_dk, dx2_dk, cov_k) at the inliers ``mask`` (K,) bool."""
     return calibration_inputs(cal1, cal2, intrinsics.std1,
                               None if intrinsics.shared else intrinsics.std2,
-                              inl.x1_px[mask], inl.x2_px[mask], inl.x1_n[mask], inl.x2_n[mask])
+                              kept.x1_px[mask], kept.x2_px[mask], kept.x1_n[mask], kept.x2_n[mask])
 
 
-def calibration_share(inl: Inliers, motion: MotionResult, cal1: Calibration, cal2: Calibration,
-                      intrinsics: IntrinsicsStd, lin: Linearization) -> MotionCovariance:
+def calibration_share(kept: ConsistentSamples, motion: MotionResult, cal1: Calibration,
+                      cal2: Calibration, intrinsics: IntrinsicsStd, lin: Linearization) -> MotionCovariance:
     """The intrinsics' uncertainty in the refined motion (motion.refine.calibration_covariance
     at the refinement's linearization ``lin``, weights included, over the essential inliers)."""
-    e = inl.essential
-    d1, d2, cov_k = _calibration_inputs(inl, e, cal1, cal2, intrinsics)
-    return calibration_covariance(inl.x1_n[e], inl.x2_n[e], motion, d1, d2, cov_k,
+    e = kept.essential
+    d1, d2, cov_k = _calibration_inputs(kept, e, cal1, cal2, intrinsics)
+    return calibration_covariance(kept.x1_n[e], kept.x2_n[e], motion, d1, d2, cov_k,
                                   linearization=lin)
 
 
-def noise_warnings(inl: Inliers, n_samples: int, options: RunOptions) -> tuple[str, ...]:
+def noise_warnings(kept: ConsistentSamples, n_samples: int, options: RunOptions) -> tuple[str, ...]:
     """One line for each noise option that cannot apply to this pair (then the report's
     noise model and inflation say what was used instead)."""
     out = []
-    if options.noise == "structure" and inl.cov1_px is None:
+    if options.noise == "structure" and kept.cov1_px is None:
         out.append("--noise structure: the correspondence stage gave no per-point shapes; "
                    "isotropic noise used")
     if options.correlated_noise and n_samples != options.grid[0] * options.grid[1]:
@@ -140,7 +141,7 @@ def noise_warnings(inl: Inliers, n_samples: int, options: RunOptions) -> tuple[s
     return tuple(out)
 
 
-def estimate_general(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,
+def estimate_general(kept: ConsistentSamples, n_samples: int, cal1: Calibration, cal2: Calibration,
                      options: RunOptions, alpha: float, evidence: ConfigurationEvidence | None,
                      intrinsics: IntrinsicsStd) -> Estimate:
     """The paper's path on the essential-matrix inliers: Section II (or a baseline), the
@@ -149,9 +150,9 @@ def estimate_general(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Cali
     their share is added to the refined covariance."""
     if options.loss not in LOSSES:
         raise InputError(f"loss must be one of {list(LOSSES)}, got {options.loss!r:.40}")
-    x1, x2 = inl.x1_n[inl.essential], inl.x2_n[inl.essential]
+    x1, x2 = kept.x1_n[kept.essential], kept.x2_n[kept.essential]
     used = np.zeros(n_samples, bool)
-    used[inl.idx[inl.essential]] = True
+    used[kept.idx[kept.essential]] = True
     est, motion, internals = _linear(x1, x2, options, alpha)
     linear = weights = None
     if options.refine and est.refinable and motion.T is not None:
@@ -161,9 +162,9 @@ def estimate_general(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Cali
         else:
             linear, motion = motion, refine_motion(x1, x2, motion, alpha=alpha)
     inflation = sampson_inflation(motion, x1, x2, used, options.grid) if options.correlated_noise else 1.0
-    if options.noise == "structure" and inl.cov1_px is not None:
-        e = inl.essential
-        noise = structure_noise(motion, x1, x2, inl.cov1_px[e], inl.cov2_px[e], cal1, cal2,
+    if options.noise == "structure" and kept.cov1_px is not None:
+        e = kept.essential
+        noise = structure_noise(motion, x1, x2, kept.cov1_px[e], kept.cov2_px[e], cal1, cal2,
                                 options.sigma, inflation)
     else:
         noise = noise_model(options.sigma, lambda: residual_sigma(motion, cal1, cal2), inflation,
@@ -178,7 +179,7 @@ def estimate_general(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Cali
             errors = refined_covariance(x1, x2, motion, cov1=noise.cov1_n, cov2=noise.cov2_n,
                                         linearization=lin)
             if intrinsics.known:
-                calib = calibration_share(inl, motion, cal1, cal2, intrinsics, lin)
+                calib = calibration_share(kept, motion, cal1, cal2, intrinsics, lin)
     noise_errors = errors
     if calib is not None:
         errors = errors.plus(calib)
@@ -187,10 +188,10 @@ def estimate_general(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Cali
                     rotation_method=est.rotation or options.rotation_method, linear=linear,
                     linear_errors=linear_errors if linear is not None else None,
                     linear_solution=solution, linear_determined=True, internals=internals,
-                    configuration=evidence, warnings=noise_warnings(inl, n_samples, options))
+                    configuration=evidence, warnings=noise_warnings(kept, n_samples, options))
 
 
-def homography_noise(inl: Inliers, m: np.ndarray, H: np.ndarray, residuals: np.ndarray,
+def homography_noise(kept: ConsistentSamples, m: np.ndarray, H: np.ndarray, residuals: np.ndarray,
                      used: np.ndarray, cal1: Calibration, cal2: Calibration, options: RunOptions,
                      n_params: int, focal_px: float) -> NoiseModel:
     """The noise model of a homography fit on the inliers ``m`` (K,) bool, as the general
@@ -200,17 +201,17 @@ def homography_noise(inl: Inliers, m: np.ndarray, H: np.ndarray, residuals: np.n
     with sigma from the symmetric transfer residuals (planar.transfer_sigma)."""
     inflation = (transfer_inflation(residuals, used, options.grid) if options.correlated_noise
                  else 1.0)
-    if options.noise == "structure" and inl.cov1_px is not None:
-        return transfer_structure_noise(inl.x1_n[m], inl.x2_n[m], H, inl.cov1_px[m],
-                                        inl.cov2_px[m], cal1, cal2, options.sigma, inflation,
+    if options.noise == "structure" and kept.cov1_px is not None:
+        return transfer_structure_noise(kept.x1_n[m], kept.x2_n[m], H, kept.cov1_px[m],
+                                        kept.cov2_px[m], cal1, cal2, options.sigma, inflation,
                                         n_params)
     return noise_model(options.sigma, lambda: (transfer_sigma(residuals, n_params) * focal_px,
                        "auto: symmetric transfer residuals of the homography"), inflation,
                        cal1, cal2)
 
 
-def estimate_homography(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,
-                        options: RunOptions, alpha: float, focal_px: float,
+def estimate_homography(kept: ConsistentSamples, n_samples: int, cal1: Calibration,
+                        cal2: Calibration, options: RunOptions, alpha: float, focal_px: float,
                         evidence: ConfigurationEvidence,
                         intrinsics: IntrinsicsStd = IntrinsicsStd(None, None, True)) -> Estimate:
     """A planar scene or a pure rotation: the homography's inliers, its solver and covariance
@@ -219,9 +220,9 @@ def estimate_homography(inl: Inliers, n_samples: int, cal1: Calibration, cal2: C
     theorem at the transfer-error optimum).  The paper's linear estimate on E's inliers is
     kept as ``linear``, not determined by this configuration."""
     m = evidence.homography_inliers
-    x1, x2 = inl.x1_n[m], inl.x2_n[m]
+    x1, x2 = kept.x1_n[m], kept.x2_n[m]
     used = np.zeros(n_samples, bool)
-    used[inl.idx[m]] = True
+    used[kept.idx[m]] = True
     if evidence.configuration == "planar":
         pm = planar_motion(x1, x2, evidence.H)
         motion, params, H = motion_from_planar(x1, x2, pm), PLANAR_PARAMS, pm.H
@@ -231,26 +232,27 @@ def estimate_homography(inl: Inliers, n_samples: int, cal1: Calibration, cal2: C
         motion, params, H = motion_from_rotation(pm), ROTATION_PARAMS, pm.R
         cov_of, calib_of = rotation_covariance, rotation_calibration_covariance
         errors_of = rotation_errors
-    noise = homography_noise(inl, m, H, pm.residuals, used, cal1, cal2, options, params, focal_px)
+    noise = homography_noise(kept, m, H, pm.residuals, used, cal1, cal2, options, params, focal_px)
     noise_errors = errors = errors_of(motion, cov_of(x1, x2, pm, cov1=noise.cov1_n, cov2=noise.cov2_n))
     calib = None
     if intrinsics.known:
-        calib = errors_of(motion, calib_of(x1, x2, pm, *_calibration_inputs(inl, m, cal1, cal2, intrinsics)))
+        calib = errors_of(motion, calib_of(x1, x2, pm,
+                                           *_calibration_inputs(kept, m, cal1, cal2, intrinsics)))
         errors = noise_errors.plus(calib)
-    e1, e2 = inl.x1_n[inl.essential], inl.x2_n[inl.essential]
+    e1, e2 = kept.x1_n[kept.essential], kept.x2_n[kept.essential]
     est, linear, internals = _linear(e1, e2, options, alpha)
     return Estimate(motion=motion, errors=errors, noise_errors=noise_errors,
                     calibration_errors=calib, noise=noise, used=used, rotation_method="homography",
                     linear=linear, linear_errors=None,
                     linear_solution=internals if isinstance(internals, LinearSolution) else None,
                     linear_determined=False, internals=internals, configuration=evidence,
-                    warnings=noise_warnings(inl, n_samples, options) + (
+                    warnings=noise_warnings(kept, n_samples, options) + (
                         (f"--loss {options.loss}: the homography is fitted on the squared "
                          "transfer error; the loss applies to the Sampson refinement only",)
                         if options.loss != "squared" else ()))
 
 
-def estimate(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,
+def estimate(kept: ConsistentSamples, n_samples: int, cal1: Calibration, cal2: Calibration,
              options: RunOptions, alpha: float, threshold_n: float, focal_px: float,
              intrinsics: IntrinsicsStd) -> Estimate:
     """The configuration's verdict, then its path (module docstring).  Near the threshold
@@ -259,15 +261,15 @@ def estimate(inl: Inliers, n_samples: int, cal1: Calibration, cal2: Calibration,
     under another focal (focal_mismatch); then the homography's motion is reported as
     ``near_planar``, or as ``pure_rotation`` when it is a rotation under the calibration's own
     focal and the general motion is undetermined (the evidence is then not ambiguous)."""
-    evidence = decide_configuration(inl, threshold_n, focal_px, options)
-    homography = lambda ev: estimate_homography(inl, n_samples, cal1, cal2, options, alpha,
+    evidence = decide_configuration(kept, threshold_n, focal_px, options)
+    homography = lambda ev: estimate_homography(kept, n_samples, cal1, cal2, options, alpha,
                                                 focal_px, ev, intrinsics)
     if evidence is not None and evidence.configuration in ("planar", "pure_rotation"):
         try:
             return homography(evidence)
         except EstimationError:     # no decomposition in front of both cameras: not a plane
             evidence = replace(evidence, configuration="general")
-    general = estimate_general(inl, n_samples, cal1, cal2, options, alpha, evidence, intrinsics)
+    general = estimate_general(kept, n_samples, cal1, cal2, options, alpha, evidence, intrinsics)
     if (evidence is None or evidence.configuration != "general"
             or evidence.homography_configuration is None
             or not evidence.h_e_ratio > evidence.options.near_planar_ratio):

@@ -22,7 +22,7 @@ from .crosscheck import CrossCheck, cross_check, matches_from_guidance
 from .errors import EstimationError, ImageSizeError, InputError
 from .conditioning import Conditioning, assess
 from .configuration import ConfigurationEvidence
-from .estimation import Estimate, Inliers, IntrinsicsStd, estimate
+from .estimation import ConsistentSamples, Estimate, IntrinsicsStd, estimate
 from .flow_resolution import FlowPair, colours_at, overlay_image, pair_correspondences, read_pair
 from .motion import LinearSolution, MotionResult
 from .motion.covariance import MotionCovariance
@@ -138,39 +138,39 @@ def check_grid(grid: tuple[int, int], width: int, height: int) -> None:
 
 
 def reject_outliers(corr: Correspondences, cal1: Calibration, cal2: Calibration,
-                    options: RunOptions) -> tuple[Inliers, dict]:
+                    options: RunOptions) -> tuple[ConsistentSamples, dict]:
     """Undistort the flow-consistent samples and find MAGSAC's essential-matrix inliers.
 
-    -> (Inliers, counts).  Raises EstimationError when fewer than 8 survive.
+    -> (ConsistentSamples, counts).  Raises EstimationError when fewer than 8 survive.
     """
     idx = np.flatnonzero(corr.keep)
     x1_n = cal1.undistort(corr.x1_px[idx])
     x2_n = cal2.undistort(corr.x2_px[idx])
-    inl = essential_inliers(x1_n, x2_n, options.ransac_threshold_px / mean_focal(cal1, cal2),
+    essential = essential_inliers(x1_n, x2_n, options.ransac_threshold_px / mean_focal(cal1, cal2),
                             options.seed)
     counts = {"sampled": int(len(corr.x1_px)),
-              "rejected": {**corr.rejected, "robust_outlier": int(len(idx) - inl.sum())},
-              "used": int(inl.sum())}
+              "rejected": {**corr.rejected, "robust_outlier": int(len(idx) - essential.sum())},
+              "used": int(essential.sum())}
     if corr.guidance is not None:
         counts["guidance"] = corr.guidance.summary()
     if corr.source is not None:
         counts["sources"] = {k: {"sampled": int(np.sum(corr.source == k)),
-                                 "essential_inliers": int(np.sum(corr.source[idx[inl]] == k))}
+                                 "essential_inliers": int(np.sum(corr.source[idx[essential]] == k))}
                              for k in ("flow", "sift")}
     if counts["used"] < 8:
         raise EstimationError(f"only {counts['used']} usable correspondences (need 8): "
                               f"{counts['rejected']}; the images may not overlap")
     shapes = {} if corr.cov1_px is None else {"cov1_px": corr.cov1_px[idx], "cov2_px": corr.cov2_px[idx]}
-    return Inliers(idx=idx, x1_px=corr.x1_px[idx], x2_px=corr.x2_px[idx], x1_n=x1_n, x2_n=x2_n,
-                   essential=inl, **shapes), counts
+    return ConsistentSamples(idx=idx, x1_px=corr.x1_px[idx], x2_px=corr.x2_px[idx], x1_n=x1_n,
+                             x2_n=x2_n, essential=essential, **shapes), counts
 
 
-def sample_reasons(corr: Correspondences, inl: Inliers, used: np.ndarray) -> np.ndarray:
+def sample_reasons(corr: Correspondences, kept: ConsistentSamples, used: np.ndarray) -> np.ndarray:
     """(N,) str: why each sample is not used (see PairResult.reason); "" for the used ones.
     A sample outside image 2 has no forward-backward error (corr.fb_error_px is NaN)."""
     reason = np.where(np.isfinite(corr.fb_error_px), "forward_backward", "out_of_image").astype("<U16")
-    reason[inl.idx] = "off_homography"
-    reason[inl.idx[~inl.essential]] = "robust_outlier"
+    reason[kept.idx] = "off_homography"
+    reason[kept.idx[~kept.essential]] = "robust_outlier"
     reason[used] = ""
     return reason
 
@@ -225,14 +225,14 @@ def correspond(pair: FlowPair, options: RunOptions, points1_px: np.ndarray | Non
                                 points1_px=points1_px, sparse=options.sparse)
 
 
-def count_used(counts: dict, est: Estimate, inl: Inliers) -> None:
+def count_used(counts: dict, est: Estimate, kept: ConsistentSamples) -> None:
     """counts["used"] from the estimate; on the homography paths, E's inliers the homography
     leaves out are "off_homography" (none for a degenerate verdict)."""
     counts["used"] = int(est.used.sum())
     conf = None if est.configuration is None else est.configuration.configuration
     if conf is not None and conf != "general":
         counts["rejected"]["off_homography"] = (0 if conf == "degenerate" else
-                                                max(0, int(inl.essential.sum()) - counts["used"]))
+                                                max(0, int(kept.essential.sum()) - counts["used"]))
 
 
 def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
@@ -256,17 +256,17 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
     with stage("flow"):
         corr = correspond(pair, options, points1_px)
     with stage("rejection"):
-        inl, counts = reject_outliers(corr, cal1, cal2, options)
-        overlap = overlap_evidence(len(corr.x1_px), corr.keep, inl.essential, corr.guidance)
+        kept, counts = reject_outliers(corr, cal1, cal2, options)
+        overlap = overlap_evidence(len(corr.x1_px), corr.keep, kept.essential, corr.guidance)
         check_overlap(overlap)
 
     f_mean = mean_focal(cal1, cal2)
     with stage("motion"):
-        est = estimate(inl, len(corr.x1_px), cal1, cal2, options, options.alpha_px / f_mean,
+        est = estimate(kept, len(corr.x1_px), cal1, cal2, options, options.alpha_px / f_mean,
                        options.ransac_threshold_px / f_mean, f_mean,
                        intrinsics_std(cal1, cal2, calib2 is None, options))
     motion, errors = est.motion, est.errors
-    count_used(counts, est, inl)
+    count_used(counts, est, kept)
     cond = assess(est, overlap.inlier_fraction) if est.linear_determined else None
     degenerate = is_degenerate(est, cond)
     used_options = options_used(options, est, corr.guidance)
@@ -281,7 +281,7 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
                 warnings.append(cross.warning())
 
     used = est.used
-    reason = sample_reasons(corr, inl, used)
+    reason = sample_reasons(corr, kept, used)
     overlay, scale = overlay_image(pair, OVERLAY_SIDE)
     return PairResult(
         image1=str(image1), image2=str(image2), calib1=cal1, calib2=cal2, options=options,

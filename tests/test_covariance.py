@@ -262,16 +262,16 @@ class TestFig8Statistics:
         rng = np.random.default_rng(8)
         rows = []
         for n in range(9, 21):
-            act, est = [], []
+            act, estimated = [], []
             for _ in range(400):
                 s = make_scene(n, rng=rng)
                 sol = linear_solution(s.x1_obs, s.x2_obs)
                 r = motion_from_linear(s.x1_obs, s.x2_obs, sol)
                 c = cv.motion_covariance(s.x1_obs, s.x2_obs, sol, sigma=s.sigma)
                 act.append(actual_errors(r, s))
-                est.append((c.E_rel, c.T_rel, c.R_rel))
-            act, est = np.array(act), np.array(est)
-            rows.append((n, act.mean(0), np.abs(est - act).mean(0) / act.mean(0)))
+                estimated.append((c.E_rel, c.T_rel, c.R_rel))
+            act, estimated = np.array(act), np.array(estimated)
+            rows.append((n, act.mean(0), np.abs(estimated - act).mean(0) / act.mean(0)))
         with capsys.disabled():
             print("\nFig. 8:  n  actual E/T/R            deviation / actual E/T/R")
             for n, a, q in rows:

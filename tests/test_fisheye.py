@@ -204,13 +204,13 @@ class TestFisheyeCalibrate:
     def test_std_matches_monte_carlo(self):
         rng = np.random.default_rng(2)
         obj, img0 = point_views(rng, sigma=0.0)
-        est, pred = [], []
+        estimated, pred = [], []
         for _ in range(40):
             img = [i + rng.normal(0, 0.3, i.shape) for i in img0]
             _, K1, D1, std, _ = fisheye.calibrate(obj, img, SIZE)
-            est.append(np.r_[K1[0, 0], K1[1, 1], K1[0, 2], K1[1, 2], D1])
+            estimated.append(np.r_[K1[0, 0], K1[1, 1], K1[0, 2], K1[1, 2], D1])
             pred.append(std)
-        ratio = np.std(est, axis=0, ddof=1) / np.mean(pred, axis=0)
+        ratio = np.std(estimated, axis=0, ddof=1) / np.mean(pred, axis=0)
         assert np.all((0.65 < ratio) & (ratio < 1.5)), ratio          # 40 draws: +-11% (1 std)
 
 

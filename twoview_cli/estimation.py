@@ -105,9 +105,9 @@ def decide_configuration(kept: ConsistentSamples, threshold_n: float, focal_px: 
 
 
 def _linear(x1, x2, options: RunOptions, alpha: float):
-    est = ESTIMATORS[options.algorithm]
-    motion, internals = est.solve(x1, x2, alpha, options.rotation_method)
-    return est, motion, internals
+    estimator = ESTIMATORS[options.algorithm]
+    motion, internals = estimator.solve(x1, x2, alpha, options.rotation_method)
+    return estimator, motion, internals
 
 
 def _calibration_inputs(kept: ConsistentSamples, mask: np.ndarray, cal1: Calibration,
@@ -153,9 +153,9 @@ def estimate_general(kept: ConsistentSamples, n_samples: int, cal1: Calibration,
     x1, x2 = kept.x1_n[kept.essential], kept.x2_n[kept.essential]
     used = np.zeros(n_samples, bool)
     used[kept.idx[kept.essential]] = True
-    est, motion, internals = _linear(x1, x2, options, alpha)
+    estimator, motion, internals = _linear(x1, x2, options, alpha)
     linear = weights = None
-    if options.refine and est.refinable and motion.T is not None:
+    if options.refine and estimator.refinable and motion.T is not None:
         if options.loss == "cauchy":
             linear, motion = motion, refine_motion_robust(x1, x2, motion, alpha=alpha)
             weights = robust_weights(x1, x2, motion)
@@ -185,7 +185,7 @@ def estimate_general(kept: ConsistentSamples, n_samples: int, cal1: Calibration,
         errors = errors.plus(calib)
     return Estimate(motion=motion, errors=errors, noise_errors=noise_errors,
                     calibration_errors=calib, noise=noise, used=used,
-                    rotation_method=est.rotation or options.rotation_method, linear=linear,
+                    rotation_method=estimator.rotation or options.rotation_method, linear=linear,
                     linear_errors=linear_errors if linear is not None else None,
                     linear_solution=solution, linear_determined=True, internals=internals,
                     configuration=evidence, warnings=noise_warnings(kept, n_samples, options))
@@ -240,7 +240,7 @@ def estimate_homography(kept: ConsistentSamples, n_samples: int, cal1: Calibrati
                                            *_calibration_inputs(kept, m, cal1, cal2, intrinsics)))
         errors = noise_errors.plus(calib)
     e1, e2 = kept.x1_n[kept.essential], kept.x2_n[kept.essential]
-    est, linear, internals = _linear(e1, e2, options, alpha)
+    _, linear, internals = _linear(e1, e2, options, alpha)
     return Estimate(motion=motion, errors=errors, noise_errors=noise_errors,
                     calibration_errors=calib, noise=noise, used=used, rotation_method="homography",
                     linear=linear, linear_errors=None,

@@ -20,15 +20,15 @@ def check_combinations(ctx: click.Context) -> list[str]:
         raise click.UsageError(f"{opt} {why}", ctx)
     if "preset" in given and p["flow"] != "dis":
         refuse("--preset", f"sets DIS's preset and has no effect with --flow {p['flow']}")
-    est = ESTIMATORS[p["algorithm"]]
-    if not est.refinable:
+    estimator = ESTIMATORS[p["algorithm"]]
+    if not estimator.refinable:
         if "refine" in given and p["refine"]:
             refuse("--refine", f"has no effect with --algorithm {p['algorithm']} (not refined)")
         if "loss" in given:
             refuse("--loss", f"has no effect with --algorithm {p['algorithm']} (not refined)")
-    if est.rotation is not None and "rotation_method" in given:
+    if estimator.rotation is not None and "rotation_method" in given:
         refuse("--rotation-method", f"has no effect with --algorithm {p['algorithm']} (its R "
-               f"is the {est.rotation})")
+               f"is the {estimator.rotation})")
     if "loss" in given and not p["refine"]:
         refuse("--loss", "is the refinement's loss and has no effect with --no-refine")
     note = rotation_method_note(ctx)
@@ -39,9 +39,9 @@ def rotation_method_note(ctx: click.Context) -> str | None:
     """The warning for an explicit --rotation-method under the refinement (it shapes only the
     linear estimate; the reported R is the refinement's), or None."""
     from ..motion import ESTIMATORS
-    p, est = ctx.params, ESTIMATORS[ctx.params["algorithm"]]
+    p, estimator = ctx.params, ESTIMATORS[ctx.params["algorithm"]]
     if (ctx.get_parameter_source("rotation_method") == click.core.ParameterSource.COMMANDLINE
-            and p["refine"] and est.refinable):
+            and p["refine"] and estimator.refinable):
         return ("--rotation-method shapes only the linear (Sec. II) estimate; the reported R is "
                 "the Sampson refinement's (use --no-refine for the linear one)")
     return None

@@ -82,11 +82,11 @@ def colmap_relative_pose(matches: Matches, cal1: Calibration, cal2: Calibration,
     opts.random_seed = int(seed)
     opts.num_threads = 1            # one pair per worker: batch parallelises over pairs
     opts.min_num_trials = MIN_TRIALS
-    est = pycolmap.estimate_relative_pose(cam1, a, cam2, b, opts)
-    if est is None:
+    found = pycolmap.estimate_relative_pose(cam1, a, cam2, b, opts)
+    if found is None:
         return None
-    mask = np.asarray(est["inlier_mask"], bool).reshape(-1)
-    pose = est["cam2_from_cam1"]
+    mask = np.asarray(found["inlier_mask"], bool).reshape(-1)
+    pose = found["cam2_from_cam1"]
     x1_n, x2_n = cal1.undistort(matches.x1_px), cal2.undistort(matches.x2_px)
     f = 0.25 * (sum(cal1.focal_px) + sum(cal2.focal_px))
     for k in range(rounds + 1):

@@ -50,17 +50,17 @@ def fig7_units(params: dict) -> list[Unit]:
 
 
 def fig7_summarize(params: dict, results: list) -> Finding:
-    act, est = actual_and_estimated(results[0])
-    rows = [(t + 1, act[t, 0], est[t, 0], act[t, 1], est[t, 1], act[t, 2], est[t, 2])
-            for t in range(len(act))]
-    rho = [spearman(act[:, k], est[:, k]) for k in range(3)]
+    act, estimated = actual_and_estimated(results[0])
+    rows = [(t + 1, act[t, 0], estimated[t, 0], act[t, 1], estimated[t, 1], act[t, 2],
+             estimated[t, 2]) for t in range(len(act))]
+    rho = [spearman(act[:, k], estimated[:, k]) for k in range(3)]
     # "very similar curves of errors in E, T and R": rank correlation of actual E with T and R.
     sim = [spearman(act[:, 0], act[:, k]) for k in (1, 2)]
-    if np.isnan(act[:, 0]).all() or np.isnan(est[:, 0]).all():
+    if np.isnan(act[:, 0]).all() or np.isnan(estimated[:, 0]).all():
         return Finding(rows=rows, verdict=f"NOT reproduced: none of the {len(act)} trials gave both an "
                                           f"actual and an estimated error", reproduced=False)
     worst = int(np.nanargmax(act[:, 0])) + 1
-    flagged = int(np.nanargmax(est[:, 0])) + 1
+    flagged = int(np.nanargmax(estimated[:, 0])) + 1
     ok = min(rho) >= 0.5
     verdict = (f"{verdict_head(ok)}: rank correlation of estimated with actual "
                f"errors over {len(act)} trials is {rho[0]:.2f} (E), {rho[1]:.2f} (T-hat), {rho[2]:.2f} (R); "
@@ -91,8 +91,8 @@ def fig8_units(params: dict) -> list[Unit]:
 
 def fig8_stats(u: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(actual, deviation, bias) means over the trials, each (3,) for E, T, R."""
-    act, est = actual_and_estimated(u)
-    return nanmean(act), nanmean(np.abs(est - act)), nanmean(est) - nanmean(act)
+    act, estimated = actual_and_estimated(u)
+    return nanmean(act), nanmean(np.abs(estimated - act)), nanmean(estimated) - nanmean(act)
 
 
 def fig8_summarize(params: dict, results: list) -> Finding:

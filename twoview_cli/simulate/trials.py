@@ -57,7 +57,7 @@ def trial_errors(seed_seq: np.random.SeedSequence, trials: int, scene: dict,
     """
     rng = np.random.default_rng(seed_seq)
     errs = np.full((trials, len(variants), len(METRICS)), np.nan)
-    est = np.full((trials, len(ESTIMATED)), np.nan) if covariance else None
+    estimated = np.full((trials, len(ESTIMATED)), np.nan) if covariance else None
     with np.errstate(all="ignore"):             # silent: a degenerate draw shows as NaN / inf
         for t in range(trials):
             s = make_scene(rng=rng, **scene)
@@ -73,8 +73,8 @@ def trial_errors(seed_seq: np.random.SeedSequence, trials: int, scene: dict,
                         c = motion_covariance(x1, x2, internals, sigma=s.sigma)
                     except _FAILURES:
                         continue
-                    est[t] = (c.E_rel, c.T_rel, c.R_rel)
-    return {"errors": errs, "estimated": est}
+                    estimated[t] = (c.E_rel, c.T_rel, c.R_rel)
+    return {"errors": errs, "estimated": estimated}
 
 
 def _e9(E: np.ndarray) -> np.ndarray:

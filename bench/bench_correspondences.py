@@ -13,6 +13,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -20,6 +21,8 @@ import numpy as np
 from scipy.spatial.transform import Rotation
 
 import twoview_cli.correspondences.flow as F
+from twoview_cli.correspondences.guidance import apply_homography, warp_to_image1
+from twoview_cli.correspondences.subpixel import lk_track
 from twoview_cli.correspondences.synthetic_warp import depth_pair, homography_pair, similarity
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared/data/fountain-P11"
@@ -53,8 +56,28 @@ def pairs(img):
     return out
 
 
+def find(grey1, grey2, subpixel="none", **kw):
+    """find_correspondences(grey1, grey2, **kw); with subpixel "lk" the step measured here and
+    kept off: LK again at full size from the flow's x2 (not after an interpolated map), timed
+    as "subpixel".  Samples LK loses become "out_of_image", as they were in the package."""
+    c = F.find_correspondences(grey1, grey2, **kw)
+    if subpixel != "lk" or c.guidance.kind == "interpolated":
+        return c
+    t0, H = time.perf_counter(), c.guidance.H
+    a2 = warp_to_image1(grey2, H, grey1.shape)
+    x2 = apply_homography(H, lk_track(grey1, a2, c.x1_px,
+                                      apply_homography(np.linalg.inv(H), c.x2_px)))
+    inside = np.isfinite(x2).all(1)
+    reason = np.where(c.keep, "", np.where(inside, "forward_backward", "out_of_image"))
+    rejected = {"out_of_image": int((~inside).sum()),
+                "forward_backward": int((inside & ~c.keep).sum())}
+    return replace(c, x2_px=x2, reason=reason.astype("<U16"), rejected=rejected,
+                   fb_error_px=np.where(inside, c.fb_error_px, np.nan),
+                   timing_s={**c.timing_s, "subpixel": time.perf_counter() - t0})
+
+
 def epe(pair, **kw):
-    c = F.find_correspondences(pair.image1, pair.image2, grid=(40, 30), **kw)
+    c = find(pair.image1, pair.image2, grid=(40, 30), **kw)
     e = np.linalg.norm(c.x2_px - pair.to2(c.x1_px), axis=1)
     return c, e
 
@@ -118,13 +141,12 @@ def section_noise(ps):
 
 def large_child(p1, p2, Hpath, kw):
     """Run in a fresh process: load, correspondences, EPE, time, peak RSS."""
-    import twoview_cli.correspondences as C
     g1 = cv2.imread(p1, cv2.IMREAD_GRAYSCALE)
     g2 = cv2.imread(p2, cv2.IMREAD_GRAYSCALE)
     H = np.load(Hpath)
     rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024
     t0 = time.perf_counter()
-    c = C.find_correspondences(g1, g2, grid=(40, 30), **kw)
+    c = find(g1, g2, grid=(40, 30), **kw)
     wall = time.perf_counter() - t0
     q = c.x1_px @ H[:, :2].T + H[:, 2]
     e = np.linalg.norm(c.x2_px - q[:, :2] / q[:, 2:], axis=1)[c.keep]
@@ -167,7 +189,7 @@ def section_timing(data, repeats=7):
         g1, g2 = (cv2.imread(str(Path(data) / "images" / f"{n}.jpg"), cv2.IMREAD_GRAYSCALE)
                   for n in (a, b))
         for label in ("today: no guidance, cell centres, dense FB", "guided, textured (default)"):
-            ts = [F.find_correspondences(g1, g2, grid=(40, 30), **SETTINGS[label]).timing_s
+            ts = [find(g1, g2, grid=(40, 30), **SETTINGS[label]).timing_s
                   for _ in range(repeats)]
             best = {k: min(t[k] for t in ts) for k in ts[0]}
             print(f"| {a}-{b} | {label} | " + " | ".join(f"{best[k]:.3f}" for k in (

@@ -235,11 +235,10 @@ class TestEstimateHomography:
         x1, x2, Hn = _scene("rotation", gx, gy)
         n = len(x1)
         kept = _consistent(cal, x1, x2, rng, 0.5, np.tile(np.eye(2), (n, 1, 1)))
-        no_shapes = ConsistentSamples(**{**kept.__dict__, "cov1_px": None, "cov2_px": None})
         opts = RunOptions(grid=(gx, gy), noise="structure", correlated_noise=True)
-        est = estimate_homography(no_shapes, n, cal, cal, opts, 1e-3, F,
+        est = estimate_homography(kept, n, cal, cal, replace(opts, noise="isotropic"), 1e-3, F,
                                   _evidence(Hn, n, "pure_rotation"))
-        assert est.noise.kind == "isotropic" and any("--noise structure" in w for w in est.warnings)
+        assert est.noise.kind == "isotropic" and not est.warnings
         assert est.calibration_errors is None and est.noise.inflation >= 1.0
         est = estimate_homography(kept, n + 1, cal, cal, opts, 1e-3, F,
                                   _evidence(Hn, n, "pure_rotation"))

@@ -453,14 +453,16 @@ class TestEstimationLoss:
         n = len(x1)
         kept = ConsistentSamples(idx=np.arange(n), x1_px=x1 * 800 + [320, 240],
                                  x2_px=x2 * 800 + [320, 240], x1_n=x1, x2_n=x2,
-                                 essential=np.ones(n, bool))
+                                 essential=np.ones(n, bool), cov1_px=np.tile(np.eye(2), (n, 1, 1)),
+                                 cov2_px=np.tile(np.eye(2), (n, 1, 1)))
         return s, kept, Calibration(K, np.zeros(5), 640, 480)
 
     def run(self, seed, **kw):
         from twoview_cli.estimation import IntrinsicsStd, estimate_general
         from twoview_cli.run_options import RunOptions
         s, kept, cal = self.samples(seed)
-        return s, estimate_general(kept, len(kept.idx), cal, cal, RunOptions(**kw), 1e-9, None,
+        return s, estimate_general(kept, len(kept.idx), cal, cal,
+                                   RunOptions(**{"noise": "isotropic", **kw}), 1e-9, None,
                                    IntrinsicsStd(None, None, True))
 
     def test_cauchy_path_and_its_sandwich_covariance(self):

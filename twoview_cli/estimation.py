@@ -44,8 +44,7 @@ PLANAR_PARAMS, ROTATION_PARAMS = 8, 3
 class ConsistentSamples:
     """The flow-consistent samples: idx (K,) their indices among all samples, x1_px, x2_px
     (K, 2) in pixels, x1_n, x2_n (K, 2) undistorted, essential (K,) bool MAGSAC's
-    essential-matrix inliers; cov1_px, cov2_px (K, 2, 2): their unit-sigma noise shapes (None
-    when the correspondence stage gives none)."""
+    essential-matrix inliers; cov1_px, cov2_px (K, 2, 2): their unit-sigma noise shapes."""
 
     idx: np.ndarray
     x1_px: np.ndarray
@@ -53,8 +52,8 @@ class ConsistentSamples:
     x1_n: np.ndarray
     x2_n: np.ndarray
     essential: np.ndarray
-    cov1_px: np.ndarray | None = None
-    cov2_px: np.ndarray | None = None
+    cov1_px: np.ndarray
+    cov2_px: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -132,9 +131,6 @@ def noise_warnings(kept: ConsistentSamples, n_samples: int, options: RunOptions)
     """One line for each noise option that cannot apply to this pair (then the report's
     noise model and inflation say what was used instead)."""
     out = []
-    if options.noise == "structure" and kept.cov1_px is None:
-        out.append("--noise structure: the correspondence stage gave no per-point shapes; "
-                   "isotropic noise used")
     if options.correlated_noise and n_samples != options.grid[0] * options.grid[1]:
         out.append("--correlated-noise: the samples are not one per grid cell, so their "
                    "correlation was not measured (inflation 1)")
@@ -162,7 +158,7 @@ def estimate_general(kept: ConsistentSamples, n_samples: int, cal1: Calibration,
         else:
             linear, motion = motion, refine_motion(x1, x2, motion, alpha=alpha)
     inflation = sampson_inflation(motion, x1, x2, used, options.grid) if options.correlated_noise else 1.0
-    if options.noise == "structure" and kept.cov1_px is not None:
+    if options.noise == "structure":
         e = kept.essential
         noise = structure_noise(motion, x1, x2, kept.cov1_px[e], kept.cov2_px[e], cal1, cal2,
                                 options.sigma, inflation)
@@ -201,7 +197,7 @@ def homography_noise(kept: ConsistentSamples, m: np.ndarray, H: np.ndarray, resi
     with sigma from the symmetric transfer residuals (planar.transfer_sigma)."""
     inflation = (transfer_inflation(residuals, used, options.grid) if options.correlated_noise
                  else 1.0)
-    if options.noise == "structure" and kept.cov1_px is not None:
+    if options.noise == "structure":
         return transfer_structure_noise(kept.x1_n[m], kept.x2_n[m], H, kept.cov1_px[m],
                                         kept.cov2_px[m], cal1, cal2, options.sigma, inflation,
                                         n_params)

@@ -90,9 +90,7 @@ def pair_correspondences(pair: FlowPair, fb_threshold_px: float = 1.0,
         g, H=B2 @ g.H @ np.linalg.inv(B1), sift_scale=g.sift_scale * s,
         **({} if g.sift1_px is None else dict(sift1_px=apply_homography(B1, g.sift1_px),
                                                sift2_px=apply_homography(B2, g.sift2_px))))
-    cov1, cov2 = c.cov1_px, c.cov2_px
-    if cov1 is not None:
-        cov1, cov2 = _rescaled_shapes(cov1, cov2, c.keep, np.diag(B1)[:2], np.diag(B2)[:2])
+    cov1, cov2 = _rescaled_shapes(c.cov1_px, c.cov2_px, c.keep, np.diag(B1)[:2], np.diag(B2)[:2])
     return replace(c, x1_px=apply_homography(B1, c.x1_px), x2_px=apply_homography(B2, c.x2_px),
                    fb_error_px=c.fb_error_px / s, cov1_px=cov1, cov2_px=cov2, guidance=guide)
 

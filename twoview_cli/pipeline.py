@@ -160,9 +160,9 @@ def reject_outliers(corr: Correspondences, cal1: Calibration, cal2: Calibration,
     if counts["used"] < 8:
         raise EstimationError(f"only {counts['used']} usable correspondences (need 8): "
                               f"{counts['rejected']}; the images may not overlap")
-    shapes = {} if corr.cov1_px is None else {"cov1_px": corr.cov1_px[idx], "cov2_px": corr.cov2_px[idx]}
     return ConsistentSamples(idx=idx, x1_px=corr.x1_px[idx], x2_px=corr.x2_px[idx], x1_n=x1_n,
-                             x2_n=x2_n, essential=essential, **shapes), counts
+                             x2_n=x2_n, essential=essential, cov1_px=corr.cov1_px[idx],
+                             cov2_px=corr.cov2_px[idx]), counts
 
 
 def sample_reasons(corr: Correspondences, kept: ConsistentSamples, used: np.ndarray) -> np.ndarray:

@@ -9,8 +9,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..calibration.images import MIN_SIDE, reduce_to
-from .guidance import (GUIDANCE_MODES, Guidance, apply_homography, scale_matrix, texture_box,
-                       warp_to_image1)
+from .guidance import GUIDANCE_MODES, Guidance, apply_homography, scale_matrix, texture_box
 from .guided import guide_and_track
 from .sparse import SPARSE_FOLLOWED, SPARSE_MODES, sift_tracks
 from .interpolated import sample_field as sample
@@ -20,7 +19,6 @@ from .sampling import SAMPLING_MODES, grid_points, spread_points, textured_point
 from .subpixel import lk_track
 
 DIS_PRESETS = {"ultrafast": 0, "fast": 1, "medium": 2}
-SUBPIXEL_MODES = ("none", "lk")
 FB_MODES = ("lk", "dense")
 
 
@@ -58,17 +56,21 @@ class Correspondences:
     keep: np.ndarray
     rejected: dict
     fb_error_px: np.ndarray
-    cov1_px: "np.ndarray | None" = None
-    cov2_px: "np.ndarray | None" = None
+    cov1_px: np.ndarray
+    cov2_px: np.ndarray
     guidance: "Guidance | None" = None
     timing_s: dict = field(default_factory=dict)
     reason: "np.ndarray | None" = None
     source: "np.ndarray | None" = None
 
 
-def _check(name, value, allowed):
-    if value not in allowed:
-        raise InputError(f"{name} must be one of {list(allowed)}, got {value!r}")
+def _check_modes(guidance, sampling, fb_check, sparse):
+    for name, value, allowed in (("guidance", guidance, GUIDANCE_MODES),
+                                 ("sampling", sampling, SAMPLING_MODES),
+                                 ("fb_check", fb_check, FB_MODES),
+                                 ("sparse", sparse, SPARSE_MODES)):
+        if value not in allowed:
+            raise InputError(f"{name} must be one of {list(allowed)}, got {value!r}")
 
 
 def _reduce(grey, s):
@@ -134,10 +136,14 @@ def _tracker(g1, p1, method, preset, fb_check, s, r2_shape, fb_threshold_px):
     return track
 
 
-def _join_sparse(g1, r2, A1, A2, guide, p1, q2, fb, consistent, s, fb_threshold_px,
-                 full_shape, grid):
-    """The guidance's F-inlier SIFT matches re-tracked by LK (sparse.py) appended to the
+def _join_sparse(sparse, g1, r2, A1, A2, guide, p1, q2, fb, consistent, s, fb_threshold_px,
+                 grid):
+    """With sparse "always", or "auto" where the flow followed under SPARSE_FOLLOWED of the
+    budget: the guidance's F-inlier SIFT matches re-tracked by LK (sparse.py) appended to the
     flow's samples (all flow-resolution px).  -> (p1, q2, fb, consistent), longer."""
+    few = consistent.sum() < SPARSE_FOLLOWED * grid[0] * grid[1]
+    if not (sparse == "always" or sparse == "auto" and few):
+        return p1, q2, fb, consistent
     if guide.sift1_px is None or not guide.sift_inliers.any():
         return p1, q2, fb, consistent
     inl = guide.sift_inliers
@@ -157,7 +163,7 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
                          method: str = "dis", preset: str = "medium",
                          max_side: int | None = None,
                          fb_threshold_px: float = 1.0, guidance: str = "auto",
-                         sampling: str = "spread", subpixel: str = "none",
+                         sampling: str = "spread",
                          fb_check: str = "lk", guidance_side: int = 640,
                          noise_window: int = 21, seed: int = 0,
                          points1_px: "np.ndarray | None" = None,
@@ -183,19 +189,14 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
        the size ratio (plain flow).
     3. dense flow image 1 -> aligned image 2, sampled bilinearly; forward-backward at the
        samples: fb_check "lk" tracks each target back with sparse LK, "dense" computes the
-       backward dense flow.  Rejected beyond fb_threshold_px, or outside image 2.
-       subpixel "lk": LK again at full size (not after a map; no gain: bench/README.md).
+       backward dense flow.  Rejected beyond fb_threshold_px, or outside image 2.  (No
+       sub-pixel step follows: LK again at full size gained nothing, bench/README.md.)
     4. sparse "always", or "auto" where the flow followed under sparse.SPARSE_FOLLOWED (1/4)
        of the budget: the guidance's fundamental-matrix SIFT inliers re-tracked by LK at the
        flow resolution join as samples of their own (source "sift", sparse.py).
     5. noise shapes from structure tensors over noise_window x noise_window (noise.py).
     -> Correspondences (reason per sample; guidance with the SIFT matches)."""
-    for name, value, allowed in (("guidance", guidance, GUIDANCE_MODES),
-                                 ("sampling", sampling, SAMPLING_MODES),
-                                 ("subpixel", subpixel, SUBPIXEL_MODES),
-                                 ("fb_check", fb_check, FB_MODES),
-                                 ("sparse", sparse, SPARSE_MODES)):
-        _check(name, value, allowed)
+    _check_modes(guidance, sampling, fb_check, sparse)
     if grey1.ndim != 2 or grey2.ndim != 2:
         raise InputError(f"grey images expected, got shapes {grey1.shape} and {grey2.shape}")
     t, t0 = {}, time.perf_counter()
@@ -207,26 +208,18 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
         g1, r2, A1, A2, (grey1.shape, grey2.shape), guidance, track, guidance_side, seed, t,
         grid[0] * grid[1])
     t0, n_flow = time.perf_counter(), len(p1)
-    few = consistent.sum() < SPARSE_FOLLOWED * grid[0] * grid[1]
-    if sparse == "always" or sparse == "auto" and few:
-        p1, q2, fb, consistent = _join_sparse(g1, r2, A1, A2, guide, p1, q2, fb, consistent,
-                                              s, fb_threshold_px, grey1.shape, grid)
+    p1, q2, fb, consistent = _join_sparse(sparse, g1, r2, A1, A2, guide, p1, q2, fb, consistent,
+                                          s, fb_threshold_px, grid)
     t["sparse"], t0 = time.perf_counter() - t0, time.perf_counter()
-    c = _assemble(grey1, grey2, g1, r2, A1, A2, guide, p1, q2, fb, consistent, n_flow,
-                  subpixel, noise_window)
+    c = _assemble(g1, r2, A1, A2, guide, p1, q2, fb, consistent, n_flow, noise_window)
     return replace(c, timing_s={**t, "noise": time.perf_counter() - t0})
 
 
-def _assemble(grey1, grey2, g1, r2, A1, A2, guide, p1, q2, fb, consistent, n_flow, subpixel,
-              noise_window):
+def _assemble(g1, r2, A1, A2, guide, p1, q2, fb, consistent, n_flow, noise_window):
     """Samples (flow-resolution px) -> Correspondences in full-size pixels, with reasons,
     sources and noise shapes."""
     x1 = apply_homography(np.linalg.inv(A1), p1)
     x2 = apply_homography(np.linalg.inv(A2), q2)
-    if subpixel == "lk" and guide.kind != "interpolated":    # LK at full size from the flow
-        a2 = warp_to_image1(grey2, guide.H, grey1.shape)
-        x2 = apply_homography(guide.H, lk_track(grey1, a2, x1, apply_homography(
-            np.linalg.inv(guide.H), x2)))
     inside = np.isfinite(x2).all(1)
     reason = np.where(consistent, "", np.where(inside, "forward_backward", "out_of_image"))
     rejected = {"out_of_image": int((~inside).sum()),

@@ -1,6 +1,7 @@
-"""Sparse Lucas-Kanade at the samples: sub-pixel refinement of the dense flow at full
-resolution, and the forward-backward check at the samples only (one LK track back instead of
-a second dense flow field)."""
+"""Sparse Lucas-Kanade at the samples: the forward-backward check at the samples only (one LK
+track back instead of a second dense flow field) and the re-tracking of the guidance's SIFT
+matches (sparse.py).  As a sub-pixel step at full resolution it gained nothing and is kept off
+(bench/bench_correspondences.py measures it)."""
 
 import numpy as np
 

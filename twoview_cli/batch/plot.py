@@ -56,13 +56,22 @@ def summary_figure(summaries: Sequence[PairSummary], closure: dict | None = None
     column of markers (no joining lines: pairs are not a series), the legend right of the
     panels, pair labels under the last panel, each failed / degenerate pair's column shaded;
     with closure stats (batch.closure.closure_stats), their calibration plot on the right."""
+    n = len(summaries)
+    width = min(24.0, max(7.0, 0.3 * n + 4.0))
+    fig, ax = _figure(width, closure)
+    _plot_pairs(ax, summaries)
+    shaded = _shade_pairs(ax, summaries)
+    _legend(ax, shaded)
+    _pair_ticks(ax[2], summaries, width)
+    return fig
+
+
+def _figure(width, closure):
+    """The Figure and its three panels, sharing x; with closure's calibration curve, that plot
+    in a subfigure on the right.  -> (fig, ax (3,))."""
     from matplotlib.backends.backend_agg import FigureCanvasAgg
     from matplotlib.figure import Figure
-    from matplotlib.patches import Patch
 
-    n = len(summaries)
-    x = np.arange(n)
-    width = min(24.0, max(7.0, 0.3 * n + 4.0))
     curve = closure is not None and "calibration_curve" in closure
     fig = Figure(figsize=(width + (5.0 if curve else 0.0), 8.0), layout="constrained")
     FigureCanvasAgg(fig)
@@ -71,7 +80,13 @@ def summary_figure(summaries: Sequence[PairSummary], closure: dict | None = None
         from .closure import draw_calibration
         panels, right = fig.subfigures(1, 2, width_ratios=[width, 5.0])
         draw_calibration(right.subplots(1, 1), closure)
-    ax = panels.subplots(3, 1, sharex=True)
+    return fig, panels.subplots(3, 1, sharex=True)
+
+
+def _plot_pairs(ax, summaries):
+    """The markers: rotation angle by configuration; estimated (and actual) errors of R and
+    T-hat, log scale when any is finite; image error."""
+    x = np.arange(len(summaries))
     marker = {"ls": "none", "ms": 6}
     angle = _values(summaries, "rotation_angle_deg")
     for conf, style in CONFIGURATION_MARKERS.items():
@@ -96,6 +111,12 @@ def summary_figure(summaries: Sequence[PairSummary], closure: dict | None = None
     ax[2].plot(x, _values(summaries, "image_error_px"), "o", color="C3", **marker,
                label="image error")
     ax[2].set_ylabel("image error (px)")
+
+
+def _shade_pairs(ax, summaries) -> set:
+    """Each failed / degenerate pair's column shaded, a dashed line between folders, the
+    folder names on top.  -> the statuses shaded."""
+    n = len(summaries)
     shaded = set()
     for i, s in enumerate(summaries):
         if s.status in STATUS_COLOURS:
@@ -111,6 +132,13 @@ def summary_figure(summaries: Sequence[PairSummary], closure: dict | None = None
     top = ax[0].secondary_xaxis("top")
     top.set_xticks([(a + b) / 2 for _, a, b in groups], [g[0] for g in groups], fontsize=9)
     top.tick_params(length=0)
+    return shaded
+
+
+def _legend(ax, shaded):
+    """One legend right of the panels: the first two panels' markers and the shaded statuses."""
+    from matplotlib.patches import Patch
+
     h0, l0 = ax[0].get_legend_handles_labels()
     handles, labels = ax[1].get_legend_handles_labels()
     handles, labels = h0 + handles, l0 + labels
@@ -118,13 +146,17 @@ def summary_figure(summaries: Sequence[PairSummary], closure: dict | None = None
     labels += [f"{k} pair" for k in sorted(shaded)]
     ax[1].legend(handles, labels, loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize=9,
                  frameon=False)
+
+
+def _pair_ticks(ax, summaries, width):
+    """Pair labels under the last panel: at most MAX_LABELS, horizontal when they fit (9 pt:
+    ~0.075 in a character), else at 45 degrees."""
+    n = len(summaries)
     step = max(1, int(np.ceil(n / MAX_LABELS)))
-    ticks = x[::step]
+    ticks = np.arange(n)[::step]
     names = pair_labels(summaries)
-    # horizontal when they fit (9 pt: ~0.075 in a character), else at 45 degrees
     room = (width - 3.0) / max(1, len(ticks))
     flat = max(len(names[i]) for i in ticks) * 0.075 < 0.9 * room
-    ax[2].set_xticks(ticks, [names[i] for i in ticks], rotation=0 if flat else 45,
-                     ha="center" if flat else "right", rotation_mode="anchor", fontsize=9)
-    ax[2].set_xlabel("pair" + (f" (one in {step} labelled)" if step > 1 else ""))
-    return fig
+    ax.set_xticks(ticks, [names[i] for i in ticks], rotation=0 if flat else 45,
+                  ha="center" if flat else "right", rotation_mode="anchor", fontsize=9)
+    ax.set_xlabel("pair" + (f" (one in {step} labelled)" if step > 1 else ""))

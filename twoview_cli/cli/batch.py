@@ -67,11 +67,38 @@ def batch(ctx: click.Context, dirs: tuple[str, ...], calib: str | None, out: str
     2 for usage errors and output errors (OUT unwritable or full: the batch stops, completed
     pairs are kept; OUT in use by another batch), 130 when interrupted (rerun with --resume).
     """
-    from ..batch import (add_ground_truth, batch_lock, plan_batch, run_batch, summarize,
-                         write_summary)
-    from ..batch.closure import closure_stats, triplets
-    from ..batch.execute import check_workers
+    from ..batch import add_ground_truth, batch_lock, plan_batch, summarize, write_summary
+    from ..batch.closure import triplets
     from ..ground_truth import load_ground_truth
+
+    mode, options = _checked_options(ctx, resume, overwrite, jobs, threads, scheduler, kw)
+    gt = load_ground_truth(ground_truth) if ground_truth else None
+    plan = plan_batch(dirs, calib, out, pairs, closure or reconstruct)
+    for w in dict.fromkeys(w for j in plan for w in j.calib.warnings):
+        log.warning(w)
+    with batch_lock(out):       # a second batch on OUT refuses (exit 2) until this one ends
+        summaries = _run_pairs(ctx, plan, options, mode, jobs, threads, scheduler, quiet,
+                               reconstruct, link)
+        if gt is not None:
+            summaries = add_ground_truth(summaries, gt)
+        stats = summarize(summaries)
+        trips = triplets(plan, summaries) if closure else []
+        _add_stats(stats, dirs, plan, summaries, out, gt, trips if closure else None,
+                   reconstruct, mapper, options.seed)
+        meta = {"folders": [str(d) for d in dirs], "pairs": pairs, "closure": closure,
+                "options": options.to_dict(), "ground_truth": ground_truth}
+        paths = write_summary(out, summaries, stats, meta, triplets=trips, html=options.html)
+    click.echo(format_summary(stats, paths))
+    if (stats["failed"] or stats["degenerate"]
+            or any(m["status"] == "failed" for m in stats.get("reconstruction", []))):
+        ctx.exit(EXIT_SOME_FAILED)
+
+
+def _checked_options(ctx: click.Context, resume: bool, overwrite: bool, jobs: int,
+                     threads: int | None, scheduler: str | None, kw: dict):
+    """The usage checks (UsageError), the warnings of option combinations, and the run's
+    options.  -> (mode "resume" / "overwrite" / "new", RunOptions)."""
+    from ..batch.execute import check_workers
 
     if resume and overwrite:
         raise click.UsageError("--resume and --overwrite exclude each other")
@@ -85,12 +112,14 @@ def batch(ctx: click.Context, dirs: tuple[str, ...], calib: str | None, out: str
     options = build_run_options(kw)
     if scheduler and not log.isEnabledFor(logging.DEBUG):    # Dask logs its start-up at INFO
         os.environ.setdefault("DASK_DISTRIBUTED__LOGGING__DISTRIBUTED", "warning")
-    gt = load_ground_truth(ground_truth) if ground_truth else None
-    plan = plan_batch(dirs, calib, out, pairs, closure or reconstruct)
-    for w in dict.fromkeys(w for j in plan for w in j.calib.warnings):
-        log.warning(w)
+    return mode, options
+
+
+def _progress(total: int, quiet: bool):
+    """A progress bar on stderr (None when quiet) and the run's callback(summary, done, total)
+    that logs each failed pair and counts the failures on the bar.  -> (bar, callback)."""
     failures = 0
-    bar = None if quiet else click.progressbar(length=len(plan), label="pairs", file=sys.stderr,
+    bar = None if quiet else click.progressbar(length=total, label="pairs", file=sys.stderr,
                                                show_eta=True, show_pos=True)
 
     def progress(summary, done, total):
@@ -102,45 +131,50 @@ def batch(ctx: click.Context, dirs: tuple[str, ...], calib: str | None, out: str
         if bar is not None:
             bar.label = f"pairs ({failures} failed)"
             bar.update(1)
+    return bar, progress
 
-    with batch_lock(out):       # a second batch on OUT refuses (exit 2) until this one ends
-        try:
-            if bar is not None:
-                bar.__enter__()
-            from ..reconstruction.matches import write_matches
 
-            def run(js):
-                return run_batch(js, options, mode, jobs, scheduler, progress, threads,
-                                 extra_output=write_matches if reconstruct else None)
-            if reconstruct and link:
-                from ..reconstruction.linking import run_linked
-                summaries = run_linked(plan, run)
-            else:
-                summaries = run(plan)
-        except KeyboardInterrupt:
-            click.echo("\ntwoview: interrupted; completed pairs are kept: rerun with --resume",
-                       err=True)
-            ctx.exit(EXIT_INTERRUPTED)
-        finally:
-            if bar is not None:
-                bar.__exit__(None, None, None)
-        if gt is not None:
-            summaries = add_ground_truth(summaries, gt)
-        stats = summarize(summaries)
-        trips = triplets(plan, summaries) if closure else []
-        if closure:
-            stats["closure"] = closure_stats(trips)
-        if reconstruct:
-            from ..reconstruction import ReconstructOptions, reconstruct_batch
-            stats["reconstruction"] = [m.to_json() for m in reconstruct_batch(
-                dirs, plan, summaries, out, ReconstructOptions(mapper=mapper, seed=options.seed), gt)]
-        meta = {"folders": [str(d) for d in dirs], "pairs": pairs, "closure": closure,
-                "options": options.to_dict(), "ground_truth": ground_truth}
-        paths = write_summary(out, summaries, stats, meta, triplets=trips, html=options.html)
-    click.echo(format_summary(stats, paths))
-    if (stats["failed"] or stats["degenerate"]
-            or any(m["status"] == "failed" for m in stats.get("reconstruction", []))):
-        ctx.exit(EXIT_SOME_FAILED)
+def _run_pairs(ctx: click.Context, plan: list, options, mode: str, jobs: int,
+               threads: int | None, scheduler: str | None, quiet: bool, reconstruct: bool,
+               link: bool) -> list:
+    """Every pair of the plan (batch.run_batch), with --reconstruct each pair's matches
+    written for the model, with --link in linked order (reconstruction.linking).  Ctrl-C
+    exits 130 (completed pairs are kept).  -> the PairSummary list."""
+    from ..batch import run_batch
+
+    bar, progress = _progress(len(plan), quiet)
+    try:
+        if bar is not None:
+            bar.__enter__()
+        from ..reconstruction.matches import write_matches
+
+        def run(js):
+            return run_batch(js, options, mode, jobs, scheduler, progress, threads,
+                             extra_output=write_matches if reconstruct else None)
+        if reconstruct and link:
+            from ..reconstruction.linking import run_linked
+            return run_linked(plan, run)
+        return run(plan)
+    except KeyboardInterrupt:
+        click.echo("\ntwoview: interrupted; completed pairs are kept: rerun with --resume",
+                   err=True)
+        ctx.exit(EXIT_INTERRUPTED)
+    finally:
+        if bar is not None:
+            bar.__exit__(None, None, None)
+
+
+def _add_stats(stats: dict, dirs: tuple[str, ...], plan: list, summaries: list, out: str, gt,
+               trips: list | None, reconstruct: bool, mapper: str, seed: int) -> None:
+    """stats["closure"] from the triplets (None: --closure not given), stats["reconstruction"]
+    with --reconstruct: one model per folder (reconstruction.reconstruct_batch)."""
+    if trips is not None:
+        from ..batch.closure import closure_stats
+        stats["closure"] = closure_stats(trips)
+    if reconstruct:
+        from ..reconstruction import ReconstructOptions, reconstruct_batch
+        stats["reconstruction"] = [m.to_json() for m in reconstruct_batch(
+            dirs, plan, summaries, out, ReconstructOptions(mapper=mapper, seed=seed), gt)]
 
 
 def format_summary(stats: dict, paths: dict) -> str:

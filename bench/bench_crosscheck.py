@@ -27,7 +27,7 @@ import numpy as np
 
 from twoview_cli import pipeline
 from twoview_cli.calibration import load_image, read_calibration
-from twoview_cli.correspondences.guidance import guidance_homography
+from twoview_cli.correspondences import guidance
 from twoview_cli.crosscheck import matches_from_guidance, sift_matches
 from twoview_cli.crosscheck.check import INFLATION, MIN_SHARED_INLIERS, check_pose, verdict
 from twoview_cli.ground_truth import load_ground_truth, relative_motion
@@ -97,7 +97,8 @@ def main():
             for side in sides:
                 w0, c0 = time.perf_counter(), time.process_time()
                 if side == "guidance":      # run_pair shares these: not part of the check's cost
-                    m = matches_from_guidance(guidance_homography(g1, g2), 0)
+                    g = guidance.fit_homography(guidance.sift_matches(g1, g2), g1.shape, g2.shape)[0]
+                    m = matches_from_guidance(g, 0)
                 else:
                     m = sift_matches(g1, g2, side, FEATURES[side])
                 if side == "guidance":

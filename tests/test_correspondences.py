@@ -10,8 +10,8 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from twoview_cli.correspondences import find_correspondences
-from twoview_cli.correspondences.guidance import (apply_homography, guidance_homography,
-                                                  scale_matrix)
+from twoview_cli.correspondences.guidance import (apply_homography, fit_homography,
+                                                  scale_matrix, sift_matches)
 from twoview_cli.correspondences.sampling import grid_points, textured_points
 from twoview_cli.correspondences.synthetic_warp import depth_pair, homography_pair, similarity
 from twoview_cli.errors import InputError
@@ -106,6 +106,11 @@ class TestFindCorrespondences:
             find_correspondences(texture, texture, sampling="random")
         with pytest.raises(InputError, match="guidance"):
             find_correspondences(texture, texture, guidance="sift")
+
+
+def guidance_homography(grey1, grey2, max_side=640):
+    """The guidance's homography alone: SIFT on copies reduced to max_side, then the fit."""
+    return fit_homography(sift_matches(grey1, grey2, max_side), grey1.shape, grey2.shape)[0]
 
 
 class TestGuidanceHomography:

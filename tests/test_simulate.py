@@ -283,13 +283,13 @@ def perturbed_projections(points1, R, T, p, ds):
     the structure (x, y, z) of the points by ds (N, 3) (for finite differences)."""
     from twoview_cli.motion.linalg import rotation_exp
     from twoview_cli.motion.refine import tangent_basis
-    from twoview_cli.simulate.fisher import projections
     P = np.asarray(points1, float)
     xy, z = P[:, :2] / P[:, 2:3] + ds[:, :2], P[:, 2] + ds[:, 2]
     P = z[:, None] * np.column_stack([xy, np.ones(len(z))])
     t = np.linalg.norm(T)
     T_hat = T / t + tangent_basis(T / t) @ p[3:]
-    return projections(P, rotation_exp(p[:3]) @ R, t * T_hat / np.linalg.norm(T_hat))
+    Q = P @ (rotation_exp(p[:3]) @ R).T + t * T_hat / np.linalg.norm(T_hat)
+    return np.hstack([P[:, :2] / P[:, 2:3], Q[:, :2] / Q[:, 2:3]])      # (x1, y1, x2, y2)
 
 
 class TestFisher:

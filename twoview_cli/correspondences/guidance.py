@@ -195,15 +195,6 @@ def fit_homography(m: SiftMatches, shape1: tuple, shape2: tuple, threshold_px: f
     return Guidance(H, "homography", n, int(inl.sum())), inl
 
 
-def guidance_homography(grey1: np.ndarray, grey2: np.ndarray, max_side: int = 640,
-                        ratio: float = 0.8, threshold_px: float = 6.0, min_inliers: int = 15,
-                        seed: int = 0) -> Guidance:
-    """Global homography image 1 -> image 2 from SIFT on images reduced to max_side
-    (sift_matches, then fit_homography).  -> Guidance."""
-    m = sift_matches(grey1, grey2, max_side, ratio)
-    return fit_homography(m, grey1.shape, grey2.shape, threshold_px, min_inliers, seed)[0]
-
-
 def apply_homography(H: np.ndarray, pts: np.ndarray) -> np.ndarray:
     """H (3, 3) applied to pixel points (N, 2) -> (N, 2) (NaN rows stay NaN)."""
     q = pts @ H[:, :2].T + H[:, 2]

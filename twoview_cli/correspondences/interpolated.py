@@ -9,8 +9,6 @@ Maps are (H, W, 2) float32: map[y, x] = the image-2 pixel of image-1 pixel (x, y
 
 import numpy as np
 
-from .guidance import scale_matrix
-
 
 def fundamental_inliers(p1: np.ndarray, p2: np.ndarray, threshold_px: float,
                         seed: int = 0) -> np.ndarray:
@@ -68,13 +66,3 @@ def remap_to_image1(grey2: np.ndarray, mapping: np.ndarray) -> np.ndarray:
     import cv2
     return cv2.remap(grey2, mapping[..., 0], mapping[..., 1], cv2.INTER_LINEAR,
                      borderMode=cv2.BORDER_REPLICATE)
-
-
-def reduced_scale(shape: tuple, side: int) -> np.ndarray:
-    """(3, 3) full -> reduced pixels of an image of shape (h, w) reduced to `side` (as
-    guidance.py reduces it)."""
-    h, w = shape
-    s = min(1.0, side / max(h, w))
-    if s == 1.0:
-        return np.eye(3)
-    return scale_matrix(max(1, round(w * s)) / w, max(1, round(h * s)) / h)

@@ -45,13 +45,6 @@ def _structure(points1: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return P[:, :2] / P[:, 2:3], P[:, 2]
 
 
-def projections(points1: np.ndarray, R: np.ndarray, T: np.ndarray) -> np.ndarray:
-    """The noise-free measurements (N, 4) = (x1, y1, x2, y2) of points (N, 3) at time 1."""
-    P = np.asarray(points1, float)
-    Q = P @ R.T + T
-    return np.hstack([P[:, :2] / P[:, 2:3], Q[:, :2] / Q[:, 2:3]])
-
-
 def projection_jacobians(points1: np.ndarray, R: np.ndarray, T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Analytic d m_i / d p (N, 4, 5) and d m_i / d s_i (N, 4, 3) at p = 0, s = the true structure."""
     P = np.asarray(points1, float)

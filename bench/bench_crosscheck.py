@@ -21,6 +21,7 @@ time, this process on one OpenCV thread.
 
 import argparse
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -54,13 +55,23 @@ def fault(kind, shape):
     return lambda x: x
 
 
+def guidance_matches(g1, g2):
+    """The guidance stage's SIFT matches as the cross-check takes them (Matches, full-size
+    pixels), as guided.py hands them on."""
+    sm = guidance.sift_matches(g1, g2)
+    g = replace(guidance.fit_homography(sm, g1.shape, g2.shape)[0],
+                sift1_px=guidance.apply_homography(np.linalg.inv(sm.A1), sm.p1),
+                sift2_px=guidance.apply_homography(np.linalg.inv(sm.A2), sm.p2),
+                sift_scale=float(sm.A1[0, 0]))
+    return matches_from_guidance(g, 0, max(g1.shape))
+
+
 def run_twoview(img1, img2, cal, kind, shape):
     """run_pair without its cross-check, the flow's x2_px perturbed by ``kind``."""
     real, f = pipeline.pair_correspondences, fault(kind, shape)
 
     def perturbed(*a, **k):
         corr = real(*a, **k)
-        from dataclasses import replace
         return replace(corr, x2_px=f(corr.x2_px))
     pipeline.pair_correspondences = perturbed
     try:
@@ -97,8 +108,7 @@ def main():
             for side in sides:
                 w0, c0 = time.perf_counter(), time.process_time()
                 if side == "guidance":      # run_pair shares these: not part of the check's cost
-                    g = guidance.fit_homography(guidance.sift_matches(g1, g2), g1.shape, g2.shape)[0]
-                    m = matches_from_guidance(g, 0)
+                    m = guidance_matches(g1, g2)
                 else:
                     m = sift_matches(g1, g2, side, FEATURES[side])
                 if side == "guidance":

@@ -31,7 +31,6 @@ from twoview_cli.crosscheck import matches_from_guidance, sift_matches
 from twoview_cli.crosscheck.check import INFLATION, MIN_SHARED_INLIERS, check_pose, verdict
 from twoview_cli.ground_truth import load_ground_truth, relative_motion
 from twoview_cli.metrics import rotation_error_deg, translation_error_deg
-from twoview_cli.motion.linalg import rotation_exp
 from twoview_cli.run_options import RunOptions
 
 from bench_fountain import GT_FLOOR_DEG

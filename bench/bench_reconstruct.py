@@ -107,6 +107,37 @@ def against_colmap(model: Path, colmap_sparse: Path) -> dict:
             "difference_deg": np.round(diff, 4).tolist()}
 
 
+def against_ground_truth(model: Path, cameras_json: Path, floor_deg: float) -> dict:
+    """Our model's consecutive relative rotations against the ground truth, 3-dof chi^2 under
+    the model's covariance (as in against_colmap) plus the ground truth's own error per relative
+    rotation (floor_deg, isotropic: bench_gt_floor.py measures its RMS angle, so floor_deg**2 / 3
+    per axis), and without it.  -> {"within_2sigma", "within_2sigma_raw", "mahalanobis"}."""
+    import pycolmap
+    from twoview_cli.ground_truth import load_ground_truth
+    from twoview_cli.reconstruction.covariance import model_covariance
+    from twoview_cli.reconstruction.engine import quiet_colmap
+    from twoview_cli.reconstruction.evaluate import (model_poses, relative_pose_mahalanobis2,
+                                                     within_2sigma_3dof)
+    gt = load_ground_truth(cameras_json)
+    ours = pycolmap.Reconstruction(str(model))
+    reports = Path(model).parents[2].glob("*/report.json")
+    infl = [json.loads(r.read_text())["estimated_errors"]["correlation_inflation"] for r in reports]
+    with quiet_colmap():
+        cov = model_covariance(ours, float(np.median(infl)) if infl else 1.0)
+    P = model_poses(ours)
+    ids = {ours.image(i).name: i for i in ours.reg_image_ids()}
+    names = sorted(n for n in P if n in gt)
+    g = np.radians(floor_deg) ** 2 / 3 * np.eye(3)
+    d2, raw = [], []
+    for a, b in zip(names, names[1:]):
+        ref = gt[b][1] @ gt[a][1].T
+        c = cov.relative(ours, ids[a], ids[b])[:3, :3]
+        d2.append(relative_pose_mahalanobis2(P[a][0], P[b][0], ref, c + g))
+        raw.append(relative_pose_mahalanobis2(P[a][0], P[b][0], ref, c))
+    return {"within_2sigma": within_2sigma_3dof(d2), "within_2sigma_raw": within_2sigma_3dof(raw),
+            "mahalanobis": np.sqrt(d2).round(2).tolist(), "floor_deg": floor_deg}
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("data", nargs="?", default=ROOT.parent / "shared" / "data" / "fountain-P11", type=Path)
@@ -116,7 +147,14 @@ def main():
     ap.add_argument("--colmap-into", type=Path, help=argparse.SUPPRESS)
     ap.add_argument("--against-colmap", nargs=2, type=Path, metavar=("OURS", "COLMAP"),
                     help="only compare two kept models (OURS/sparse/0, COLMAP/sparse/0)")
+    ap.add_argument("--against-gt", type=Path, metavar="OURS",
+                    help="only score a kept model (OURS/sparse/0) against DATA_DIR's ground "
+                         "truth with its own error (bench_fountain.GT_FLOOR_DEG) in quadrature")
     a = ap.parse_args()
+    if a.against_gt:
+        from bench_fountain import GT_FLOOR_DEG
+        return print(json.dumps(against_ground_truth(a.against_gt, a.data / "cameras.json",
+                                                     GT_FLOOR_DEG[0])))
     if a.against_colmap:
         return print(json.dumps(against_colmap(*a.against_colmap)))
     images = a.data / "images"

@@ -4,12 +4,14 @@ Cases (built here; the real photographs from ../shared/data):
   overlap   fountain-P11 (i, i+k), k = 1..5; the chessboard views (i, i+1) and (i, i+3); the
             Sony panorama's neighbours (DSC07325..DSC07336) with its calib.yaml.
   noise     two independent noise images (white, and blurred by a Gaussian of 2 px), 640x480.
-  mirror    an image against its left-right mirror image (fountain, chessboard, panorama).
+  mirror    an image against its left-right mirror image (fountain, chessboard, panorama),
+            fountain 0004 upside down, and a neighbour mirrored (fountain 4 vs 5, chessboard
+            11 vs 12, Sony 28 vs 29, grail 3 vs 4).
   unrelated fountain vs chessboard vs panorama vs grail (each with its own calibration),
             DSC07320 vs DSC07325, and views of one scene too far apart to overlap (fountain
             0-10, Sony 25-30 and 28-32, grail 0-5 and 3-8 at f = 760 px).
 Each pair goes through the pipeline's own stages (pipeline.load_pair, pair_correspondences,
-reject_outliers, overlap.overlap_evidence) with the default RunOptions, then, where at least 8
+reject_outliers, overlap.overlap_evidence, with its mirror test) with the default RunOptions, then, where at least 8
 samples survive, the estimation stage: the linear (Section II) vs refined disagreement over its
 sigma and the points behind a camera (the conditioning evidence of conditioning.py).
 
@@ -32,7 +34,7 @@ from twoview_cli.conditioning import assess, linear_disagreement
 from twoview_cli.flow_resolution import pair_correspondences
 from twoview_cli.errors import EstimationError
 from twoview_cli.estimation import estimate
-from twoview_cli.overlap import overlap_evidence, overlaps
+from twoview_cli.overlap import is_mirrored, overlap_evidence, overlaps
 from twoview_cli.pipeline import intrinsics_std, load_pair, mean_focal, reject_outliers
 from twoview_cli.run_options import RunOptions
 
@@ -88,6 +90,15 @@ def cases(tmp: Path, quick: bool):
         m = tmp / f"mirror_{p.stem}.png"
         cv2.imwrite(str(m), cv2.flip(cv2.imread(str(p)), 1))
         out.append(("mirror", f"mirror {name} {p.stem}", p, m, cal, None))
+    g = sorted(GRAIL.glob("*.jpg"))
+    for name, p, q, code, cal in (("fountain 0004 upside down", fimg[4], fimg[4], 0, fcal),
+                                  ("fountain 4 vs mirror 5", fimg[4], fimg[5], 1, fcal),
+                                  ("chess 11 vs mirror 12", cimg[10], cimg[11], 1, ccal),
+                                  ("sony 28 vs mirror 29", simg[3], simg[4], 1, scal),
+                                  ("grail 3 vs mirror 4", g[3], g[4], 1, guessed(384, 512, 760.0))):
+        m = tmp / f"flip{code}_{q.stem}.png"
+        cv2.imwrite(str(m), cv2.flip(cv2.imread(str(q)), code))
+        out.append(("mirror", name, p, m, cal, None))
     scenes = [("fountain", fimg[5], fcal), ("chess", cimg[5], ccal), ("sony", simg[5], scal),
               ("grail", sorted(GRAIL.glob("*.jpg"))[3], gcal)]
     for i, (na, pa, ca) in enumerate(scenes):
@@ -147,7 +158,10 @@ def measure(p1, p2, cal1, cal2, options):
         inl, ess = None, np.zeros(int(corr.keep.sum()), bool)
     ev = overlap_evidence(len(corr.x1_px), corr.keep, ess, corr.guidance)
     row.update(kept=ev.kept_fraction, inl=ev.inlier_fraction, ratio=ev.inlier_ratio,
-               sift=ev.guidance_inliers, kind=ev.guidance, refused=not overlaps(ev))
+               sift=ev.guidance_inliers, kind=ev.guidance, refused=not overlaps(ev),
+               dF=np.nan if ev.mirror is None else ev.mirror.direct_inliers,
+               mH=np.nan if ev.mirror is None else ev.mirror.mirrored_inliers,
+               mirrored=is_mirrored(ev.mirror))
     if inl is None:
         return row
     f = mean_focal(c1, c2)
@@ -182,7 +196,7 @@ def fmt(v):
 def main():
     quick = "--quick" in sys.argv
     options = RunOptions(crosscheck=False)
-    keys = ("kept", "inl", "ratio", "sift", "kind", "refused", "config", "neg", "zR", "zT", "weak", "eR", "eR/s", "eT/s")
+    keys = ("kept", "inl", "ratio", "sift", "dF", "mH", "mirrored", "kind", "refused", "config", "neg", "zR", "zT", "weak", "eR", "eR/s", "eT/s")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
         for group, name, p1, p2, c1, c2 in cases(Path(tmp), quick):
@@ -191,16 +205,20 @@ def main():
             print(f"{group:9s} {name:28s} " + " ".join(f"{k}={fmt(r.get(k, '-'))}" for k in keys),
                   flush=True)
     print()
-    print("| group | pairs | kept fraction | E inliers / samples | E inliers / kept | SIFT H inliers | refused |")
-    print("|---|---|---|---|---|---|---|")
+    print("| group | pairs | kept fraction | E inliers / samples | E inliers / kept | SIFT H inliers | "
+          "direct F inliers | mirrored H inliers | mirrored / direct | refused (as mirror) |")
+    print("|---|---|---|---|---|---|---|---|---|---|")
     for g in ("overlap", "noise", "mirror", "unrelated"):
         rs = [r for gg, r in rows if gg == g]
         def q(k):
             v = np.array([r[k] for r in rs], float)
             v = v[np.isfinite(v)]
             return "n/a" if not len(v) else f"{v.min():.3f} / {np.median(v):.3f} / {v.max():.3f}"
+        for r in rs:
+            r["m/d"] = r["mH"] / max(r["dF"], 1)
         print(f"| {g} | {len(rs)} | {q('kept')} | {q('inl')} | {q('ratio')} | {q('sift')} | "
-              f"{sum(r['refused'] for r in rs)}/{len(rs)} |")
+              f"{q('dF')} | {q('mH')} | {q('m/d')} | {sum(r['refused'] for r in rs)}/{len(rs)} "
+              f"({sum(r['mirrored'] for r in rs)}) |")
 
 
 if __name__ == "__main__":

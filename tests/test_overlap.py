@@ -13,11 +13,14 @@ from click.testing import CliRunner
 from twoview_cli.cli.main import cli
 from twoview_cli.conditioning import ConditioningOptions, assess
 from twoview_cli.errors import EstimationError
-from twoview_cli.overlap import OverlapEvidence, OverlapOptions, check_overlap, overlaps
+from twoview_cli.correspondences.mirror import MirrorEvidence
+from twoview_cli.overlap import (OverlapEvidence, OverlapOptions, check_not_mirrored,
+                                 check_overlap, is_mirrored, overlaps)
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLES = ROOT / "samples" / "fountain-P11"
 CALIB = ROOT / "calib" / "fountain-P11.yaml"
+CHESS = ROOT / "calib" / "chessboard"
 
 
 def run(args):
@@ -56,6 +59,32 @@ class TestOverlapRule:
     def test_bad_thresholds(self):
         with pytest.raises(ValueError):
             OverlapOptions(min_inlier_ratio=1.5)
+        with pytest.raises(ValueError):
+            OverlapOptions(mirror_ratio=0.5)
+
+
+class TestMirrorRule:
+    def test_both_conditions(self):
+        o = OverlapOptions()
+        n = 4 * o.min_mirrored_inliers
+        direct = int(n / o.mirror_ratio)
+        assert is_mirrored(MirrorEvidence(direct - 1, n + 20, n), o)
+        assert not is_mirrored(MirrorEvidence(direct + 1, n + 20, n), o)      # direct enough
+        few = o.min_mirrored_inliers - 1                                       # too few to count
+        assert not is_mirrored(MirrorEvidence(0, few, few), o)
+        assert not is_mirrored(None, o)
+
+    def test_a_mirror_is_not_overlapping(self):
+        e = evidence(1200, 900, 880)
+        assert overlaps(e)
+        m = OverlapEvidence(**{**e.__dict__, "mirror": MirrorEvidence(40, 600, 500)})
+        assert not overlaps(m)
+        with pytest.raises(EstimationError, match="mirror image of image 1") as err:
+            check_overlap(m)
+        assert "500 of image 1" in str(err.value) and "against 40 direct" in str(err.value)
+        check_not_mirrored(MirrorEvidence(400, 600, 500))                       # no raise
+        assert m.to_dict()["mirror"] == {"direct_inliers": 40, "mirrored_matches": 600,
+                                         "mirrored_inliers": 500}
 
 
 def _noise(path, seed, shape=(480, 640)):
@@ -72,17 +101,39 @@ class TestRunRefusesNonOverlapping:
         assert "may not overlap" in r.output and "forward-backward" in r.output
         assert not (tmp_path / "out" / "report.json").exists()
 
-    def test_an_image_and_its_mirror(self, tmp_path):
-        """Exit 3 either way: refused as not overlapping, or (with the interpolated guidance
-        and the SIFT samples, which follow a mirror's symmetric parts) a result flagged
-        degenerate with its reason (here: points behind a camera); never "well conditioned"."""
-        img = cv2.imread(str(SAMPLES / "0004.jpg"))
-        cv2.imwrite(str(tmp_path / "m.png"), cv2.flip(img, 1))
-        r = run(["run", SAMPLES / "0004.jpg", tmp_path / "m.png", "--calib", CALIB,
-                 "--out", tmp_path / "out", "--no-crosscheck"])
+    def _mirror_refused(self, image, calib, tmp_path):
+        """image against its left-right mirror: exit 3, the mirror reason with its counts, no
+        report.  -> (mirrored inliers, direct inliers) from the message."""
+        import re
+        cv2.imwrite(str(tmp_path / "m.png"), cv2.flip(cv2.imread(str(image)), 1))
+        r = run(["run", image, tmp_path / "m.png", "--calib", calib, "--out", tmp_path / "out",
+                 "--no-crosscheck"])
         assert r.exit_code == 3, r.output
-        assert "may not overlap" in r.output or (
-            "DEGENERATE" in r.output and "well conditioned" not in r.output)
+        assert "may not overlap" in r.output and "mirror image of image 1" in r.output
+        assert not (tmp_path / "out" / "report.json").exists()
+        got = re.search(r"\((\d+) of image 1's SIFT features .* against (\d+) direct", r.output)
+        return int(got.group(1)), int(got.group(2))
+
+    def test_an_image_and_its_mirror(self, tmp_path):
+        mirrored, direct = self._mirror_refused(SAMPLES / "0004.jpg", CALIB, tmp_path)
+        assert mirrored > OverlapOptions().mirror_ratio * direct
+
+    def test_a_chessboard_and_its_mirror(self, tmp_path):
+        """A board's mirror image is a board: before the mirror test, left11 against its mirror
+        gave exit 0, "well conditioned" (bench/README.md); the mirrored matches give it away."""
+        mirrored, direct = self._mirror_refused(CHESS / "left11.jpg",
+                                                ROOT / "calib" / "chessboard.yaml", tmp_path)
+        assert mirrored > OverlapOptions().mirror_ratio * direct
+
+    def test_a_real_chessboard_pair_is_not_a_mirror(self, tmp_path):
+        """Views 11 and 12 of the board: 41 mirrored matches on one homography (the board is
+        symmetric) against 77 direct ones; not refused."""
+        r = run(["run", CHESS / "left11.jpg", CHESS / "left12.jpg", "--calib",
+                 ROOT / "calib" / "chessboard.yaml", "--out", tmp_path / "out", "--json",
+                 "--no-crosscheck"])
+        assert r.exit_code == 0, r.output
+        m = json.loads(r.stdout)["overlap"]["mirror"]
+        assert not is_mirrored(MirrorEvidence(**m)) and m["direct_inliers"] > m["mirrored_inliers"]
 
     def test_a_real_pair_reports_its_evidence(self, tmp_path):
         r = run(["run", SAMPLES / "0004.jpg", SAMPLES / "0005.jpg", "--calib", CALIB,
@@ -93,6 +144,9 @@ class TestRunRefusesNonOverlapping:
         o = OverlapOptions()
         assert ov["inlier_fraction"] >= o.min_inlier_fraction and ov["inlier_ratio"] >= o.min_inlier_ratio
         assert ov["essential_inliers"] == rep["correspondences"]["used"]
+        m = ov["mirror"]
+        assert m["direct_inliers"] > o.mirror_ratio * m["mirrored_inliers"] > 0
+        assert m["direct_inliers"] == rep["correspondences"]["guidance"]["fundamental_inliers"]
         cond = rep["conditioning"]
         assert cond["weak"] is False and cond["reasons"] == []
         assert cond["z_R"] < ConditioningOptions().max_disagreement_z
@@ -124,9 +178,6 @@ class TestConditioning:
         assert assess(_est(flags=("negative_depths",)), 0.5).reasons == ("points lie behind a camera",)
         low = ConditioningOptions().min_inlier_fraction * 0.9
         assert "fit one motion" in assess(_est(), low).reasons[0]
-
-
-CHESS = ROOT / "calib" / "chessboard"
 
 
 class TestWeakEvidenceOnARealPair:

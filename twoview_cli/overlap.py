@@ -15,8 +15,15 @@ Three independent signals, each a fraction so that it does not depend on the gri
   pass the forward-backward check by chance, as many as on a chessboard view whose background
   is blank, but only a third of those fit one motion; on a real pair nearly all of them do.
 
-The rule refuses on the inlier fraction and the inlier ratio; the kept fraction and the
-guidance's matches are reported with them (the kept fraction alone does not separate a
+* ``mirror``: the mirror test of the guidance's SIFT (correspondences/mirror.py): image 1's
+  features matched to image 2's mirrored ones, the homography inliers among them against the
+  direct matches' fundamental-matrix inliers.  An image against its own mirror image (or a
+  mirrored photograph of the scene) shares its mirror-symmetric parts with image 1, which is
+  enough for the flow and for SIFT on a periodic pattern (a chessboard) to find a consistent
+  "motion"; its mirrored matches are the ones that line up.
+
+The rule refuses on the inlier fraction and the inlier ratio, and when the mirrored matches
+dominate the direct ones; the kept fraction and the guidance's matches are reported with them (the kept fraction alone does not separate a
 chessboard from noise, and SIFT finds as many ratio-test matches between unrelated
 photographs, <= 15, as on the hardest chessboard pair, 8).
 
@@ -29,6 +36,7 @@ from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .correspondences.mirror import MirrorEvidence
 from .errors import EstimationError, InputError
 
 
@@ -38,23 +46,35 @@ class OverlapOptions:
     is refused; min_inlier_ratio: essential-matrix inliers over the flow-consistent samples
     below which it is refused.  Measured (bench/README.md, the overlap table): the overlapping
     pairs that give a motion have >= 0.056 and >= 0.74; mirror and unrelated pairs <= 0.015
-    of the samples; noise pairs <= 0.069 and <= 0.64 (40 pairs)."""
+    of the samples; noise pairs <= 0.069 and <= 0.64 (40 pairs).
+
+    Image 2 looks mirrored when at least min_mirrored_inliers of the mirrored matches fit one
+    homography and more than mirror_ratio times the direct matches' fundamental-matrix
+    inliers.  Measured (bench/README.md, the mirror columns): overlapping pairs <= 60 mirrored
+    inliers and <= 1.6 times their direct ones (chessboards, whose mirror image is a
+    chessboard); mirrored pairs >= 252 and >= 5.0; noise and unrelated scenes <= 16."""
 
     min_inlier_fraction: float = 0.05
     min_inlier_ratio: float = 0.70
+    min_mirrored_inliers: int = 50
+    mirror_ratio: float = 3.0
 
     def __post_init__(self):
         for name in ("min_inlier_fraction", "min_inlier_ratio"):
             v = getattr(self, name)
             if not 0.0 <= v < 1.0:
                 raise InputError(f"{name} must be in [0, 1), got {v}")
+        if not (self.min_mirrored_inliers >= 5 and self.mirror_ratio >= 1.0):
+            raise InputError(f"min_mirrored_inliers must be >= 5 and mirror_ratio >= 1, got "
+                             f"{self.min_mirrored_inliers} and {self.mirror_ratio}")
 
 
 @dataclass(frozen=True)
 class OverlapEvidence:
     """sampled: samples; kept: passed the flow tests; essential_inliers: MAGSAC++'s E
     inliers among the kept ones; guidance: "homography" or "scale" (the guidance fell back
-    or was not asked), guidance_matches / guidance_inliers its SIFT matches and inliers."""
+    or was not asked), guidance_matches / guidance_inliers its SIFT matches and inliers;
+    mirror: the mirror test (None when no SIFT ran: ``--guidance none``)."""
 
     sampled: int
     kept: int
@@ -62,6 +82,7 @@ class OverlapEvidence:
     guidance: str
     guidance_matches: int
     guidance_inliers: int
+    mirror: MirrorEvidence | None = None
 
     @property
     def kept_fraction(self) -> float:
@@ -91,7 +112,10 @@ class OverlapEvidence:
                 f"forward-backward check, {self.essential_inliers} ({self.inlier_fraction:.1%} "
                 f"of the samples, {ratio} of the kept) fit one essential matrix, guidance: "
                 f"{self.guidance_matches} SIFT matches, {self.guidance_inliers} homography inliers"
-                + ("" if self.guidance == "homography" else " (not used)"))
+                + ("" if self.guidance == "homography" else " (not used)")
+                + ("" if self.mirror is None else
+                   f"; mirror test: {self.mirror.mirrored_inliers} mirrored matches on one "
+                   f"homography, {self.mirror.direct_inliers} direct on one epipolar geometry"))
 
 
 def overlap_evidence(sampled: int, keep: np.ndarray, essential: np.ndarray,
@@ -104,18 +128,42 @@ def overlap_evidence(sampled: int, keep: np.ndarray, essential: np.ndarray,
                            essential_inliers=int(np.count_nonzero(essential)),
                            guidance="scale" if g is None else g.kind,
                            guidance_matches=0 if g is None else int(g.matches),
-                           guidance_inliers=0 if g is None else int(g.inliers))
+                           guidance_inliers=0 if g is None else int(g.inliers),
+                           mirror=None if g is None else g.mirror)
+
+
+def is_mirrored(mirror: MirrorEvidence | None, options: OverlapOptions = OverlapOptions()) -> bool:
+    """True when the mirror test's mirrored matches dominate (OverlapOptions; False without
+    the test)."""
+    return bool(mirror is not None and mirror.mirrored_inliers >= options.min_mirrored_inliers
+                and mirror.mirrored_inliers > options.mirror_ratio * mirror.direct_inliers)
+
+
+def check_not_mirrored(mirror: MirrorEvidence | None,
+                       options: OverlapOptions = OverlapOptions()) -> None:
+    """Raise EstimationError ("the images may not overlap: image 2 looks like a mirror image of
+    image 1", with the counts) when ``is_mirrored``."""
+    if is_mirrored(mirror, options):
+        raise EstimationError(
+            f"the images may not overlap: image 2 looks like a mirror image of image 1 "
+            f"({mirror.mirrored_inliers} of image 1's SIFT features match image 2's mirrored "
+            f"ones on one homography, against {mirror.direct_inliers} direct matches on one "
+            f"epipolar geometry; a real pair has fewer than {options.min_mirrored_inliers} or at "
+            f"most {options.mirror_ratio:g} times as many); flip image 2 back if it was mirrored")
 
 
 def overlaps(evidence: OverlapEvidence, options: OverlapOptions = OverlapOptions()) -> bool:
-    """True unless a fraction falls below its threshold (module docstring)."""
+    """True unless a fraction falls below its threshold or image 2 looks mirrored (module
+    docstring)."""
     return bool(evidence.inlier_fraction >= options.min_inlier_fraction
-                and evidence.kept and evidence.inlier_ratio >= options.min_inlier_ratio)
+                and evidence.kept and evidence.inlier_ratio >= options.min_inlier_ratio
+                and not is_mirrored(evidence.mirror, options))
 
 
 def check_overlap(evidence: OverlapEvidence, options: OverlapOptions = OverlapOptions()) -> None:
     """Raise EstimationError ("the images may not overlap", with the evidence) unless
-    ``overlaps``."""
+    ``overlaps``; "image 2 looks like a mirror image of image 1" first when it does."""
+    check_not_mirrored(evidence.mirror, options)
     if not overlaps(evidence, options):
         raise EstimationError(
             f"the images may not overlap: {evidence.describe()} (an overlapping pair has at "

@@ -28,7 +28,7 @@ from .motion import LinearSolution, MotionResult
 from .motion.covariance import MotionCovariance
 from .noise import NoiseModel
 from .options_used import OptionsUsed, option_warnings, options_used
-from .overlap import OverlapEvidence, check_overlap, overlap_evidence
+from .overlap import OverlapEvidence, check_not_mirrored, check_overlap, overlap_evidence
 from .pair_warnings import warnings_for
 from .run_options import RunOptions
 
@@ -255,6 +255,7 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
         check_grid(options.grid, *pair.size1)
     with stage("flow"):
         corr = correspond(pair, options, points1_px)
+        check_not_mirrored(None if corr.guidance is None else corr.guidance.mirror)
     with stage("rejection"):
         inl, counts = reject_outliers(corr, cal1, cal2, options)
         overlap = overlap_evidence(len(corr.x1_px), corr.keep, inl.essential, corr.guidance)

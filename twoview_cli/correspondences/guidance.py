@@ -6,8 +6,12 @@ All homographies map image-1 pixels to image-2 pixels, x2 ~ H @ [x1, 1], pixel c
 integer coordinates (OpenCV)."""
 
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING
 
 import numpy as np
+
+if TYPE_CHECKING:
+    from .mirror import MirrorEvidence
 
 GUIDANCE_MODES = ("auto", "homography", "interpolated", "none")
 #: A texture box over this share of the image is taken as the whole image.
@@ -29,7 +33,8 @@ class Guidance:
     sift1_px, sift2_px (M, 2): the ratio-test SIFT matches in each image's full-size pixels,
     sift_inliers (M,) bool: those MAGSAC++ keeps for one fundamental matrix (None when no SIFT
     ran): shared with whoever wants sparse matches of the pair (the cross-check); sift_scale:
-    pixels of the copies SIFT ran on per full-size pixel of image 1 (0 without SIFT).
+    pixels of the copies SIFT ran on per full-size pixel of image 1 (0 without SIFT);
+    mirror: the mirror test on the same features (mirror.MirrorEvidence; None without SIFT).
     """
 
     H: np.ndarray
@@ -44,6 +49,7 @@ class Guidance:
     sift2_px: "np.ndarray | None" = None
     sift_inliers: "np.ndarray | None" = None
     sift_scale: float = 0.0
+    mirror: "MirrorEvidence | None" = None
 
     def summary(self) -> dict:
         """The report's record of the guidance: what was asked, what was used and why."""
@@ -93,9 +99,19 @@ def _plausible(H, shape1, shape2):
 
 
 @dataclass(frozen=True)
+class SiftFeatures:
+    """SIFT features of one image: pts (M, 2) float64 keypoint positions (OpenCV's pixels),
+    desc (M, 128) float32 descriptors (OpenCV's layout, correspondences/mirror.py)."""
+
+    pts: np.ndarray
+    desc: np.ndarray
+
+
+@dataclass(frozen=True)
 class SiftMatches:
     """Ratio-test SIFT matches on reduced copies: r1, r2 uint8 the copies, A1, A2 (3, 3)
-    input -> reduced pixels, p1, p2 (M, 2) the matches in the copies' pixels."""
+    input -> reduced pixels, p1, p2 (M, 2) the matches in the copies' pixels; f1, f2 the
+    copies' features (None when not kept)."""
 
     r1: np.ndarray
     r2: np.ndarray
@@ -103,6 +119,8 @@ class SiftMatches:
     A2: np.ndarray
     p1: np.ndarray
     p2: np.ndarray
+    f1: "SiftFeatures | None" = None
+    f2: "SiftFeatures | None" = None
 
 
 def texture_box(grey: np.ndarray, side: int = 256, quality: float = 0.01,
@@ -141,10 +159,57 @@ def sift_matches(grey1: np.ndarray, grey2: np.ndarray, max_side: int = 640,
     """SIFT (n_features) on each image's texture box (texture_box) reduced to max_side,
     Lowe's ratio test: an object filling a fifth of the frame is seen at five times the
     pixels of the whole image at max_side.  grey1 (H1, W1), grey2 (H2, W2) uint8, sizes may
-    differ.  -> SiftMatches."""
+    differ.  -> SiftMatches (with the features, for the mirror test)."""
     r1, A1 = _reduce_box(grey1, max_side)
     r2, A2 = _reduce_box(grey2, max_side)
-    return SiftMatches(r1, r2, A1, A2, *ratio_matches(r1, r2, n_features, ratio))
+    f1, f2 = sift_features(r1, n_features), sift_features(r2, n_features)
+    i, j = ratio_pairs(f1.desc, f2.desc, ratio)
+    return SiftMatches(r1, r2, A1, A2, f1.pts[i], f2.pts[j], f1, f2)
+
+
+def sift_features(r: np.ndarray, n_features: int) -> SiftFeatures:
+    """SIFT (n_features at most) on r (uint8 grey).  -> SiftFeatures (M = 0 without any)."""
+    import cv2
+    k, d = cv2.SIFT_create(nfeatures=int(n_features)).detectAndCompute(r, None)
+    pts = np.float64([q.pt for q in k]).reshape(-1, 2)
+    return SiftFeatures(pts, np.zeros((0, 128), np.float32) if d is None else d)
+
+
+def ratio_pairs(d1: np.ndarray, d2: np.ndarray, ratio: float, mutual: bool = False,
+                block: int = 1024) -> tuple[np.ndarray, np.ndarray]:
+    """Brute-force L2 matching of descriptors d1 (M1, D) to d2 (M2, D) with Lowe's ratio test
+    at ``ratio`` (nearest over second-nearest distance); with ``mutual``, only pairs that are
+    also d2's nearest neighbour in d1.  Squared distances |a|^2 + |b|^2 - 2 a.b in float32,
+    ``block`` rows of d1 at a time (one matrix product each: ~3x OpenCV's BFMatcher, the same
+    matches).  -> (i, j) (M,) int indices into d1 and d2 (empty with fewer than 2 each)."""
+    none = (np.zeros(0, int), np.zeros(0, int))
+    if len(d1) < 2 or len(d2) < 2:
+        return none
+    a, b = np.asarray(d1, np.float32), np.asarray(d2, np.float32)
+    bb = np.einsum("ij,ij->i", b, b)
+    best, second = np.empty(len(a), np.float32), np.empty(len(a), np.float32)
+    nn = np.empty(len(a), int)
+    col_min, col_arg = np.full(len(b), np.inf, np.float32), np.zeros(len(b), int)
+    for s0 in range(0, len(a), block):
+        blk = a[s0:s0 + block]
+        D = np.einsum("ij,ij->i", blk, blk)[:, None] + bb[None] - 2.0 * (blk @ b.T)
+        two = np.argpartition(D, 1, axis=1)[:, :2]
+        dd = np.take_along_axis(D, two, 1)
+        first = dd[:, 0] <= dd[:, 1]
+        nn[s0:s0 + block] = np.where(first, two[:, 0], two[:, 1])
+        best[s0:s0 + block] = np.where(first, dd[:, 0], dd[:, 1])
+        second[s0:s0 + block] = np.where(first, dd[:, 1], dd[:, 0])
+        if mutual:
+            r = np.argmin(D, axis=0)
+            v = D[r, np.arange(len(b))]
+            better = v < col_min
+            col_min[better], col_arg[better] = v[better], r[better] + s0
+    d_best, d_second = np.sqrt(np.maximum(best, 0)), np.sqrt(np.maximum(second, 0))
+    good = d_best < ratio * d_second
+    if mutual:
+        good &= col_arg[nn] == np.arange(len(a))
+    i = np.nonzero(good)[0]
+    return i, nn[i]
 
 
 def ratio_matches(r1: np.ndarray, r2: np.ndarray, n_features: int, ratio: float,
@@ -152,21 +217,9 @@ def ratio_matches(r1: np.ndarray, r2: np.ndarray, n_features: int, ratio: float,
     """SIFT (n_features per image) on r1, r2 (uint8 grey), brute-force L2 matching with Lowe's
     ratio test at ``ratio``; with ``mutual``, only pairs that are also r2's nearest neighbour
     in r1.  -> (p1, p2) (M, 2) float64 in r1's and r2's pixels (M = 0 without features)."""
-    import cv2
-    sift = cv2.SIFT_create(nfeatures=int(n_features))
-    k1, d1 = sift.detectAndCompute(r1, None)
-    k2, d2 = sift.detectAndCompute(r2, None)
-    good = []
-    if d1 is not None and d2 is not None and len(k1) >= 2 and len(k2) >= 2:
-        bf = cv2.BFMatcher(cv2.NORM_L2)
-        good = [m[0] for m in bf.knnMatch(d1, d2, k=2)
-                if len(m) == 2 and m[0].distance < ratio * m[1].distance]
-        if mutual and good:
-            back = {m.queryIdx: m.trainIdx for m in bf.match(d2, d1)}
-            good = [m for m in good if back.get(m.trainIdx) == m.queryIdx]
-    p1 = np.float64([k1[m.queryIdx].pt for m in good]).reshape(-1, 2)
-    p2 = np.float64([k2[m.trainIdx].pt for m in good]).reshape(-1, 2)
-    return p1, p2
+    f1, f2 = sift_features(r1, n_features), sift_features(r2, n_features)
+    i, j = ratio_pairs(f1.desc, f2.desc, ratio, mutual)
+    return f1.pts[i], f2.pts[j]
 
 
 def fit_homography(m: SiftMatches, shape1: tuple, shape2: tuple, threshold_px: float = 6.0,

@@ -19,6 +19,7 @@ import numpy as np
 from .guidance import (Guidance, apply_homography, fit_homography, sift_matches,
                        size_homography, warp_to_image1)
 from .interpolated import fundamental_inliers, interpolated_map, remap_to_image1, sample_field
+from .mirror import mirror_evidence
 
 #: "auto" also tries the interpolated map when the homography-guided flow follows fewer than
 #: this share of the sample budget (at 0.5 it ran on nearly every fountain-P11 pair, whose
@@ -87,7 +88,7 @@ def guide_and_track(g1: np.ndarray, r2: np.ndarray, A1: np.ndarray, A2: np.ndarr
     f_inl = fundamental_inliers(m.p1, m.p2, F_THRESHOLD_PX, seed)
     frac = float((h_inl & f_inl).sum() / f_inl.sum()) if f_inl.any() else float("nan")
     gh = replace(_to_full(gh, m, A1, A2, f_inl), H=to_full(gh.H), requested=mode,
-                 h_fraction=frac)
+                 h_fraction=frac, mirror=mirror_evidence(m, int(f_inl.sum()), seed=seed))
     can_map = int(f_inl.sum()) >= MIN_MAP_MATCHES
     timing["guidance"] = time.perf_counter() - t0
     tried, spent = {}, {"flow": 0.0, "guidance": 0.0}

@@ -2,8 +2,9 @@
 computed on the flipped image; the mirror test on real images; the numpy ratio-test matcher
 (guidance.ratio_pairs) against OpenCV's BFMatcher.
 
-The tolerances come from the agreement measured on 31 images (fountain-P11, the 25 chessboard
-views, grail, Sony; reduced to 640 px as the guidance does):
+The tolerances come from the agreement measured on 39 images (bench/bench_mirror.py: the 11 of
+fountain-P11, the 25 chessboard views, two of grail, one of Sony; reduced to 640 px as the
+guidance does):
 * features of the doubled octave agree to OpenCV's rounding: its descriptors are integers at
   norm 512 (SIFT_INT_DESCR_FCTR), measured max 1.96e-3 = 1/512 of the norm; allowed 4/512;
 * over all octaves the pyramid's decimation (every second pixel) is not mirror-symmetric:

@@ -18,9 +18,10 @@ orientation bin o -> -o mod 8.  Bins sit at integer cell and orientation coordin
 trilinear weights follow the map, so the permutation is exact where the image's sampling is.
 Keypoint positions: OpenCV finds features on the image doubled in size and reports pt = u / 2
 for doubled pixel u, a quarter pixel from that pixel's centre in the image, so the mirror of
-a feature at pt.x lies at pt.x' = w - 0.5 - pt.x.  Measured (tests/test_mirror.py): exact on
-the doubled octave; elsewhere the pyramid's decimation (every second pixel) is not mirror-
-symmetric, a few percent of the descriptor's norm.
+a feature at pt.x lies at pt.x' = w - 0.5 - pt.x.  Measured (bench/bench_mirror.py, 39 images;
+tests/test_mirror.py): exact on the doubled octave (to OpenCV's rounding, 1/512 of the norm);
+elsewhere the pyramid's decimation (every second pixel) is not mirror-symmetric: median <=
+0.026, 90th percentile <= 0.11 of the norm, against >= 0.37 for the unpermuted descriptors.
 """
 
 from dataclasses import dataclass

@@ -127,12 +127,14 @@ class TestRunRefusesNonOverlapping:
 
     def test_a_real_chessboard_pair_is_not_a_mirror(self, tmp_path):
         """Views 11 and 12 of the board: 41 mirrored matches on one homography (the board is
-        symmetric) against 77 direct ones; not refused."""
+        symmetric) against 77 direct ones; not refused: a report is written (exit 0 today; a
+        degenerate verdict, exit 3 with the report, would be another stage's)."""
         r = run(["run", CHESS / "left11.jpg", CHESS / "left12.jpg", "--calib",
                  ROOT / "calib" / "chessboard.yaml", "--out", tmp_path / "out", "--json",
                  "--no-crosscheck"])
-        assert r.exit_code == 0, r.output
-        m = json.loads(r.stdout)["overlap"]["mirror"]
+        assert r.exit_code in (0, 3) and "mirror image" not in r.output, r.output
+        assert (tmp_path / "out" / "report.json").exists()
+        m = json.loads((tmp_path / "out" / "report.json").read_text())["overlap"]["mirror"]
         assert not is_mirrored(MirrorEvidence(**m)) and m["direct_inliers"] > m["mirrored_inliers"]
 
     def test_a_real_pair_reports_its_evidence(self, tmp_path):

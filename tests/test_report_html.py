@@ -1,9 +1,8 @@
 """The HTML reports without a browser: the 3-D figure's geometry and its validity as a plotly
-figure, the PLY reader, the plotly.js bundle and its cache, report.html in the run's set and
+figure, the PLY reader, the vendored plotly.js bundle, report.html in the run's set and
 --no-html, the page size for 100k points.  (In the browser: test_report_browser.py.)"""
 
 import base64
-import gzip
 import json
 import re
 from pathlib import Path
@@ -147,27 +146,33 @@ class TestReadPly:
 
 
 class TestPlotlyBundle:
-    def test_decodes_to_plotly_min_js_and_is_cached(self, tmp_path, monkeypatch):
-        monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-        plotlyjs._cached.cache_clear()
-        version, payload = plotlyjs.plotly_bundle()
-        js = plotlyjs.bundle_path().read_bytes()
-        assert gzip.decompress(base64.b64decode(payload)) == js
-        from importlib import metadata
-        assert version == metadata.version("plotly")
-        (cached,) = (tmp_path / "twoview").iterdir()
-        assert cached.read_text().partition("\n")[2] == payload
+    def test_vendored_bundle_is_the_recorded_one(self):
+        """The file's header, the version recorded in plotlyjs.py and the sha256 in
+        vendor/README.md agree; its MIT licence is beside it; and it is the plotly.js of the
+        installed plotly, whose graph_objects validate the figures above."""
+        import hashlib
+        import plotly
+        version, js = plotlyjs.plotly_bundle()
+        raw = plotlyjs.vendored(plotlyjs.BUNDLE).read_bytes()
+        assert version == plotlyjs.VERSION == plotlyjs.header_version(raw.decode())
+        assert js == raw.decode().replace("</script", "<\\/script") and "</script" not in js
+        readme = plotlyjs.vendored("README.md").read_text()
+        assert hashlib.sha256(raw).hexdigest() in readme and plotlyjs.NPM_PACKAGE in readme
+        assert "MIT License" in plotlyjs.vendored(plotlyjs.LICENSE).read_text()
+        full = Path(plotly.__file__).parent / "package_data" / "plotly.min.js"
+        assert f"plotly.js v{version}\n" in full.read_text()[:200]
 
-    def test_corrupt_cache_is_replaced(self, tmp_path, monkeypatch):
-        monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
-        plotlyjs._cached.cache_clear()
-        _, payload = plotlyjs.plotly_bundle()
-        (cached,) = (tmp_path / "twoview").iterdir()
-        head = cached.read_text().partition("\n")[0]
-        cached.write_text(head + "\n" + payload[:-10] + "AAAAAAAAAA")
-        plotlyjs._cached.cache_clear()
-        assert plotlyjs.plotly_bundle()[1] == payload
-        assert cached.read_text().partition("\n")[2] == payload
+    def test_a_missing_or_other_bundle_fails_clearly(self, tmp_path, monkeypatch):
+        from twoview_cli.errors import OutputError
+        (tmp_path / "vendor").mkdir()
+        (tmp_path / "vendor" / plotlyjs.BUNDLE).write_text("/* plotly.js v9.9.9 */")
+        for root in (tmp_path / "missing", tmp_path):
+            monkeypatch.setattr(plotlyjs, "vendored", lambda name, r=root: r / "vendor" / name)
+            plotlyjs.plotly_bundle.cache_clear()
+            with pytest.raises(OutputError, match="--no-html"):
+                plotlyjs.plotly_bundle()
+        monkeypatch.undo()
+        plotlyjs.plotly_bundle.cache_clear()
 
 
 class TestRunHtml:
@@ -178,7 +183,10 @@ class TestRunHtml:
         assert rep["options"]["html"] is True
         assert "well conditioned" in page or "DEGENERATE" in page
         assert page.count('id="plotly-js"') == 1 and not re.search(r"<script[^>]+src=", page)
-        assert not re.search(r"(?:src|href)=\"https?:", page)
+        markup = re.sub(r'<script type="text/plain" id="plotly-js".*?</script>', "", page,
+                        flags=re.S)                  # plotly.js's own strings have links
+        assert len(markup) < len(page) - 1_000_000 and 'id="plotly-js"' not in markup
+        assert not re.search(r"(?:src|href)=\"https?:", markup)
 
     def test_no_html(self, pair45, tmp_path):
         out = tmp_path / "o"

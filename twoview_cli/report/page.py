@@ -1,6 +1,6 @@
 """The pieces every HTML report is made of: the page skeleton (style, scripts), escaped text,
-data URIs, key/value tables, and the 3-D scenes (plotly.js inlined once, gzip + base64,
-decompressed by the browser: plotlyjs.py).  Plain string templates, every value escaped."""
+data URIs, key/value tables, and the 3-D scenes (plotly.js inlined once, run after the first
+paint: plotlyjs.py).  Plain string templates, every value escaped."""
 
 import base64
 import html
@@ -22,37 +22,37 @@ border-radius:.3em;font-weight:600}.good{background:#d9f2d9}.bad{background:#f9d
 height:640px;border:1px solid #ccc}table.sortable th{cursor:pointer}table.sortable th:after{
 content:" \\2195";color:#999}tr.failed td{background:#fdecec}
 #pairs{font-size:13px}#pairs td:nth-child(6){max-width:22em}tr.degenerate td{background:#fff3e0}
+.scene:empty:before{content:"Drawing the 3-D view\\2026";display:block;padding:1em;color:#777}
 .swatch{display:inline-block;width:.9em;height:.9em;margin-right:.3em;vertical-align:-.1em}
 pre{background:#f7f7f7;padding:.6em;overflow:auto;font-size:12px}
 """
 
-#: Runs the (gzip, base64) plotly.js once, then draws every .scene from its JSON script.
+#: After the first paint with the tables (the load event, then the next frame), runs the
+#: inlined plotly.js (inert text until then, so that it delays neither the load event nor the
+#: first paint) and draws every .scene from its JSON script.  The marks: bench/bench_html.py.
 SCENE_SCRIPT = """
-(async function () {
+(function () {
   const scenes = document.querySelectorAll(".scene");
   if (!scenes.length) return;
-  if (!("DecompressionStream" in window)) {
-    scenes.forEach(el => el.textContent = "The 3-D view needs a browser with DecompressionStream " +
-      "(Chrome 80, Firefox 113, Safari 16.4 or later).");
-    return;
+  async function draw() {
+    performance.mark("twoview-start");
+    const s = document.createElement("script");
+    s.textContent = document.getElementById("plotly-js").textContent;
+    document.head.appendChild(s);
+    performance.mark("twoview-plotly");
+    for (const el of scenes) {
+      const fig = JSON.parse(document.getElementById(el.dataset.figure).textContent);
+      await Plotly.newPlot(el, fig.data, fig.layout, {responsive: true, displaylogo: false});
+      el.dataset.rendered = "1";
+    }
+    performance.mark("twoview-rendered");
+    document.body.dataset.scenes = "rendered";
   }
-  performance.mark("twoview-start");
-  const b64 = document.getElementById("plotly-js").textContent.trim();
-  const res = await fetch("data:application/octet-stream;base64," + b64);
-  const js = await new Response(res.body.pipeThrough(new DecompressionStream("gzip"))).text();
-  const s = document.createElement("script");
-  s.textContent = js;
-  document.head.appendChild(s);
-  performance.mark("twoview-plotly");
-  for (const el of scenes) {
-    const fig = JSON.parse(document.getElementById(el.dataset.figure).textContent);
-    await Plotly.newPlot(el, fig.data, fig.layout, {responsive: true, displaylogo: false});
-    el.dataset.rendered = "1";
-  }
-  performance.mark("twoview-rendered");
-  document.body.dataset.scenes = "rendered";
-})().catch(e => { window.__twoviewFailed = true;
-                   console.error("twoview: the 3-D view failed: " + e); });
+  const fail = e => { window.__twoviewFailed = true;
+                      console.error("twoview: the 3-D view failed: " + e); };
+  const later = () => requestAnimationFrame(() => setTimeout(() => draw().catch(fail), 0));
+  if (document.readyState === "complete") later(); else window.addEventListener("load", later);
+})();
 """
 
 #: Click a header to sort by that column (numbers as numbers, blanks last).
@@ -123,10 +123,10 @@ def scene_block(fig: SceneFigure, fig_id: str, what: str = "points") -> str:
 
 
 def page(title: str, body: str, plotly: tuple[str, str] | None = None) -> str:
-    """The whole document.  plotly: (version, gzip + base64 plotly.js) when the body has
-    scenes (plotlyjs.plotly_bundle)."""
+    """The whole document.  plotly: (version, plotly.js) when the body has scenes
+    (plotlyjs.plotly_bundle)."""
     lib = "" if plotly is None else (
-        f'<script type="application/octet-stream" id="plotly-js" data-version="{esc(plotly[0])}">'
+        f'<script type="text/plain" id="plotly-js" data-version="{esc(plotly[0])}">'
         f"{plotly[1]}</script><script>{SCENE_SCRIPT}</script>")
     return (f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'
             f'<meta name="viewport" content="width=device-width, initial-scale=1">'

@@ -1,14 +1,18 @@
 """report.html of the bundled pair: its size, the time it takes to open in headless Chromium,
 and the time writing it adds to a run.
 
-Usage: python bench/bench_html.py [--repeat N]
+Usage: python bench/bench_html.py [--repeat N] [--also FILE ...]
 - size: the run's report.html for samples/fountain-P11 0004-0005 (target <= 5 MB);
-- open: from the load event to the 3-D view drawn (the page's own performance marks), median of
-  N fresh pages in one headless Chromium (target < 2 s); navigation start to drawn beside it;
+- open: N fresh pages in one headless Chromium, medians (bench/html_open.py): from navigation
+  start to the first paint, the load event (the page is there: text, tables, flow image; target
+  < 2 s), the 3-D view started (after the first frame that follows the load event), plotly.js
+  evaluated and the 3-D view drawn; and the CPU time of the browser's renderer and gpu
+  processes.  Beside the report, opened in turn with it: the same page without the 3-D view;
+  with the full plotly.min.js of the plotly Python package instead of the vendored gl3d bundle
+  (when plotly is installed); with 20 000 points (MAX_VIEW_POINTS: the most a view draws);
+  and any --also pages (e.g. a report.html written by an older twoview, for comparison);
 - write: write_outputs (the run's whole set) with html on and off, alternating, N times each,
-  on one PairResult; the difference is what the HTML adds (target <= 0.1 s).  With a cold
-  cache of the compressed plotly.js (the first report after installing plotly) and a warm one;
-  the import of plotly.graph_objects is timed too, for comparison (the report never does it).
+  on one PairResult; the difference is what the HTML adds (target <= 0.1 s);
 - a 34-pair batch page: one pair's folder copied 34 times, its report.html built by
   batch_html and opened: every thumbnail decoded, its size and the time to the load event.
 Prints the machine's load average: the timings are wall-clock on a shared machine.
@@ -18,7 +22,6 @@ import argparse
 import dataclasses
 import os
 import statistics
-import subprocess
 import sys
 import tempfile
 import time
@@ -51,60 +54,30 @@ def time_writes(result, repeat: int, tmp: Path) -> tuple[dict, dict]:
     return times, cpu
 
 
-def cold_bundle_s() -> float:
-    from twoview_cli.report import plotlyjs
-    with tempfile.TemporaryDirectory() as d:
-        os.environ["XDG_CACHE_HOME"] = d
-        plotlyjs._cached.cache_clear()
-        t = time.perf_counter()
-        plotlyjs.plotly_bundle()
-        dt = time.perf_counter() - t
-    del os.environ["XDG_CACHE_HOME"]
-    plotlyjs._cached.cache_clear()
-    return dt
-
-
-def import_plotly_s() -> float:
-    code = ("import time; t = time.perf_counter(); import plotly.graph_objects; "
-            "print(time.perf_counter() - t)")
-    return float(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                                check=True).stdout)
-
-
-def _cpu_s() -> float:
-    """CPU seconds (user + system) of this process's descendants: the Playwright driver and
-    every Chromium process (load-independent, unlike the wall-clock times)."""
-    import psutil
-    total = 0.0
-    for p in psutil.Process().children(recursive=True):
-        try:
-            t = p.cpu_times()
-            total += t.user + t.system
-        except psutil.Error:
-            pass
-    return total
-
-
-def open_times(page_file: Path, repeat: int) -> tuple[list[float], list[float], list[float]]:
-    from browser import open_page, start
-    pw, browser = start()
-    from_load, from_nav, cpu = [], [], []
-    try:
-        for _ in range(repeat):
-            c0 = _cpu_s()
-            got = open_page(browser, page_file, wait_scenes=True)
-            cpu.append(_cpu_s() - c0)
-            load, drawn = got.page.evaluate(
-                "[performance.getEntriesByType('navigation')[0].loadEventStart, "
-                "performance.getEntriesByName('twoview-rendered')[0].startTime]")
-            from_load.append((drawn - load) / 1e3)
-            from_nav.append(drawn / 1e3)
-            assert not got.errors, got.errors
-            got.page.close()
-    finally:
-        browser.close()
-        pw.stop()
-    return from_load, from_nav, cpu
+def open_pages(page: Path, repeat: int, tmp: Path, also=()) -> tuple[dict, dict]:
+    """-> (times, sizes) of the report and its variants (html_open.open_times)."""
+    import importlib.util
+    import json
+    import numpy as np
+    from html_open import open_times, variant
+    from twoview_cli.report.html import run_html
+    from twoview_cli.report.plotlyjs import plotly_bundle
+    from twoview_cli.report.scene3d import MAX_VIEW_POINTS
+    pages = {"report.html": (page, True),
+             "without the 3-D view": (variant(page, tmp / "no3d.html", None), False)}
+    spec = importlib.util.find_spec("plotly")
+    if spec is not None:
+        full = Path(next(iter(spec.submodule_search_locations))) / "package_data" / "plotly.min.js"
+        pages["full plotly.min.js"] = (variant(page, tmp / "full.html", full.read_text()), True)
+    rep = json.loads((page.parent / "report.json").read_text())
+    rng = np.random.default_rng(0)
+    many = tmp / "points.html"
+    many.write_text(run_html(rep, (page.parent / "flow.png").read_bytes(),
+                             rng.normal(size=(MAX_VIEW_POINTS, 3)) + [0, 0, 4],
+                             rng.integers(0, 256, (MAX_VIEW_POINTS, 3)), plotly_bundle()))
+    pages[f"{MAX_VIEW_POINTS} points"] = (many, True)
+    pages.update({f"--also {f.name}": (f, True) for f in map(Path, also)})
+    return open_times(pages, repeat), {k: f.stat().st_size for k, (f, _) in pages.items()}
 
 
 def batch_34(pair_dir: Path, tmp: Path) -> tuple[int, int, int, float]:
@@ -141,36 +114,37 @@ def batch_34(pair_dir: Path, tmp: Path) -> tuple[int, int, int, float]:
 
 
 def main() -> None:
+    from html_open import median, table
     ap = argparse.ArgumentParser()
     ap.add_argument("--repeat", type=int, default=5)
-    n = ap.parse_args().repeat
+    ap.add_argument("--also", nargs="*", default=[], help="more pages to open, with 3-D views")
+    args = ap.parse_args()
+    n = args.repeat
     result = pair_result()
-    cold = cold_bundle_s()
+    print(f"load average {os.getloadavg()} on {os.cpu_count()} cores; {n} repeats, medians")
     with tempfile.TemporaryDirectory() as d:
         times, cpu_w = time_writes(result, n, Path(d))
         page = Path(d) / "w0True" / "report.html"
-        size = page.stat().st_size
-        load, nav, cpu = open_times(page, n)
+        opened, sizes = open_pages(page, n, Path(d), args.also)
         thumbs, decoded, bsize, bload = batch_34(Path(d) / "w0True", Path(d))
     med = {k: statistics.median(v) for k, v in times.items()}
     cmed = {k: statistics.median(v) for k, v in cpu_w.items()}
-    print(f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores; {n} repeats, medians")
+    t = opened["report.html"]
+    print(f"load average {os.getloadavg()} after")
+    print(table(opened, sizes) + "\n")
     print("| measure | value | target |\n|---|---|---|")
-    print(f"| report.html size (bundled pair) | {size / 1e6:.2f} MB | <= 5 MB |")
-    print(f"| open: load event -> 3-D view drawn | {statistics.median(load):.2f} s "
-          f"(min {min(load):.2f}) | < 2 s |")
-    print(f"| open: navigation start -> 3-D view drawn | {statistics.median(nav):.2f} s "
-          f"(min {min(nav):.2f}) | |")
-    print(f"| open: CPU time of the browser's processes | {statistics.median(cpu):.2f} s | |")
+    print(f"| report.html size (bundled pair) | {sizes['report.html'] / 1e6:.2f} MB | <= 5 MB |")
+    print(f"| open: navigation start -> load event | {median(t['load']) / 1e3:.2f} s "
+          f"(max {max(t['load']) / 1e3:.2f}) | < 2 s |")
+    print(f"| open: navigation start -> 3-D view drawn | {median(t['drawn']) / 1e3:.2f} s "
+          f"(max {max(t['drawn']) / 1e3:.2f}) | |")
     print(f"| write_outputs --no-html | {med[False] * 1e3:.0f} ms | |")
-    print(f"| write_outputs with html (warm cache) | {med[True] * 1e3:.0f} ms | |")
-    print(f"| added by the HTML (warm cache) | {(med[True] - med[False]) * 1e3:.0f} ms | <= 100 ms |")
-    print(f"| added by the HTML, CPU time of the process (warm cache) | "
+    print(f"| write_outputs with html | {med[True] * 1e3:.0f} ms | |")
+    print(f"| added by the HTML | {(med[True] - med[False]) * 1e3:.0f} ms | <= 100 ms |")
+    print(f"| added by the HTML, CPU time of the process | "
           f"{(cmed[True] - cmed[False]) * 1e3:.0f} ms | |")
-    print(f"| added by the first HTML of a process (imports, cache read) | "
+    print(f"| added by the first HTML of a process (imports, bundle read) | "
           f"{(times[True][0] - med[False]) * 1e3:.0f} ms | <= 100 ms |")
-    print(f"| compressing plotly.js once (cold cache) | {cold * 1e3:.0f} ms | |")
-    print(f"| import plotly.graph_objects (not done) | {import_plotly_s() * 1e3:.0f} ms | |")
     print(f"| 34-pair batch page: thumbnails decoded | {decoded} of {thumbs} | all |")
     print(f"| 34-pair batch page: size, to load event | {bsize / 1e6:.2f} MB, {bload:.2f} s | |")
 

@@ -110,6 +110,18 @@ class TestRunPage:
         save_screenshot(page, "report-run.png")
         save_screenshot(page, "report-run-3d.png", ".scene")
 
+    def test_3d_view_runs_after_the_load_event(self, run_page):
+        """plotly.js is inert text until the page has loaded and painted (page.py): the load
+        event comes before the 3-D view starts, and plotly.js runs once."""
+        page = run_page[1].page
+        load, marks = page.evaluate(
+            "[performance.getEntriesByType('navigation')[0].loadEventEnd, ['twoview-start', "
+            "'twoview-plotly', 'twoview-rendered'].map(n => performance.getEntriesByName(n)"
+            ".map(e => e.startTime))]")
+        assert [len(m) for m in marks] == [1, 1, 1]
+        assert 0 < load <= marks[0][0] <= marks[1][0] <= marks[2][0]
+        assert page.evaluate("document.getElementById('plotly-js').type") == "text/plain"
+
     def test_images_and_links_resolve(self, run_page):
         from PIL import Image
         out, loaded = run_page

@@ -5,9 +5,11 @@ Marks, in ms from navigation start (median of the repeats):
 - fcp: first contentful paint; load: the load event (the page's text, tables and images are in);
 - start: the 3-D view starts, right after the first frame after the load event was painted
   (page.py's SCENE_SCRIPT); plotly: plotly.js evaluated; drawn: every 3-D scene drawn.
-CPU seconds by process kind (psutil, this process's descendants, from the page's creation to
-its last mark): the renderer (HTML, plotly.js, the figure), the gpu-process (WebGL, in software:
-the browser runs with --disable-gpu), all of Chromium's.  Every page is opened in a fresh browser.
+CPU seconds: the renderer's main thread (a Chromium trace: the thread that parses the page, runs
+plotly.js and blocks clicks meanwhile); by process kind (psutil, this process's descendants, from
+the page's creation to its last mark): the renderer (all its threads), the gpu-process (WebGL,
+in software: the browser runs with --disable-gpu), all of Chromium's.  Every page is opened in a
+fresh browser.
 """
 
 import re
@@ -42,15 +44,36 @@ def cpu_by_kind() -> dict:
     return out
 
 
+def main_thread_cpu(trace: Path) -> float:
+    """CPU seconds of the busiest renderer main thread in a Chromium trace ("toplevel" tasks'
+    thread durations): what the page's own thread spent, whatever the machine's load."""
+    import json
+    ev = json.loads(trace.read_text())
+    ev = ev["traceEvents"] if isinstance(ev, dict) else ev
+    main = {(e["pid"], e["tid"]) for e in ev if e.get("ph") == "M"
+            and e["name"] == "thread_name" and e["args"].get("name") == "CrRendererMain"}
+    cpu = {}
+    for e in ev:
+        if e.get("ph") == "X" and "tdur" in e and (e["pid"], e["tid"]) in main:
+            cpu[e["pid"]] = cpu.get(e["pid"], 0) + e["tdur"]
+    return max(cpu.values(), default=0) / 1e6
+
+
 def open_once(browser, page_file: Path, scenes: bool) -> dict:
     """One fresh page: its marks (ms) and the CPU s it cost by kind; fails on console errors."""
+    import tempfile
     from browser import open_page
-    c0 = cpu_by_kind()
-    got = open_page(browser, page_file, wait_scenes=scenes)
-    c1 = cpu_by_kind()
-    row = got.page.evaluate(MARKS_JS)
-    assert not got.errors, got.errors
-    got.page.close()
+    with tempfile.TemporaryDirectory() as d:
+        trace = Path(d) / "trace.json"
+        browser.start_tracing(path=str(trace), categories=["toplevel"])
+        c0 = cpu_by_kind()
+        got = open_page(browser, page_file, wait_scenes=scenes)
+        c1 = cpu_by_kind()
+        browser.stop_tracing()
+        row = got.page.evaluate(MARKS_JS)
+        assert not got.errors, got.errors
+        got.page.close()
+        row["main"] = main_thread_cpu(trace)
     cpu = {k: c1[k] - c0.get(k, 0.0) for k in c1}
     row.update(renderer=cpu.get("renderer", 0.0), gpu=cpu.get("gpu-process", 0.0),
                cpu=sum(v for k, v in cpu.items() if k != "driver"))
@@ -81,12 +104,13 @@ def median(v: list) -> float | None:
 def table(times: dict, sizes: dict) -> str:
     """A markdown table: one row per page, the marks in s and the CPU s, medians."""
     head = ("| page | MB | first paint | load event | 3-D start | plotly.js run | 3-D drawn "
-            "| CPU renderer | CPU gpu | CPU all |\n|---|---|---|---|---|---|---|---|---|---|")
+            "| CPU main thread | CPU renderer | CPU gpu | CPU all |\n"
+            "|---|---|---|---|---|---|---|---|---|---|---|")
     lines = [head]
     for name, t in times.items():
         cells = [f"{median(t[k]) / 1e3:.2f}" if median(t[k]) is not None else "\u2013"
                  for k in MARKS]
-        cells += [f"{median(t[k]):.2f}" for k in ("renderer", "gpu", "cpu")]
+        cells += [f"{median(t[k]):.2f}" for k in ("main", "renderer", "gpu", "cpu")]
         lines.append(f"| {name} | {sizes[name] / 1e6:.2f} | " + " | ".join(cells) + " |")
     return "\n".join(lines)
 

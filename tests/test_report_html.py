@@ -156,6 +156,8 @@ class TestPlotlyBundle:
         raw = plotlyjs.vendored(plotlyjs.BUNDLE).read_bytes()
         assert version == plotlyjs.VERSION == plotlyjs.header_version(raw.decode())
         assert js == raw.decode().replace("</script", "<\\/script") and "</script" not in js
+        # inside <script>, "<!--" then "<script" would make the parser skip the closing tag
+        assert "<!--" not in js.lower() and "<script" not in js.lower()
         readme = plotlyjs.vendored("README.md").read_text()
         assert hashlib.sha256(raw).hexdigest() in readme and plotlyjs.NPM_PACKAGE in readme
         assert "MIT License" in plotlyjs.vendored(plotlyjs.LICENSE).read_text()

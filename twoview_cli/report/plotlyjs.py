@@ -2,7 +2,7 @@
 (``report/vendor/plotly-gl3d.min.js``, 1.75 MB, MIT; where it comes from: vendor/README.md).
 
 It has every trace the reports draw (scatter3d) and is inlined into the page as it is: no
-plotly import, no compression, no cache.  The full plotly.min.js (4.8 MB) took the browser 2-3
+plotly import, no compression, no cache.  The full plotly.min.js (4.8 MB) took the browser 1.8-2.8
 times as long to evaluate (bench/README.md, ``bench_html.py``).
 """
 

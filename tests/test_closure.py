@@ -1,6 +1,7 @@
 """Triplet closure: the propagation against finite differences and Monte Carlo, and the whole
 chain (refined estimates and their covariances) against chi-square."""
 
+import dataclasses
 import math
 
 import numpy as np
@@ -9,8 +10,8 @@ import pytest
 from twoview_cli.closure import (PairEstimate, calibration_curve, chi2_3_quantile, chi2_3_sf,
                                  close_triplet, coplanarity_gradients, rotation_closure)
 from twoview_cli.motion import estimate_motion
-from twoview_cli.motion.linalg import rotation_exp
-from twoview_cli.motion.refine import refine_motion
+from twoview_cli.motion.linalg import homogeneous, rotation_exp, skew
+from twoview_cli.motion.refine import refine_motion, refine_rt
 from twoview_cli.motion.refined_covariance import refined_covariance
 from twoview_cli.synthetic import rotation_matrix
 
@@ -47,8 +48,8 @@ def pair_with_cov(R, T, rng, scale):
                         cov_omega_T=full[:3, 3:]), C, B
 
 
-def perturbed(p, C, B, rng):
-    z = rng.multivariate_normal(np.zeros(5), C)
+def perturbed(p, B, z):
+    """p moved by z (5,) = (omega, tangent step of T-hat in the basis B (3, 2))."""
     T = p.T + B @ z[3:]
     return PairEstimate(R=p.R @ rotation_exp(z[:3]), T=T / np.linalg.norm(T), cov_omega=p.cov_omega,
                         cov_T=p.cov_T, cov_omega_T=p.cov_omega_T)
@@ -99,24 +100,37 @@ class TestPropagation:
                 assert abs(num - ana) < 1e-7, (name, d, num, ana)
 
     def test_covariances_match_monte_carlo(self):
-        """Sizing (conftest): 4000 draws, Frobenius sigma <= sqrt(4 / 4000) = 0.032 (3x3,
-        r <= 3), tolerance 0.15 = 4.7 sigma, power > 99.9 % against a 10 % std error; the
-        coplanarity std: 1 / sqrt(8000) = 0.011.  N >= 489 x 4 = 1960 would do; the draws
-        are cheap (no fit), so the margin stays."""
+        """Sizing (conftest): a 3x3 covariance (r = tr(C)^2 / ||C||^2 <= 3) from N draws has
+        Frobenius sigma <= sqrt((1 + 3) / N); a 10 % std error (0.21) at a 3-sigma tolerance
+        needs N >= 489 x 4 = 1960: N = 2000, sigma = 0.045, tolerance 3 sigma = 0.134.  The
+        coplanarity std (1 dof): relative sigma 1 / sqrt(2 N) = 0.016, tolerance 3 sigma =
+        0.047, which a 10 % std error (0.10 >= 0.047 + 1.645 sigma) exceeds with 95 % power.
+        (Was 4000 draws, tolerances 0.15 / 0.15: the coplanarity's could not see 10 %.)
+        Seeds 0-5 at N = 2000: distances 0.021-0.057, |std ratio - 1| <= 0.031."""
+        N = 2000
         rng = np.random.default_rng(3)
         poses = three_views(rng)
         pcs = [pair_with_cov(*relative(poses, i, j), rng, 2e-3) for i, j in ((0, 1), (1, 2), (0, 2))]
         ps = [p for p, _, _ in pcs]
         c0, cov = rotation_closure(*ps)
         pred_s = close_triplet(*ps).coplanarity_std
+        draws = [rng.multivariate_normal(np.zeros(5), C, size=N) for _, C, _ in pcs]
         vecs, ss = [], []
-        for _ in range(4000):
-            q = [perturbed(p, C, B, rng) for p, C, B in pcs]
+        for k in range(N):
+            q = [perturbed(p, B, z[k]) for (p, _, B), z in zip(pcs, draws)]
             vecs.append(rotation_closure(*q)[0])
             ss.append(coplanarity_gradients(*q)[0])
         emp = np.cov(np.array(vecs).T)
-        assert np.linalg.norm(emp - cov) / np.linalg.norm(cov) < 0.15
-        assert abs(np.std(ss) / pred_s - 1) < 0.15
+        assert np.linalg.norm(emp - cov) / np.linalg.norm(cov) < 3 * np.sqrt(4 / N)
+        assert abs(np.std(ss) / pred_s - 1) < 3 / np.sqrt(2 * N)
+
+
+def local_refinement(x1, x2):
+    """The linear solution of x1, x2 (N, 2) refined by refine_rt from that start alone, as a
+    MotionResult with the refined R, T-hat and E = [T]x R (refined_covariance reads those)."""
+    lin = estimate_motion(x1, x2)
+    R, T, _, _ = refine_rt(homogeneous(x1), homogeneous(x2), lin.R, lin.T)
+    return dataclasses.replace(lin, R=R, T=T, E=skew(T) @ R)
 
 
 class TestEstimatedChain:
@@ -131,11 +145,16 @@ class TestEstimatedChain:
         the tolerance 0.2 is 3 sigma; std(z) of 150 normals has relative std 1 / sqrt(300) =
         0.058, 0.2 is 3.5 sigma.  They detect 20 % errors in a variance, not 10 % (that needs
         N >= 1440 triplets, 4300 refinements): the closure's covariance algebra itself is
-        checked to 15 % by TestPropagation's 4000 draws."""
+        checked to 15 % by TestPropagation's 4000 draws.
+
+        Each pair is refined by LM from the linear start (local_refinement, test_refine.py's
+        local_fit): refine_motion also runs LM from the pencil starts and keeps the lowest
+        cost, 8x the time; on the first 5 triplets (15 pairs) it is checked to keep that same
+        optimum, so the chain under test is the pipeline's."""
         rng = np.random.default_rng(4)
         sigma = 1e-3
         m2, z = [], []
-        for _ in range(150):
+        for trial in range(150):
             poses = three_views(rng)
             X = np.column_stack([rng.uniform(-4, 4, 80), rng.uniform(-3, 3, 80), rng.uniform(8, 14, 80)])
             proj = [(X @ R.T + t) for R, t in poses]
@@ -143,7 +162,10 @@ class TestEstimatedChain:
             ps = []
             for i, j in ((0, 1), (1, 2), (0, 2)):
                 a, b = (proj[k] + rng.normal(scale=sigma, size=(80, 2)) for k in (i, j))
-                ref = refine_motion(a, b, estimate_motion(a, b))
+                ref = local_refinement(a, b)
+                if trial < 5:
+                    g = refine_motion(a, b, estimate_motion(a, b))
+                    assert np.abs(g.rotvec - ref.rotvec).max() < 1e-7 and np.abs(g.T - ref.T).max() < 1e-7
                 c = refined_covariance(a, b, ref, sigma=sigma)
                 ps.append(PairEstimate(ref.R, ref.T, c.cov_omega, c.cov_T, c.cov_omega_T))
             r = close_triplet(*ps)

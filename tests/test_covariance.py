@@ -257,13 +257,25 @@ class TestMonteCarlo:
 
 
 class TestFig8Statistics:
+    #: Trials per point count n.  q = mean|estimated - actual| / mean(actual) of N trials has
+    #: std sigma_1 / sqrt(N), sigma_1 = std(|d| - q a) / mean(a) (delta method); the bound
+    #: must stand 3 sigma above q, so N >= (3 sigma_1 / (bound - q))^2.  Measured with 400
+    #: trials per n (q, sigma_1 of the worst of E / T / R): n = 10: 0.61, 0.68 -> 525;
+    #: n = 11: 0.55, 0.62 -> 146; n = 12: 0.54, 0.58 -> 113; n = 13-20: q <= 0.52,
+    #: sigma_1 <= 0.47 -> at most 62, but the tails are heavy (100 trials gave 0.63 at
+    #: n = 16, +2.7 sigma): 150 for every n >= 11.  n = 9 is heavy-tailed (q ~ 1.0, sigma_1 ~ 6.8 from a
+    #: few near-degenerate draws): no N here makes its bound 1.2 a 3-sigma one; it keeps
+    #: its 400 (the draws of n = 9 and the first 400 of n = 10 are those of the 4800-trial
+    #: version, 400 per n, which this replaces).
+    TRIALS = {9: 400, 10: 525, **{n: 150 for n in range(11, 21)}}
+
     def test_deviation_vs_actual(self, capsys):
-        """Fig. 7/8 set-up with rounding, sigma^2 = p^2/12; 400 trials per point count."""
+        """Fig. 7/8 set-up with rounding, sigma^2 = p^2/12; TRIALS[n] trials per point count."""
         rng = np.random.default_rng(8)
         rows = []
-        for n in range(9, 21):
+        for n, trials in self.TRIALS.items():
             act, est = [], []
-            for _ in range(400):
+            for _ in range(trials):
                 s = make_scene(n, rng=rng)
                 sol = linear_solution(s.x1_obs, s.x2_obs)
                 r = motion_from_linear(s.x1_obs, s.x2_obs, sol)

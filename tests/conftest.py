@@ -12,6 +12,9 @@
 Each test states its N, its sigma, and what it detects.
 """
 
+import shutil
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -27,3 +30,25 @@ def actual_errors(result, scene) -> tuple[float, float, float]:
 @pytest.fixture
 def scene12():
     return make_scene(12, rounding=False, rng=np.random.default_rng(12))
+
+
+@pytest.fixture(scope="session")
+def batch_reference(tmp_path_factory):
+    """(seq, out, result): one ``batch -q --no-crosscheck`` (--jobs 1) run over a copy of the
+    three bundled views, computed once per test process and shared by test_batch.py and
+    test_batch_reliability.py (their ``reference``); tests that change a finished run work on
+    a copy (test_batch.reference_copy).  result: the CliRunner result (its stdout, stderr)."""
+    from click.testing import CliRunner
+
+    from twoview_cli.cli.main import cli
+    root = Path(__file__).resolve().parents[1]
+    base = tmp_path_factory.mktemp("ref")
+    seq = base / "seq"
+    seq.mkdir()
+    for p in sorted((root / "samples" / "fountain-P11").glob("*.jpg")):
+        shutil.copy(p, seq / p.name)
+    r = CliRunner().invoke(cli, [str(a) for a in ["batch", seq, "--calib", root / "calib" / "fountain-P11.yaml",
+                                                  "--out", base / "out", "-q", "--no-crosscheck"]],
+                           catch_exceptions=False)
+    assert r.exit_code == 0, r.output
+    return seq, base / "out", r

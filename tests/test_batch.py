@@ -51,17 +51,11 @@ def batch(seq, out, *extra):
     return run(["batch", seq, "--calib", CALIB, "--out", out, "-q", "--no-crosscheck", *extra])
 
 
-@pytest.fixture(scope="module")
-def reference(tmp_path_factory):
-    """One --jobs 1 run over the bundled views, shared by the comparisons."""
-    root = tmp_path_factory.mktemp("ref")
-    d = root / "seq"
-    d.mkdir()
-    for p in sorted(SAMPLES.glob("*.jpg")):
-        shutil.copy(p, d / p.name)
-    r = batch(d, root / "out")
-    assert r.exit_code == 0, r.output
-    return d, root / "out"
+@pytest.fixture
+def reference(batch_reference):
+    """(seq, out): the one --jobs 1 run over the bundled views (conftest.batch_reference),
+    shared by the comparisons."""
+    return batch_reference[:2]
 
 
 class TestPlanBatch:
@@ -246,7 +240,7 @@ class TestBatchCommand:
         import time
         seq = tmp_path / "seq"
         seq.mkdir()
-        for k in range(6):      # 5 pairs from the three views, renamed into a longer sequence
+        for k in range(4):      # 3 pairs from the three views, renamed into a longer sequence
             shutil.copy(SAMPLES / f"000{4 + k % 3}.jpg", seq / f"f{k}.jpg")
         out = tmp_path / "out"
         exe = Path(sys.executable).with_name("twoview")
@@ -258,21 +252,20 @@ class TestBatchCommand:
         os.kill(p.pid, signal.SIGKILL)
         p.wait()
         done = sorted((out / "seq").glob("f*__f*"))
-        assert 1 <= len(done) < 5
+        assert 1 <= len(done) < 3
         for d in done:
             assert {f.name for f in d.iterdir()} == {"report.json", "points.ply", "flow.png",
                                                      "report.html", B.MARKER}
         r = batch(seq, out, "--resume")
         assert r.exit_code == 0, r.output
         rows = read_csv(out / "summary.csv")
-        assert [r["status"] for r in rows] == ["ok"] * 5
+        assert [r["status"] for r in rows] == ["ok"] * 3
         assert sum(r["resumed"] == "true" for r in rows) == len(done)
         assert not [p for p in (out / "seq").iterdir() if p.name.startswith(".")]
 
-    def test_progress_on_stderr_unless_quiet(self, reference, tmp_path):
-        seq, _ = reference
+    def test_progress_on_stderr_unless_quiet(self, batch_reference, tmp_path):
+        seq, _, quiet = batch_reference                 # the same run with -q
         loud = run(["batch", seq, "--calib", CALIB, "--out", tmp_path / "a", "--no-crosscheck"])
-        quiet = run(["batch", seq, "--calib", CALIB, "--out", tmp_path / "b", "--no-crosscheck", "-q"])
         assert "pairs" in loud.stderr and quiet.stderr == ""
         assert "2 pairs: 2 ok" in loud.stdout and "2 pairs: 2 ok" in quiet.stdout
 

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_batch import CALIB, SAMPLES, batch, read_csv, reference, seq  # noqa: F401 (fixtures)
+from test_batch import CALIB, SAMPLES, batch, read_csv, reference, reference_copy, seq  # noqa: F401 (fixtures)
 
 from twoview_cli import batch as B
 from twoview_cli.calibration import read_calibration, write_calibration
@@ -75,9 +75,10 @@ class TestLock:
 
 
 class TestOverwrite:
-    def test_failed_redo_keeps_the_earlier_result(self, seq, tmp_path):
-        out = tmp_path / "out"
-        assert batch(seq, out).exit_code == 0
+    def test_failed_redo_keeps_the_earlier_result(self, reference, tmp_path):
+        _, out = reference_copy(reference, tmp_path)           # a finished run ...
+        seq = tmp_path / "seq"
+        shutil.copytree(reference[0], seq)                      # ... and views of our own to break
         before = {p: (out / "seq" / p / "report.json").read_bytes() for p in ("0004__0005", "0005__0006")}
         (seq / "0005.jpg").write_bytes(b"\xff\xd8 not a jpeg")          # both pairs now fail
         r = batch(seq, out, "--overwrite")
@@ -160,9 +161,8 @@ class TestOutputErrors:
                 pass
         assert (tmp_path / B.LOCK_NAME).read_bytes() == before
 
-    def test_summary_files_are_written_as_one_set(self, seq, tmp_path):
-        out = tmp_path / "out"
-        assert batch(seq, out).exit_code == 0
+    def test_summary_files_are_written_as_one_set(self, reference, tmp_path):
+        seq, out = reference_copy(reference, tmp_path)         # a finished run
         names = ("summary.csv", "summary.json", "summary.png")
         before = {n: (out / n).read_bytes() for n in names}
         limit = len(before["summary.csv"]) + 256      # the new csv fits, json and png do not

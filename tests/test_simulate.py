@@ -317,19 +317,27 @@ class TestFisher:
             assert np.allclose(fd, Js[:, :, k], atol=1e-8), k
 
     def test_bound_is_below_the_refined_estimate_mse(self):
+        """400 refined estimates by LM from the linear start (refine_rt); refine_motion, which
+        also starts from the pencil and keeps the lowest cost (8x the time), is checked to
+        keep that same optimum on the first 20 draws."""
         from twoview_cli.metrics import rel_err_R, rel_err_T
         from twoview_cli.motion import estimate_motion
-        from twoview_cli.motion.refine import refine_motion
+        from twoview_cli.motion.linalg import homogeneous
+        from twoview_cli.motion.refine import refine_motion, refine_rt
         from twoview_cli.simulate import fisher
         rng = np.random.default_rng(141)
         s = make_scene(n_points=16, rng=rng)
         b = fisher.motion_bound(s.points1, s.R, s.T, s.sigma)
         err = []
-        for _ in range(400):
+        for k in range(400):
             x1 = s.x1_n + s.sigma * rng.standard_normal(s.x1_n.shape)
             x2 = s.x2_n + s.sigma * rng.standard_normal(s.x2_n.shape)
-            r = refine_motion(x1, x2, estimate_motion(x1, x2))
-            err.append((rel_err_R(r.R, s.R) ** 2, rel_err_T(r.T, s.T) ** 2))
+            lin = estimate_motion(x1, x2)
+            R, T, _, _ = refine_rt(homogeneous(x1), homogeneous(x2), lin.R, lin.T)
+            if k < 20:
+                g = refine_motion(x1, x2, lin)
+                assert np.abs(g.R - R).max() < 1e-7 and np.abs(g.T - T).max() < 1e-7, k
+            err.append((rel_err_R(R, s.R) ** 2, rel_err_T(T, s.T) ** 2))
         err = np.array(err)
         mse, se = err.mean(axis=0), err.std(axis=0, ddof=1) / np.sqrt(len(err))
         bound = np.array([b.R_rel ** 2, b.T_rel ** 2])

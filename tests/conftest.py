@@ -33,6 +33,24 @@ def scene12():
 
 
 @pytest.fixture(scope="session")
+def bundled_run(tmp_path_factory):
+    """(result, out): one default ``twoview run --json`` on the bundled pair 0004-0005 into
+    out/ (report.json, report.html, points.ply, flow.png), computed once per test process and
+    shared, read-only, by test_cli.py, test_report_html.py and test_report_browser.py.
+    result: the CliRunner result (its output is the JSON report)."""
+    from click.testing import CliRunner
+
+    from twoview_cli.cli.main import cli
+    root = Path(__file__).resolve().parents[1]
+    samples = root / "samples" / "fountain-P11"
+    out = tmp_path_factory.mktemp("bundled-run") / "0004__0005"
+    r = CliRunner().invoke(cli, [str(a) for a in ["run", samples / "0004.jpg", samples / "0005.jpg", "--calib",
+                                                  root / "calib" / "fountain-P11.yaml", "--out", out, "--json"]],
+                           catch_exceptions=False)
+    return r, out
+
+
+@pytest.fixture(scope="session")
 def batch_reference(tmp_path_factory):
     """(seq, out, result): one ``batch -q --no-crosscheck`` (--jobs 1) run over a copy of the
     three bundled views, computed once per test process and shared by test_batch.py and

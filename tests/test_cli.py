@@ -22,11 +22,10 @@ def run(args):
     return CliRunner().invoke(cli, [str(a) for a in args], catch_exceptions=False)
 
 
-@pytest.fixture(scope="module")
-def pair45(tmp_path_factory):
-    out = tmp_path_factory.mktemp("run") / "out"
-    r = run(["run", SAMPLES / "0004.jpg", SAMPLES / "0005.jpg", "--calib", CALIB, "--out", out, "--json"])
-    return r, out
+@pytest.fixture
+def pair45(bundled_run):
+    """(result, out) of the default run --json on 0004-0005 (conftest.bundled_run)."""
+    return bundled_run
 
 
 def check_schema(rep):

@@ -36,9 +36,9 @@ def browser():
 
 
 @pytest.fixture(scope="module")
-def run_page(browser, tmp_path_factory):
-    out = tmp_path_factory.mktemp("html-run") / "0004__0005"
-    r = invoke(["run", SAMPLES / "0004.jpg", SAMPLES / "0005.jpg", "--calib", CALIB, "--out", out])
+def run_page(browser, bundled_run):
+    """The default run on 0004-0005 (conftest.bundled_run), its report.html opened."""
+    r, out = bundled_run
     assert r.exit_code == 0, r.output
     loaded = open_page(browser, out / "report.html", wait_scenes=True)
     yield out, loaded

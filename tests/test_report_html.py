@@ -31,10 +31,10 @@ def invoke(args):
     return CliRunner().invoke(cli, [str(a) for a in args], catch_exceptions=False)
 
 
-@pytest.fixture(scope="module")
-def pair45(tmp_path_factory):
-    out = tmp_path_factory.mktemp("html") / "out"
-    r = invoke(["run", SAMPLES / "0004.jpg", SAMPLES / "0005.jpg", "--calib", CALIB, "--out", out])
+@pytest.fixture
+def pair45(bundled_run):
+    """The output folder of the default run on 0004-0005 (conftest.bundled_run)."""
+    r, out = bundled_run
     assert r.exit_code == 0, r.output
     return out
 

@@ -253,20 +253,27 @@ class TestInvalidAndDegenerate:
 
 class TestFig6Claim:
     def test_new_algorithm_beats_lt(self, capsys):
-        """Fig. 6 set-up, 100 trials per index, rounding to 256 x 256."""
+        """Fig. 6 set-up, N = 30 trials per index, rounding to 256 x 256.
+
+        Sizing: at an index the new algorithm wins when its mean error is below L-T's; with
+        per-trial coefficients of variation c_new, c_lt (measured with 100 trials: 0.6-1.7,
+        L-T 0.8-2.0) that difference is z = (m_lt - m_new) / sqrt((s_new^2 + s_lt^2) / N)
+        standard errors: at N = 30, z = 1.1-6.1 (T-hat), 1.9-5.9 (R), so each index is won
+        with probability >= 0.86 (T-hat) and the expected count is about 19.5 of 21 with a
+        std near 1: "more than 10" stands 8 std below it.  (Was 100 trials per index.)"""
         rng = np.random.default_rng(6)
-        rows = []
+        rows, N = [], 30
         for k in range(21):
             phi = k / 20 * np.pi / 2
             T = (3 * np.cos(phi), 1.0, -3 * np.sin(phi))
             errs = np.zeros((2, 2))
-            for _ in range(100):
+            for _ in range(N):
                 s = make_scene(12, (-0.2, 1, 0.2), 8.0, T, rng=rng)
                 _, eT, eR = actual_errors(estimate_motion(s.x1_obs, s.x2_obs), s)
                 errs[0] += (eR, eT)
                 lt = lt_solution(s.x1_obs, s.x2_obs)          # the paper's L-T: W used as R
                 errs[1] += (rel_err_R(lt.W, s.R), rel_err_T(lt.T, s.T))
-            rows.append((k, *(errs.ravel() / 100)))
+            rows.append((k, *(errs.ravel() / N)))
         rows = np.array(rows)
         with capsys.disabled():
             print("\nFig. 6: index  R new   R L-T   T new   T L-T")

@@ -22,7 +22,9 @@ demo: setup
 	  --calib calib/fountain-P11.yaml --out out/fountain-0004__0005
 
 # Two workers (-n 2: the machine's two cores; -n auto takes every core elsewhere), one BLAS
-# thread each so the workers do not oversubscribe the cores.
+# thread each so the workers do not oversubscribe the cores.  The schedule (--dist loadgroup in
+# pyproject's addopts; the longest tests first, module-fixture users together) is in
+# tests/conftest.py.
 test: setup
 	OMP_NUM_THREADS=1 OPENBLAS_NUM_THREADS=1 $(VENV)/bin/python -m pytest -q -p no:dash -n $(TEST_JOBS)
 

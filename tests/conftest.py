@@ -70,3 +70,52 @@ def batch_reference(tmp_path_factory):
                            catch_exceptions=False)
     assert r.exit_code == 0, r.output
     return seq, base / "out", r
+
+
+# ---- scheduling under pytest-xdist (order only: every test runs, none is skipped) ----------
+#: The longest tests (about 8 s of CPU or more on an idle machine, longest first), moved to
+#: the front of the collection: with ``--dist loadgroup`` (pyproject addopts) xdist hands
+#: tests out one unit at a time in this order, so the long ones start on both workers at
+#: once instead of one worker ending the run alone.  A renamed test only loses its place.
+LONG_FIRST = (
+    "test_batch.py::TestFountainGroundTruth::",
+    "test_weng1989.py::TestSignDecisions::",
+    "test_refine.py::TestCauchyRefinement::test_sandwich_covariance_matches_monte_carlo",
+    "test_simulate.py::TestSimulateCommand::test_all_writes_every_experiment",
+    "test_batch.py::TestBatchCommand::test_dask_local_cluster_equals_local",
+    "test_fisheye.py::TestFisheyeCalibrate::test_std_matches_monte_carlo",
+    "test_covariance.py::TestFig8Statistics::",
+    "test_homography_noise.py::TestEstimateHomography::test_structure_noise_and_calibration_share",
+    "test_refine.py::TestRefinedCovariance::test_matches_monte_carlo",
+    "test_batch_reliability.py::TestResumeCalibration::test_changed_calibration_is_redone",
+    "test_refine.py::TestWeightedRefinement::test_weighted_covariance_matches_monte_carlo",
+    "test_batch_closure.py::TestBatchClosure::test_triplet_row_and_stats",
+    "test_batch.py::TestBatchCommand::test_killed_run_leaves_no_incomplete_pair",
+    "test_simulate.py::TestCRB::",
+    "test_cli.py::TestCalib::test_chessboard",
+    "test_refine.py::TestRefineMotion::test_more_accurate_than_linear",
+)
+
+
+def _module_fixture_group(item) -> str | None:
+    """The test's module when the test uses a module-scoped fixture of it (a rendered board
+    set, a browser page): such tests go to one xdist worker together (xdist_group), so the
+    fixture is built once, not once per worker."""
+    info = getattr(item, "_fixtureinfo", None)
+    if info is None:
+        return None
+    for defs in info.name2fixturedefs.values():
+        if defs and defs[-1].scope == "module":
+            return item.nodeid.split("::")[0]
+    return None
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        group = _module_fixture_group(item)
+        if group is not None:
+            item.add_marker(pytest.mark.xdist_group(group))
+
+    def rank(item):
+        return next((i for i, key in enumerate(LONG_FIRST) if key in item.nodeid), len(LONG_FIRST))
+    items.sort(key=rank)            # stable: the rest keep their order

@@ -89,12 +89,22 @@ class TestPrepareCloud:
         assert np.allclose(c.normals @ n, 1.0, atol=1e-9)
 
 
-def _segment_distance(p, q, r, s, w, h):
-    """Distance between the parts of segments pq and rs inside a w x h picture, by sampling."""
+def _inside_samples(p, q, w, h):
+    """200 points along segment pq (2,) -> (2,), those inside a w x h picture (k, 2)."""
     t = np.linspace(0, 1, 200)[:, None]
-    a, b = p + t * (q - p), r + t * (s - r)
-    a, b = (x[(x[:, 0] >= 0) & (x[:, 0] < w) & (x[:, 1] >= 0) & (x[:, 1] < h)] for x in (a, b))
+    a = p + t * (q - p)
+    return a[(a[:, 0] >= 0) & (a[:, 0] < w) & (a[:, 1] >= 0) & (a[:, 1] < h)]
+
+
+def _sample_distance(a, b):
+    """The least distance between two sample sets (k, 2), (m, 2); inf when one is empty."""
     return np.min(np.linalg.norm(a[:, None] - b[None], axis=2), initial=np.inf)
+
+
+def _box_gap(a, b):
+    """The distance between the bounding boxes of two non-empty sample sets: a lower bound
+    of _sample_distance(a, b)."""
+    return float(np.linalg.norm(np.maximum(0, np.maximum(a.min(0) - b.max(0), b.min(0) - a.max(0)))))
 
 
 class TestThinArrows:
@@ -105,9 +115,14 @@ class TestThinArrows:
         b = a + rng.normal(scale=30, size=a.shape)          # long arrows: many would cross
         kept = thin_arrows(a, b, (200, 300), 20.0, clearance=3)
         assert 0 < len(kept) < len(a)
+        # the parts inside the picture, sampled; pairs whose boxes are over 2 px apart pass
+        # without the full distance (the box gap bounds it from below)
+        seg = [_inside_samples(a[k], b[k], 300, 200) for k in kept]
         for i in range(len(kept)):
             for j in range(i + 1, len(kept)):
-                assert _segment_distance(a[kept[i]], b[kept[i]], a[kept[j]], b[kept[j]], 300, 200) > 2.0
+                if len(seg[i]) and len(seg[j]) and _box_gap(seg[i], seg[j]) > 2.0:
+                    continue
+                assert _sample_distance(seg[i], seg[j]) > 2.0
 
     def test_short_arrows_all_kept(self):
         gx, gy = np.meshgrid(np.arange(10, 300, 20.0), np.arange(10, 200, 20.0))

@@ -69,16 +69,22 @@ def pixels(png: bytes) -> np.ndarray:
     return np.asarray(Image.open(io.BytesIO(png)).convert("RGB"), dtype=np.int16)
 
 
+def packed_colours(png: bytes) -> np.ndarray:
+    """Each pixel's colour as one integer r * 2^16 + g * 2^8 + b (N,): sorts like the (r, g, b)
+    rows, and np.unique on it is ~100x faster than on rows (axis=0)."""
+    a = pixels(png).reshape(-1, 3).astype(np.int32)
+    return (a[:, 0] << 16) | (a[:, 1] << 8) | a[:, 2]
+
+
 def drawn_fraction(png: bytes) -> float:
     """The fraction of pixels that differ from the most common colour (the background)."""
-    a = pixels(png).reshape(-1, 3)
-    colours, counts = np.unique(a, axis=0, return_counts=True)
-    bg = colours[np.argmax(counts)]
-    return float(np.mean(np.any(a != bg, axis=1)))
+    k = packed_colours(png)
+    colours, counts = np.unique(k, return_counts=True)
+    return float(np.mean(k != colours[np.argmax(counts)]))
 
 
 def distinct_colours(png: bytes) -> int:
-    return len(np.unique(pixels(png).reshape(-1, 3), axis=0))
+    return len(np.unique(packed_colours(png)))
 
 
 def broken_images(page) -> list[str]:

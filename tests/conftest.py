@@ -97,22 +97,27 @@ LONG_FIRST = (
 )
 
 
-def _module_fixture_group(item) -> str | None:
-    """The test's module when the test uses a module-scoped fixture of it (a rendered board
-    set, a browser page): such tests go to one xdist worker together (xdist_group), so the
-    fixture is built once, not once per worker."""
+#: The session-scoped runs above: the tests that use one go to one worker (below).
+SHARED_RUNS = ("batch_reference", "bundled_run")
+
+
+def _fixture_group(item) -> str | None:
+    """The xdist_group of a test: its module when it uses a module-scoped fixture of it (a
+    rendered board set, a browser page), else the shared run it uses (SHARED_RUNS), else
+    None.  Tests of one group go to one xdist worker, so the fixture is built once, not once
+    per worker."""
     info = getattr(item, "_fixtureinfo", None)
     if info is None:
         return None
     for defs in info.name2fixturedefs.values():
         if defs and defs[-1].scope == "module":
             return item.nodeid.split("::")[0]
-    return None
+    return next((name for name in SHARED_RUNS if name in info.names_closure), None)
 
 
 def pytest_collection_modifyitems(config, items):
     for item in items:
-        group = _module_fixture_group(item)
+        group = _fixture_group(item)
         if group is not None:
             item.add_marker(pytest.mark.xdist_group(group))
 

@@ -73,27 +73,28 @@ def batch_reference(tmp_path_factory):
 
 
 # ---- scheduling under pytest-xdist (order only: every test runs, none is skipped) ----------
-#: The longest tests (about 8 s of CPU or more on an idle machine, longest first), moved to
-#: the front of the collection: with ``--dist loadgroup`` (pyproject addopts) xdist hands
-#: tests out one unit at a time in this order, so the long ones start on both workers at
-#: once instead of one worker ending the run alone.  A renamed test only loses its place.
+#: The longest tests outside the groups below (6-22 s each in a -n 2 run at load 2.6,
+#: longest first), moved to the front of the collection: with ``--dist loadgroup``
+#: (pyproject addopts) xdist hands out the groups (largest first), then single tests one
+#: at a time in this order, so the long ones start early on both workers instead of one
+#: worker ending the run alone.  A renamed test only loses its place.
 LONG_FIRST = (
     "test_batch.py::TestFountainGroundTruth::",
-    "test_weng1989.py::TestSignDecisions::",
     "test_refine.py::TestCauchyRefinement::test_sandwich_covariance_matches_monte_carlo",
     "test_simulate.py::TestSimulateCommand::test_all_writes_every_experiment",
-    "test_batch.py::TestBatchCommand::test_dask_local_cluster_equals_local",
-    "test_fisheye.py::TestFisheyeCalibrate::test_std_matches_monte_carlo",
+    "test_weng1989.py::TestSignDecisions::",
     "test_covariance.py::TestFig8Statistics::",
-    "test_homography_noise.py::TestEstimateHomography::test_structure_noise_and_calibration_share",
-    "test_refine.py::TestRefinedCovariance::test_matches_monte_carlo",
+    "test_fisheye.py::TestFisheyeCalibrate::test_std_matches_monte_carlo",
     "test_batch_reliability.py::TestResumeCalibration::test_changed_calibration_is_redone",
-    "test_refine.py::TestWeightedRefinement::test_weighted_covariance_matches_monte_carlo",
-    "test_batch_closure.py::TestBatchClosure::test_triplet_row_and_stats",
-    "test_batch.py::TestBatchCommand::test_killed_run_leaves_no_incomplete_pair",
     "test_simulate.py::TestCRB::",
-    "test_cli.py::TestCalib::test_chessboard",
+    "test_homography_noise.py::TestEstimateHomography::test_structure_noise_and_calibration_share",
     "test_refine.py::TestRefineMotion::test_more_accurate_than_linear",
+    "test_refine.py::TestWeightedRefinement::test_weighted_covariance_matches_monte_carlo",
+    "test_refine.py::TestRefinedCovariance::test_matches_monte_carlo",
+    "test_batch.py::TestBatchCommand::test_killed_run_leaves_no_incomplete_pair",
+    "test_batch_closure.py::TestBatchClosure::test_triplet_row_and_stats",
+    "test_cli.py::TestCalib::test_chessboard",
+    "test_configuration.py::TestClassifyRates::test_twenty_percent_off_the_plane_is_never_planar",
 )
 
 

@@ -12,6 +12,9 @@
 Each test states its N, its sigma, and what it detects.
 """
 
+import shutil
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -27,3 +30,98 @@ def actual_errors(result, scene) -> tuple[float, float, float]:
 @pytest.fixture
 def scene12():
     return make_scene(12, rounding=False, rng=np.random.default_rng(12))
+
+
+@pytest.fixture(scope="session")
+def bundled_run(tmp_path_factory):
+    """(result, out): one default ``twoview run --json`` on the bundled pair 0004-0005 into
+    out/ (report.json, report.html, points.ply, flow.png), computed once per test process and
+    shared, read-only, by test_cli.py, test_report_html.py and test_report_browser.py.
+    result: the CliRunner result (its output is the JSON report)."""
+    from click.testing import CliRunner
+
+    from twoview_cli.cli.main import cli
+    root = Path(__file__).resolve().parents[1]
+    samples = root / "samples" / "fountain-P11"
+    out = tmp_path_factory.mktemp("bundled-run") / "0004__0005"
+    r = CliRunner().invoke(cli, [str(a) for a in ["run", samples / "0004.jpg", samples / "0005.jpg", "--calib",
+                                                  root / "calib" / "fountain-P11.yaml", "--out", out, "--json"]],
+                           catch_exceptions=False)
+    return r, out
+
+
+@pytest.fixture(scope="session")
+def batch_reference(tmp_path_factory):
+    """(seq, out, result): one ``batch -q --no-crosscheck`` (--jobs 1) run over a copy of the
+    three bundled views, computed once per test process and shared by test_batch.py and
+    test_batch_reliability.py (their ``reference``); tests that change a finished run work on
+    a copy (test_batch.reference_copy).  result: the CliRunner result (its stdout, stderr)."""
+    from click.testing import CliRunner
+
+    from twoview_cli.cli.main import cli
+    root = Path(__file__).resolve().parents[1]
+    base = tmp_path_factory.mktemp("ref")
+    seq = base / "seq"
+    seq.mkdir()
+    for p in sorted((root / "samples" / "fountain-P11").glob("*.jpg")):
+        shutil.copy(p, seq / p.name)
+    r = CliRunner().invoke(cli, [str(a) for a in ["batch", seq, "--calib", root / "calib" / "fountain-P11.yaml",
+                                                  "--out", base / "out", "-q", "--no-crosscheck"]],
+                           catch_exceptions=False)
+    assert r.exit_code == 0, r.output
+    return seq, base / "out", r
+
+
+# ---- scheduling under pytest-xdist (order only: every test runs, none is skipped) ----------
+#: The longest tests outside the groups below (6-22 s each in a -n 2 run at load 2.6,
+#: longest first), moved to the front of the collection: with ``--dist loadgroup``
+#: (pyproject addopts) xdist hands out the groups (largest first), then single tests one
+#: at a time in this order, so the long ones start early on both workers instead of one
+#: worker ending the run alone.  A renamed test only loses its place.
+LONG_FIRST = (
+    "test_batch.py::TestFountainGroundTruth::",
+    "test_refine.py::TestCauchyRefinement::test_sandwich_covariance_matches_monte_carlo",
+    "test_simulate.py::TestSimulateCommand::test_all_writes_every_experiment",
+    "test_weng1989.py::TestSignDecisions::",
+    "test_covariance.py::TestFig8Statistics::",
+    "test_fisheye.py::TestFisheyeCalibrate::test_std_matches_monte_carlo",
+    "test_batch_reliability.py::TestResumeCalibration::test_changed_calibration_is_redone",
+    "test_simulate.py::TestCRB::",
+    "test_homography_noise.py::TestEstimateHomography::test_structure_noise_and_calibration_share",
+    "test_refine.py::TestRefineMotion::test_more_accurate_than_linear",
+    "test_refine.py::TestWeightedRefinement::test_weighted_covariance_matches_monte_carlo",
+    "test_refine.py::TestRefinedCovariance::test_matches_monte_carlo",
+    "test_batch.py::TestBatchCommand::test_killed_run_leaves_no_incomplete_pair",
+    "test_batch_closure.py::TestBatchClosure::test_triplet_row_and_stats",
+    "test_cli.py::TestCalib::test_chessboard",
+    "test_configuration.py::TestClassifyRates::test_twenty_percent_off_the_plane_is_never_planar",
+)
+
+
+#: The session-scoped runs above: the tests that use one go to one worker (below).
+SHARED_RUNS = ("batch_reference", "bundled_run")
+
+
+def _fixture_group(item) -> str | None:
+    """The xdist_group of a test: its module when it uses a module-scoped fixture of it (a
+    rendered board set, a browser page), else the shared run it uses (SHARED_RUNS), else
+    None.  Tests of one group go to one xdist worker, so the fixture is built once, not once
+    per worker."""
+    info = getattr(item, "_fixtureinfo", None)
+    if info is None:
+        return None
+    for defs in info.name2fixturedefs.values():
+        if defs and defs[-1].scope == "module":
+            return item.nodeid.split("::")[0]
+    return next((name for name in SHARED_RUNS if name in info.names_closure), None)
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        group = _fixture_group(item)
+        if group is not None:
+            item.add_marker(pytest.mark.xdist_group(group))
+
+    def rank(item):
+        return next((i for i, key in enumerate(LONG_FIRST) if key in item.nodeid), len(LONG_FIRST))
+    items.sort(key=rank)            # stable: the rest keep their order

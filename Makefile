@@ -17,6 +17,12 @@ $(VENV)/.installed: pyproject.toml
 	$(VENV)/bin/pip install -q -e '.[test]'
 	touch $@
 
+# Python may cache bytecode (and pytest its rewritten tests) under __pycache__/, even where the
+# environment sets PYTHONDONTWRITEBYTECODE, as this machine does: without the cache every process
+# compiles twoview's sources again (~0.2 s each) and every test worker rewrites every test
+# module (~3 s).  bench/README.md, bench_startup.py.
+unexport PYTHONDONTWRITEBYTECODE
+
 demo: setup
 	$(VENV)/bin/twoview run samples/fountain-P11/0004.jpg samples/fountain-P11/0005.jpg \
 	  --calib calib/fountain-P11.yaml --out out/fountain-0004__0005

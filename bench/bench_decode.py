@@ -32,6 +32,8 @@ from twoview_cli.metrics import rotation_error_deg, translation_error_deg
 from twoview_cli.pipeline import run_pair
 from twoview_cli.run_options import RunOptions
 
+from timing import best_s
+
 ROOT = Path(__file__).resolve().parents[1]
 SIZE = (6000, 4000)
 FLOW = (1536, 1024)
@@ -50,14 +52,6 @@ def full_decoding(path, size, colour=True, max_pixels=None, colour_side=0):
     return reduce_to(grey, size), (rgb if colour else None), grey.shape[::-1]
 
 
-def best(f, k):
-    ts = []
-    for _ in range(k):
-        t0 = time.perf_counter()
-        f()
-        ts.append(time.perf_counter() - t0)
-    return min(ts)
-
 
 def main():
     ap = argparse.ArgumentParser()
@@ -74,7 +68,7 @@ def main():
     for label, f in (("full decoding (RGB) + reduction", lambda: full_decoding(p, FLOW)),
                      ("draft RGB (1/2) + reduction", lambda: load_image_reduced(p, FLOW, True)),
                      ("draft luma (1/2) + reduction", lambda: load_image_reduced(p, FLOW, False))):
-        print(f"  {label:<34} {best(f, a.repeat):6.3f} s")
+        print(f"  {label:<34} {best_s(f, a.repeat):6.3f} s")
     g_full = full_decoding(p, FLOW)[0].astype(int)
     g_draft = load_image_reduced(p, FLOW, False)[0].astype(int)
     print(f"  flow-size grey, draft luma - full: mean {np.mean(g_draft - g_full):+.3f}, "

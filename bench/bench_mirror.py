@@ -17,7 +17,6 @@ Usage: nice python bench/bench_mirror.py [--reps N]
 """
 
 import sys
-import time
 from pathlib import Path
 
 import cv2
@@ -29,19 +28,18 @@ DATA = ROOT.parent / "shared" / "data"
 from twoview_cli.correspondences.guidance import _reduce, ratio_pairs, sift_features, sift_matches
 from twoview_cli.correspondences.interpolated import fundamental_inliers
 from twoview_cli.correspondences.mirror import (homography_inliers, mirror_evidence,
-                                                mirrored_descriptors, mirrored_points)
+                                                mirrored_descriptors)
 from twoview_cli.flow_resolution import read_pair
+
+sys.path.insert(0, str(ROOT / "tests"))
+from mirror_check import descriptors_on_flip  # noqa: E402
+from timing import best_s  # noqa: E402
 
 
 def agreement(path):
     """-> (n, doubled-octave max, median, p90, unpermuted median, nearest-is-mirror share)."""
     r = _reduce(cv2.imread(str(path), cv2.IMREAD_GRAYSCALE), 640)[0]
-    sift = cv2.SIFT_create(nfeatures=2000)
-    k, d = sift.detectAndCompute(r, None)
-    q = mirrored_points(np.float64([p.pt for p in k]), r.shape[1])
-    km = [cv2.KeyPoint(float(x), float(y), p.size, (180.0 - p.angle) % 360.0, p.response,
-                       p.octave, p.class_id) for (x, y), p in zip(q, k)]
-    _, dm = sift.compute(np.ascontiguousarray(r[:, ::-1]), km)
+    k, d, dm = descriptors_on_flip(r)
     norm = np.linalg.norm(d, axis=1)
     err = np.linalg.norm(mirrored_descriptors(d) - dm, axis=1) / norm
     raw = np.linalg.norm(d - dm, axis=1) / norm
@@ -54,12 +52,8 @@ def agreement(path):
 
 
 def best(f, reps):
-    ts = []
-    for _ in range(reps):
-        t = time.perf_counter()
-        f()
-        ts.append(time.perf_counter() - t)
-    return 1e3 * min(ts)
+    """Best of reps, milliseconds."""
+    return 1e3 * best_s(f, reps)
 
 
 def bf_ratio(d1, d2, ratio=0.8):

@@ -7,7 +7,6 @@ ms (pinhole K: analytic dx/dk), peak traced memory (MB).
 """
 
 import os
-import time
 import tracemalloc
 
 os.environ.setdefault("OMP_NUM_THREADS", "1")
@@ -24,14 +23,11 @@ from twoview_cli.motion.refined_covariance import (calibration_covariance, linea
                                                    refined_covariance)
 from twoview_cli.synthetic import make_scene  # noqa: E402
 
+from timing import best_s  # noqa: E402
+
 
 def best_ms(fn, repeat):
-    times = []
-    for _ in range(repeat):
-        t = time.perf_counter()
-        fn()
-        times.append(time.perf_counter() - t)
-    return 1e3 * min(times)
+    return 1e3 * best_s(fn, repeat)
 
 
 def main():

@@ -29,6 +29,8 @@ from twoview_cli.correspondences.mirror import (MIRROR_PERMUTATION, mirror_evide
                                                 mirrored_descriptors, mirrored_points)
 from twoview_cli.overlap import OverlapOptions, is_mirrored
 
+from mirror_check import descriptors_on_flip
+
 ROOT = Path(__file__).resolve().parents[1]
 IMAGES = [ROOT / "samples" / "fountain-P11" / "0004.jpg", ROOT / "samples" / "fountain-P11" / "0006.jpg",
           ROOT / "calib" / "chessboard" / "left01.jpg", ROOT / "calib" / "chessboard" / "left04.jpg"]
@@ -43,19 +45,6 @@ def _octave(kp):
     return o - 256 if o > 127 else o
 
 
-def _descriptors_on_flip(r):
-    """SIFT on r, and the descriptors computed on r flipped at the mirrored keypoints (position
-    mirrored_points, angle 180 - angle, same size and octave)."""
-    sift = cv2.SIFT_create(nfeatures=2000)
-    k, d = sift.detectAndCompute(r, None)
-    q = mirrored_points(np.float64([p.pt for p in k]), r.shape[1])
-    km = [cv2.KeyPoint(float(x), float(y), p.size, (180.0 - p.angle) % 360.0, p.response,
-                       p.octave, p.class_id) for (x, y), p in zip(q, k)]
-    km2, dm = sift.compute(np.ascontiguousarray(r[:, ::-1]), km)
-    assert len(km2) == len(km)
-    return k, d, dm
-
-
 class TestMirroredDescriptors:
     def test_permutation_is_an_involution(self):
         assert sorted(MIRROR_PERMUTATION) == list(range(128))
@@ -65,7 +54,7 @@ class TestMirroredDescriptors:
 
     @pytest.mark.parametrize("path", IMAGES, ids=lambda p: p.name)
     def test_agree_with_sift_on_the_flipped_image(self, path):
-        k, d, dm = _descriptors_on_flip(_reduced(path))
+        k, d, dm = descriptors_on_flip(_reduced(path))
         norm = np.linalg.norm(d, axis=1)
         err = np.linalg.norm(mirrored_descriptors(d) - dm, axis=1) / norm
         doubled = np.array([_octave(p) == -1 for p in k])
@@ -76,7 +65,7 @@ class TestMirroredDescriptors:
 
     @pytest.mark.parametrize("path", IMAGES, ids=lambda p: p.name)
     def test_nearest_neighbour_is_the_mirror(self, path):
-        _, d, dm = _descriptors_on_flip(_reduced(path))
+        _, d, dm = descriptors_on_flip(_reduced(path))
         i, j = ratio_pairs(mirrored_descriptors(d), dm, ratio=1.0)
         nn = np.full(len(d), -1)
         nn[i] = j

@@ -225,15 +225,11 @@ def fit_homography(m: SiftMatches, shape1: tuple, shape2: tuple, threshold_px: f
     input images' pixels (shapes shape1, shape2).  Falls back to the size ratio (kind "scale")
     when fewer than min_inliers survive or the homography folds the image.
     -> (Guidance, (M,) bool inlier mask)."""
-    import cv2
     fallback = size_homography(shape1, shape2)
     n = len(m.p1)
     if n < min_inliers:
         return Guidance(fallback, "scale", n, 0, fallback="too few SIFT matches"), np.zeros(n, bool)
-    cv2.setRNGSeed(int(seed))
-    Hr, mask = cv2.findHomography(m.p1, m.p2, cv2.USAC_MAGSAC, threshold_px, confidence=0.999,
-                                  maxIters=2000)
-    inl = np.zeros(n, bool) if mask is None else mask.ravel().astype(bool)
+    Hr, inl = magsac_homography(m.p1, m.p2, threshold_px, seed)
     if Hr is None or inl.sum() < min_inliers:
         return Guidance(fallback, "scale", n, int(inl.sum()), fallback="no homography"), inl
     H = np.linalg.inv(m.A2) @ Hr @ m.A1
@@ -242,6 +238,18 @@ def fit_homography(m: SiftMatches, shape1: tuple, shape2: tuple, threshold_px: f
         return Guidance(fallback, "scale", n, int(inl.sum()),
                         fallback="the homography folds the image"), inl
     return Guidance(H, "homography", n, int(inl.sum())), inl
+
+
+def magsac_homography(p1: np.ndarray, p2: np.ndarray, threshold_px: float,
+                      seed: int = 0) -> tuple["np.ndarray | None", np.ndarray]:
+    """OpenCV's MAGSAC++ homography of the matches p1 -> p2 (N, 2) pixels (confidence 0.999,
+    at most 2000 iterations, OpenCV's RNG seeded with seed).  -> (H (3, 3) or None, (N,) bool
+    inliers)."""
+    import cv2
+    cv2.setRNGSeed(int(seed))
+    H, mask = cv2.findHomography(p1, p2, cv2.USAC_MAGSAC, threshold_px, confidence=0.999,
+                                 maxIters=2000)
+    return H, np.zeros(len(p1), bool) if mask is None else mask.ravel().astype(bool)
 
 
 def apply_homography(H: np.ndarray, pts: np.ndarray) -> np.ndarray:

@@ -28,7 +28,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .guidance import SiftMatches, ratio_pairs
+from .guidance import SiftMatches, magsac_homography, ratio_pairs
 
 #: d[:, MIRROR_PERMUTATION] is the descriptor of the mirrored patch (module docstring):
 #: (row, column, orientation) -> (3 - row, column, -orientation mod 8).
@@ -73,13 +73,10 @@ def homography_inliers(p1: np.ndarray, p2: np.ndarray, threshold_px: float = THR
                        seed: int = 0) -> int:
     """MAGSAC++ homography inliers of the matches p1, p2 (N, 2) pixels (0 with fewer than 5:
     four points always fit one)."""
-    import cv2
     if len(p1) < 5:
         return 0
-    cv2.setRNGSeed(int(seed))
-    H, mask = cv2.findHomography(p1, p2, cv2.USAC_MAGSAC, threshold_px, confidence=0.999,
-                                 maxIters=2000)
-    return 0 if H is None or mask is None else int(mask.sum())
+    H, inliers = magsac_homography(p1, p2, threshold_px, seed)
+    return 0 if H is None else int(inliers.sum())
 
 
 def mirror_evidence(m: SiftMatches, direct_inliers: int, ratio: float = 0.8,

@@ -116,11 +116,17 @@ def _samples(g1, A1, full_shape, grid, sampling, points1_px):
     return p1
 
 
+def _inside(x, shape):
+    """(N,) bool: the points x (N, 2) px are finite and inside an image of shape (h, w)
+    (pixel centres at integers, so the edges are at -0.5 and w - 0.5)."""
+    h, w = shape
+    return (np.isfinite(x).all(1) & (x[:, 0] >= -0.5) & (x[:, 0] <= w - 0.5)
+            & (x[:, 1] >= -0.5) & (x[:, 1] <= h - 0.5))
+
+
 def _tracker(g1, p1, method, preset, fb_check, s, r2_shape, fb_threshold_px):
     """The Tracker of guided.py: dense flow g1 -> aligned image 2 sampled at p1, mapped into
     image 2 by to2, with the forward-backward error in full-size image-1 pixels."""
-    h2, w2 = r2_shape
-
     def track(g2, to2):
         f = sample(compute_flow(g1, g2, method, preset), p1)
         q = p1 + f                                               # target, aligned frame
@@ -129,8 +135,7 @@ def _tracker(g1, p1, method, preset, fb_check, s, r2_shape, fb_threshold_px):
         else:
             fb = np.linalg.norm(lk_track(g2, g1, q, p1) - p1, axis=1)
         x2 = to2(q)
-        inside = (np.isfinite(x2).all(1) & (x2[:, 0] >= -0.5) & (x2[:, 0] <= w2 - 0.5)
-                  & (x2[:, 1] >= -0.5) & (x2[:, 1] <= h2 - 0.5))
+        inside = _inside(x2, r2_shape)
         fb = np.where(np.isfinite(fb), fb / s, np.inf)
         return np.where(inside[:, None], x2, np.nan), fb, inside & (fb <= fb_threshold_px)
     return track
@@ -151,9 +156,7 @@ def _join_sparse(sparse, g1, r2, A1, A2, guide, p1, q2, fb, consistent, s, fb_th
     m2 = apply_homography(A2, guide.sift2_px[inl])
     spacing = 0.25 * np.sqrt(g1.shape[0] * g1.shape[1] / (grid[0] * grid[1]))
     a, b, e = sift_tracks(g1, r2, m1, m2, p1[consistent], spacing, s, fb_threshold_px)
-    h2, w2 = r2.shape
-    inside = (np.isfinite(b).all(1) & (b[:, 0] >= -0.5) & (b[:, 0] <= w2 - 0.5)
-              & (b[:, 1] >= -0.5) & (b[:, 1] <= h2 - 0.5))
+    inside = _inside(b, r2.shape)
     b = np.where(inside[:, None], b, np.nan)
     return (np.concatenate([p1, a]), np.concatenate([q2, b]), np.concatenate([fb, e]),
             np.concatenate([consistent, inside & (e <= fb_threshold_px)]))

@@ -18,7 +18,7 @@ from twoview_cli.motion.planar import (planar_calibration_covariance, planar_cov
                                        planar_linearization, planar_motion)
 from twoview_cli.motion.pure_rotation import (rotation_calibration_covariance,
                                               rotation_linearization, rotation_motion)
-from twoview_cli.noise import transfer_inflation, transfer_structure_noise
+from twoview_cli.noise import on_grid, transfer_inflation, transfer_structure_noise
 from twoview_cli.run_options import RunOptions
 from twoview_cli.synthetic import rotation_matrix
 
@@ -134,13 +134,14 @@ class TestCorrelationInflation:
         s = 0.5 / F
         base = planar_motion(x1, x2, Hn)
         used = np.ones(gx * gy, bool)
+        cells = np.column_stack([np.arange(gx * gy) % gx, np.arange(gx * gy) // gx]) + 0.5
         out, infl = [], []
         for _ in range(trials):
             a = x1 + s * _smooth_noise(rng, gx, gy, k)
             b = x2 + s * _smooth_noise(rng, gx, gy, k)
             m = planar_motion(a, b, Hn)
             out.append(_params("planar", base, m))
-            infl.append(transfer_inflation(m.residuals, used, (gx, gy)))
+            infl.append(transfer_inflation(m.residuals, used, (gx, gy), cells, (gx, gy)))
         cov = planar_covariance(x1, x2, base, sigma=s)
         ratio = np.var(out, axis=0) / np.diag(cov.cov_p)[:5]
         return float(np.mean(ratio)), float(np.mean(infl))
@@ -155,6 +156,60 @@ class TestCorrelationInflation:
     def test_independent_noise_is_not_widened(self):
         ratio, infl = self._mc(np.random.default_rng(4), 0, 60)
         assert abs(ratio - 1) < 0.25 and infl < 1.3, (ratio, infl)
+
+
+class TestScatteredInflation:
+    """Samples that are not one per grid cell (spread samples, SIFT tracks): the same widening,
+    measured over the pairs within the grid's reach, against the Monte Carlo spread."""
+
+    STEP = 10.0                                  # pixels per grid spacing
+
+    def _mc(self, rng, k, trials, n=500):
+        gx, gy = 30, 20
+        size = (gx * self.STEP, gy * self.STEP)                  # pixels, STEP per spacing
+        px = rng.uniform(0, 1, (n, 2)) * np.array(size)
+        x1 = px / size[0] - np.array([0.5, 0.5 * size[1] / size[0]])   # calibrated, |x| <= 1/2
+        y = homogeneous(x1) @ (R0 + np.outer(T0, N0) / 5.0).T
+        x2, Hn = y[:, :2] / y[:, 2:], R0 + np.outer(T0, N0) / 5.0
+        s, box = 0.5 / F, int((2 * k + 1) * self.STEP)
+        ij = np.round(px).astype(int)
+        shape = (ij[:, 1].max() + 1, ij[:, 0].max() + 1)
+
+        def field():                             # unit variance, correlated over the box
+            w = rng.normal(size=(*shape, 2)).astype(np.float32)
+            b = cv2.blur(w, (box, box), borderType=cv2.BORDER_REFLECT) * box if k else w
+            return b[ij[:, 1], ij[:, 0]].astype(float)
+        base = planar_motion(x1, x2, Hn)
+        used = np.ones(n, bool)
+        out, infl = [], []
+        for _ in range(trials):
+            m = planar_motion(x1 + s * field(), x2 + s * field(), Hn)
+            out.append(_params("planar", base, m))
+            infl.append(transfer_inflation(m.residuals, used, (gx, gy), px, size))
+        cov = planar_covariance(x1, x2, base, sigma=s)
+        ratio = np.var(out, axis=0) / np.diag(cov.cov_p)[:5]
+        return float(np.mean(ratio)), float(np.mean(infl))
+
+    def test_correlated_noise_is_widened_as_measured(self):
+        # 150 trials, as the grid's test: the mean variance ratio over 5 parameters to ~6 %;
+        # 500 random samples in a 30 x 20 grid's area, correlated over 3 x 3 spacings
+        ratio, infl = self._mc(np.random.default_rng(13), 1, 150)
+        assert ratio > 2 and abs(infl / ratio - 1) < 0.2, (ratio, infl)
+
+    def test_independent_noise_is_not_widened(self):
+        ratio, infl = self._mc(np.random.default_rng(14), 0, 60)
+        assert abs(ratio - 1) < 0.25 and infl < 1.3, (ratio, infl)
+
+    def test_grid_samples_are_told_from_scattered_ones(self):
+        gx, gy = 6, 4
+        i = np.arange(gx * gy)
+        cells = np.column_stack([i % gx + 0.3, i // gx + 0.7]) * 10.0
+        used = np.ones(gx * gy, bool)
+        assert on_grid(cells, used, (gx, gy), (60, 40))
+        used[5] = False                          # a cell without its sample: still the grid
+        assert on_grid(cells[used], used, (gx, gy), (60, 40))
+        assert not on_grid(cells[::-1], np.ones(gx * gy, bool), (gx, gy), (60, 40))
+        assert not on_grid(cells[:-1], np.ones(gx * gy - 1, bool), (gx, gy), (60, 40))
 
 
 class TestTransferStructureNoise:
@@ -242,9 +297,10 @@ class TestEstimateHomography:
         assert est.calibration_errors is None and est.noise.inflation >= 1.0
         est = estimate_homography(kept, n + 1, cal, cal, opts, 1e-3, F,
                                   _evidence(Hn, n, "pure_rotation"))
-        assert est.noise.kind == "structure" and est.noise.inflation == 1.0
-        assert any("--correlated-noise" in w for w in est.warnings)
-        assert not any("--loss" in w for w in est.warnings)
+        # not one sample per cell: the correlation is still measured (scattered_inflation),
+        # near 1 for this independent noise, and nothing to warn about
+        assert est.noise.kind == "structure" and abs(est.noise.inflation - 1.0) < 0.3
+        assert not est.warnings
         est = estimate_homography(kept, n, cal, cal, replace(opts, loss="cauchy"), 1e-3, F,
                                   _evidence(Hn, n, "pure_rotation"))
         assert any("--loss cauchy" in w for w in est.warnings)

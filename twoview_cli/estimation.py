@@ -127,16 +127,6 @@ def calibration_share(kept: ConsistentSamples, motion: MotionResult, cal1: Calib
                                   linearization=lin)
 
 
-def noise_warnings(kept: ConsistentSamples, n_samples: int, options: RunOptions) -> tuple[str, ...]:
-    """One line for each noise option that cannot apply to this pair (then the report's
-    noise model and inflation say what was used instead)."""
-    out = []
-    if options.correlated_noise and n_samples != options.grid[0] * options.grid[1]:
-        out.append("--correlated-noise: the samples are not one per grid cell, so their "
-                   "correlation was not measured (inflation 1)")
-    return tuple(out)
-
-
 def estimate_general(kept: ConsistentSamples, n_samples: int, cal1: Calibration, cal2: Calibration,
                      options: RunOptions, alpha: float, evidence: ConfigurationEvidence | None,
                      intrinsics: IntrinsicsStd) -> Estimate:
@@ -157,7 +147,8 @@ def estimate_general(kept: ConsistentSamples, n_samples: int, cal1: Calibration,
             weights = robust_weights(x1, x2, motion)
         else:
             linear, motion = motion, refine_motion(x1, x2, motion, alpha=alpha)
-    inflation = sampson_inflation(motion, x1, x2, used, options.grid) if options.correlated_noise else 1.0
+    inflation = (sampson_inflation(motion, x1, x2, used, options.grid, kept.x1_px[kept.essential],
+                                   (cal1.width, cal1.height)) if options.correlated_noise else 1.0)
     if options.noise == "structure":
         e = kept.essential
         noise = structure_noise(motion, x1, x2, kept.cov1_px[e], kept.cov2_px[e], cal1, cal2,
@@ -184,7 +175,7 @@ def estimate_general(kept: ConsistentSamples, n_samples: int, cal1: Calibration,
                     rotation_method=estimator.rotation or options.rotation_method, linear=linear,
                     linear_errors=linear_errors if linear is not None else None,
                     linear_solution=solution, linear_determined=True, internals=internals,
-                    configuration=evidence, warnings=noise_warnings(kept, n_samples, options))
+                    configuration=evidence, warnings=())
 
 
 def homography_noise(kept: ConsistentSamples, m: np.ndarray, H: np.ndarray, residuals: np.ndarray,
@@ -195,8 +186,8 @@ def homography_noise(kept: ConsistentSamples, m: np.ndarray, H: np.ndarray, resi
     (noise.transfer_inflation), then per-point structure-tensor shapes with sigma fitted to
     the residuals' predicted variances (noise.transfer_structure_noise), or isotropic noise
     with sigma from the symmetric transfer residuals (planar.transfer_sigma)."""
-    inflation = (transfer_inflation(residuals, used, options.grid) if options.correlated_noise
-                 else 1.0)
+    inflation = (transfer_inflation(residuals, used, options.grid, kept.x1_px[m],
+                                    (cal1.width, cal1.height)) if options.correlated_noise else 1.0)
     if options.noise == "structure":
         return transfer_structure_noise(kept.x1_n[m], kept.x2_n[m], H, kept.cov1_px[m],
                                         kept.cov2_px[m], cal1, cal2, options.sigma, inflation,
@@ -242,10 +233,9 @@ def estimate_homography(kept: ConsistentSamples, n_samples: int, cal1: Calibrati
                     linear=linear, linear_errors=None,
                     linear_solution=internals if isinstance(internals, LinearSolution) else None,
                     linear_determined=False, internals=internals, configuration=evidence,
-                    warnings=noise_warnings(kept, n_samples, options) + (
-                        (f"--loss {options.loss}: the homography is fitted on the squared "
-                         "transfer error; the loss applies to the Sampson refinement only",)
-                        if options.loss != "squared" else ()))
+                    warnings=((f"--loss {options.loss}: the homography is fitted on the squared "
+                               "transfer error; the loss applies to the Sampson refinement only",)
+                              if options.loss != "squared" else ()))
 
 
 def estimate(kept: ConsistentSamples, n_samples: int, cal1: Calibration, cal2: Calibration,

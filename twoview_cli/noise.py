@@ -91,13 +91,70 @@ def correlation_inflation(residuals: np.ndarray, used: np.ndarray, grid: tuple[i
     return max(1.0, 1.0 + 2.0 * total)
 
 
-def transfer_inflation(residuals: np.ndarray, used: np.ndarray, grid: tuple[int, int]) -> float:
-    """correlation_inflation of a homography's transfer residuals (M, 4) (homography.py): the
+def on_grid(points_px: np.ndarray, used: np.ndarray, grid: tuple[int, int],
+            size: tuple[int, int]) -> bool:
+    """Are the used samples one per grid cell, row by row?  used (N,) bool over all samples,
+    points_px (M, 2) the used ones' positions in an image of size (width, height): N must be
+    gx * gy and the sample of index i = row * gx + col must lie in cell (col, row)."""
+    gx, gy = grid
+    if used.size != gx * gy:
+        return False
+    i = np.flatnonzero(used)
+    p = np.asarray(points_px, float)
+    col = np.floor(p[:, 0] / (size[0] / gx))
+    row = np.floor(p[:, 1] / (size[1] / gy))
+    return bool(len(i) == len(p) and np.all(col == i % gx) and np.all(row == i // gx))
+
+
+def sample_inflation(residuals: np.ndarray, used: np.ndarray, grid: tuple[int, int],
+                     points_px: np.ndarray, size: tuple[int, int]) -> float:
+    """The residuals' correlation inflation for the used samples at points_px (M, 2) of an
+    image of size (width, height): over the grid's lags (correlation_inflation) when the
+    samples are one per cell (on_grid), else over the pairs within the same reach
+    (scattered_inflation, the grid's spacing ``width / gx``)."""
+    if on_grid(points_px, used, grid, size):
+        return correlation_inflation(residuals, used, grid)
+    return scattered_inflation(residuals, points_px, size[0] / grid[0], size)
+
+
+def scattered_inflation(residuals: np.ndarray, points_px: np.ndarray, spacing_px: float,
+                        size: tuple[int, int]) -> float:
+    """The same variance factor for samples anywhere in an image of size (width, height)
+    (spread samples, SIFT tracks: not one per grid cell): ``1 + 2 sum_{i<j} c_ij u_i u_j /
+    sum u_i^2`` over the pairs closer than the grid's lags, ``|dx|, |dy| <= r = (max(LAGS) +
+    1/2) * spacing_px``, of the centred residuals u (M,) at points_px (M, 2).  Without c_ij
+    that is Var(sum u) / (M var u) with far pairs uncorrelated; c_ij = (1/a_i + 1/a_j) / 2,
+    a_i the share of sample i's window (2r x 2r) inside the image, makes up for the
+    neighbours a sample at the edge cannot have, as the grid's per-lag correlations do (the
+    grid's estimate for a full grid).  O(M k) for k samples within a window: a sweep over
+    the samples sorted by x, never an M x M matrix."""
+    u = np.asarray(residuals, float) - np.mean(residuals)
+    pts = np.asarray(points_px, float)
+    order = np.argsort(pts[:, 0], kind="stable")
+    x, y, u = pts[order, 0], pts[order, 1], u[order]
+    r = (max(LAGS) + 0.5) * spacing_px
+
+    def inside(c, n):
+        return (np.minimum(c + r, n) - np.maximum(c - r, 0)) / (2 * r)
+    inv_a = 1.0 / (inside(x, size[0]) * inside(y, size[1]))
+    end = np.searchsorted(x, x + r, side="right")            # first sample out of reach in x
+    total, idx = 0.0, np.arange(len(u))
+    for k in range(1, int((end - idx).max(initial=1))):
+        i = idx[: len(u) - k]
+        i = i[(i + k < end[i]) & (np.abs(y[i + k] - y[i]) <= r)]
+        total += float(np.sum(u[i] * u[i + k] * (inv_a[i] + inv_a[i + k]))) / 2
+    uu = float(u @ u)
+    return max(1.0, 1.0 + 2.0 * total / uu) if uu > 0 else 1.0
+
+
+def transfer_inflation(residuals: np.ndarray, used: np.ndarray, grid: tuple[int, int],
+                       points_px: np.ndarray, size: tuple[int, int]) -> float:
+    """sample_inflation of a homography's transfer residuals (M, 4) (homography.py): the
     mean of those of the forward residual's two components (the backward one is, to first
     order, the forward one mapped back, so it adds no new correlation)."""
     r = np.asarray(residuals, float)
-    return 0.5 * (correlation_inflation(r[:, 0], used, grid)
-                  + correlation_inflation(r[:, 1], used, grid))
+    return 0.5 * (sample_inflation(r[:, 0], used, grid, points_px, size)
+                  + sample_inflation(r[:, 1], used, grid, points_px, size))
 
 
 def residual_sigma(motion: MotionResult, cal1: Calibration, cal2: Calibration) -> tuple[float, str]:
@@ -110,12 +167,13 @@ def residual_sigma(motion: MotionResult, cal1: Calibration, cal2: Calibration) -
 
 
 def sampson_inflation(motion: MotionResult, x1_n: np.ndarray, x2_n: np.ndarray,
-                      used: np.ndarray, grid: tuple[int, int]) -> float:
-    """correlation_inflation of the motion's signed Sampson residuals (1 without T)."""
+                      used: np.ndarray, grid: tuple[int, int], points_px: np.ndarray,
+                      size: tuple[int, int]) -> float:
+    """sample_inflation of the motion's signed Sampson residuals (1 without T)."""
     if motion.T is None:
         return 1.0
     r = sampson_residuals(homogeneous(x1_n), homogeneous(x2_n), skew(motion.T) @ motion.R)
-    return correlation_inflation(r, used, grid)
+    return sample_inflation(r, used, grid, points_px, size)
 
 
 def noise_model(sigma: float | str, auto: Callable[[], tuple[float, str]], inflation: float,

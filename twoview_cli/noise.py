@@ -10,6 +10,8 @@ variance by ``sum_d rho_d`` over the 2-D lags (the effective number of independe
 over that factor; the diagonal lags count as much as the axes); the residuals of the pair
 itself give rho, so no ground truth is needed.  The general path uses its Sampson residuals,
 the planar and pure-rotation paths their homography's transfer residuals.
+Samples that are not one per grid cell (spread samples, SIFT tracks) get the same sum over
+the pairs within the grid's reach (scattered_inflation), not a factor of 1.
 """
 
 from collections.abc import Callable

@@ -38,6 +38,11 @@ from bench_fountain import GT_FLOOR_DEG
 ROOT = Path(__file__).resolve().parents[1]
 FEATURES = {640: 2000, 1024: 4000, None: 8000}
 FAULTS = ("none", "scale", "shear_x", "shear_y")
+#: The ground truth's own error (R, T-hat; deg) by spacing, bench_gt_floor.py run on spacings
+#: 1-2, 3 and 4-5 (bench/README.md): it grows with the spacing in rotation (an error of the
+#: ground truth's K scales the rotation angle).
+GT_FLOOR_BY_SPACING_DEG = {1: GT_FLOOR_DEG, 2: GT_FLOOR_DEG, 3: (0.035, 0.028),
+                           4: (0.072, 0.063), 5: (0.072, 0.063)}
 INFLATIONS = tuple(sorted({1.0, 2.0, 3.0, 4.0, 6.0, INFLATION}))
 
 
@@ -80,7 +85,15 @@ def main():
     ap.add_argument("--sides", default="guidance,1024,full")
     ap.add_argument("--max-pairs", type=int, default=0, help="per spacing (0: all)")
     ap.add_argument("--faults", default=",".join(FAULTS[1:]), help="of " + ", ".join(FAULTS[1:]))
+    ap.add_argument("--from-log", help="recount the last two tables from the rows a run printed")
     a = ap.parse_args()
+    if a.from_log:
+        rows = [parse_row(line) for line in Path(a.from_log).read_text().splitlines()
+                if line.startswith("k=")]
+        faults = tuple(dict.fromkeys(r["fault"] for r in rows))
+        for floors in (None, GT_FLOOR_BY_SPACING_DEG):
+            silent_wrong(pipeline_rows(rows) or rows, faults, floors)
+        return
     import cv2
     cv2.setNumThreads(1)
     data, cal = Path(a.data), read_calibration(a.calib)
@@ -130,22 +143,41 @@ def main():
                     print(" ".join(f"{k_}={v}" if not isinstance(v, float) else f"{k_}={v:.4g}"
                                    for k_, v in rows[-1].items()), flush=True)
     summarize(rows + pipeline_rows(rows), faults)
-    silent_wrong(pipeline_rows(rows) or rows, faults)
+    for floors in (None, GT_FLOOR_BY_SPACING_DEG):
+        silent_wrong(pipeline_rows(rows) or rows, faults, floors)
 
 
-def silent_wrong(rows, faults):
+def parse_row(line):
+    """One row as main() prints it: "key=value ..." -> dict (numbers, booleans, strings)."""
+    out = {}
+    for item in line.split():
+        k, v = item.split("=", 1)
+        out[k] = v == "True" if v in ("True", "False") else v
+        if isinstance(out[k], str):
+            try:
+                out[k] = float(v) if k != "k" else int(v)
+            except ValueError:
+                pass
+    out["side"] = out["side"] if out["side"] in ("guidance", "full") else int(out["side"])
+    return out
+
+
+def silent_wrong(rows, faults, floors=None):
     """Issue 18's target on these rows: results whose error exceeds 3 sigma-hat (the ground
-    truth's own error, bench_gt_floor.py, added in quadrature) in R or in T-hat, and how many
-    of them nothing flags (neither degenerate nor the check's disagreement at INFLATION)."""
+    truth's own error, bench_gt_floor.py, added in quadrature: GT_FLOOR_DEG at every spacing,
+    or floors {spacing: (R, T) deg}) in R or in T-hat, and how many of them nothing flags
+    (neither degenerate nor the check's disagreement at INFLATION)."""
     print()
-    print(f"| fault | pairs | error > 3 std (ground truth's {GT_FLOOR_DEG} deg in quadrature) "
+    what = f"{GT_FLOOR_DEG} deg" if floors is None else "its own at each spacing"
+    print(f"| fault | pairs | error > 3 std (ground truth's {what} in quadrature) "
           "| of them flagged | unflagged | flagged with error <= 3 std |")
     print("|---|---|---|---|---|---|")
     for f in faults:
         sel = [r for r in rows if r["fault"] == f]
+        fl = [GT_FLOOR_DEG if floors is None else floors[r["k"]] for r in sel]
         big = [np.isfinite(r["tv_r"]) and (
-               r["tv_r"] > 3 * np.hypot(r["tv_std_r"], GT_FLOOR_DEG[0])
-               or r["tv_t"] > 3 * np.hypot(r["tv_std_t"], GT_FLOOR_DEG[1])) for r in sel]
+               r["tv_r"] > 3 * np.hypot(r["tv_std_r"], g[0])
+               or r["tv_t"] > 3 * np.hypot(r["tv_std_t"], g[1])) for r, g in zip(sel, fl)]
         flag = [r["degenerate"] or r[f"dis{INFLATION:g}"] for r in sel]
         print(f"| {f} | {len(sel)} | {sum(big)} | {sum(b and g for b, g in zip(big, flag))} | "
               f"{sum(b and not g for b, g in zip(big, flag))} | "

@@ -110,9 +110,11 @@ def corrupt_folder(tmp_path: Path) -> Path:
 class TestCorruptImage:
     def test_one_model_of_the_rest(self, tmp_path):
         """A corrupt image in the middle: its pairs fail, the other three images still make
-        one model (the pair 0005-0006 is sampled where 0004-0005 landed: tracks of 3)."""
+        one model (the pair 0005-0006 is sampled where 0004-0005 landed: tracks of 3).  Two
+        workers: the linked waves share one pool (parallel.worker_pool)."""
         d = corrupt_folder(tmp_path)
-        res = run(["batch", d, "--calib", CALIB, "-o", tmp_path / "out", "--reconstruct", *FAST])
+        res = run(["batch", d, "--calib", CALIB, "-o", tmp_path / "out", "--reconstruct",
+                   "--jobs", "2", *FAST])
         assert res.exit_code == 4, res.output          # some pairs failed
         m = json.loads((folder_model(tmp_path / "out", "views") / "model.json").read_text())
         assert m["unregistered"] == ["0005b.jpg"]

@@ -104,8 +104,8 @@ def check_workers(n_jobs: int, cv_threads: int | None, scheduler: str | None) ->
 
 def run_batch(jobs: Sequence[PairJob], options: RunOptions, mode: str = "new", n_jobs: int = 1,
               scheduler: str | None = None, progress: Progress | None = None,
-              cv_threads: int | None = None, extra_output: ExtraOutput | None = None
-              ) -> list[PairSummary]:
+              cv_threads: int | None = None, extra_output: ExtraOutput | None = None,
+              pool=None) -> list[PairSummary]:
     """Process every job.  -> one PairSummary per job, in job order.
 
     The caller holds ``lock.batch_lock(OUT)`` (the CLI does), so no other batch cleans up or
@@ -119,7 +119,8 @@ def run_batch(jobs: Sequence[PairJob], options: RunOptions, mode: str = "new", n
     local cluster, OpenCV's own default in this process, untouched on a remote cluster).
     Every pair is seeded the same way whatever the order or worker (RunOptions.seed is reset
     before its RANSAC), so results do not depend on n_jobs or the scheduler.
-    extra_output: more files of every pair's set (process_pair).
+    extra_output: more files of every pair's set (process_pair).  pool: a
+    parallel.worker_pool of n_jobs workers to run on (kept open for the next call).
     Raises InputError (usage) or OutputError (OUT cannot be written: completed pairs are kept).
     """
     if mode not in MODES:
@@ -148,7 +149,7 @@ def run_batch(jobs: Sequence[PairJob], options: RunOptions, mode: str = "new", n
             done += 1
             say(s, done, total)
     for k, s in _execute([jobs[i] for i in todo], options, n_jobs, scheduler, cv_threads,
-                         extra_output):
+                         extra_output, pool):
         summaries[todo[k]] = s
         done += 1
         say(s, done, total)
@@ -156,9 +157,9 @@ def run_batch(jobs: Sequence[PairJob], options: RunOptions, mode: str = "new", n
 
 
 def _execute(jobs: list[PairJob], options: RunOptions, n_jobs: int, scheduler: str | None,
-             cv_threads: int | None, extra_output: ExtraOutput | None = None
-             ) -> Iterator[tuple[int, PairSummary]]:
-    """Yield (index into jobs, summary) as pairs finish."""
+             cv_threads: int | None, extra_output: ExtraOutput | None = None,
+             pool=None) -> Iterator[tuple[int, PairSummary]]:
+    """Yield (index into jobs, summary) as pairs finish (on ``pool`` when given)."""
     if not jobs:
         return
     n = max(1, min(n_jobs, len(jobs)))          # no idle workers to start
@@ -166,12 +167,14 @@ def _execute(jobs: list[PairJob], options: RunOptions, n_jobs: int, scheduler: s
         yield from _execute_dask(jobs, options, n, scheduler, cv_threads, extra_output)
         return
     from ..parallel import map_unordered
+    if pool is not None:
+        n = n_jobs                              # the pool's workers, whatever this call's size
     threads = cv_threads or (max(1, (os.cpu_count() or 1) // n) if n > 1 else None)
     # spawn: a forked child of a process that already ran OpenCV's thread pool can hang.
     with _blas_threads(threads if n > 1 else None):
         yield from map_unordered(process_pair, [(job, options, threads, extra_output)
                                                   for job in jobs], jobs=n,
-                                 start_method="spawn")
+                                 start_method="spawn", pool=pool)
 
 
 @contextmanager

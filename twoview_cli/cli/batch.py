@@ -148,12 +148,14 @@ def _run_pairs(ctx: click.Context, plan: list, options, mode: str, jobs: int,
             bar.__enter__()
         from ..reconstruction.matches import write_matches
 
-        def run(js):
+        def run(js, pool=None):
             return run_batch(js, options, mode, jobs, scheduler, progress, threads,
-                             extra_output=write_matches if reconstruct else None)
-        if reconstruct and link:
+                             extra_output=write_matches if reconstruct else None, pool=pool)
+        if reconstruct and link:            # the waves share one pool of workers
+            from ..parallel import worker_pool
             from ..reconstruction.linking import run_linked
-            return run_linked(plan, run)
+            with worker_pool(jobs if scheduler is None else 1) as pool:
+                return run_linked(plan, lambda js: run(js, pool))
         return run(plan)
     except KeyboardInterrupt:
         click.echo("\ntwoview: interrupted; completed pairs are kept: rerun with --resume",

@@ -18,7 +18,8 @@ from twoview_cli.motion.planar import (planar_calibration_covariance, planar_cov
                                        planar_linearization, planar_motion)
 from twoview_cli.motion.pure_rotation import (rotation_calibration_covariance,
                                               rotation_linearization, rotation_motion)
-from twoview_cli.noise import on_grid, transfer_inflation, transfer_structure_noise
+from twoview_cli.noise import (correlation_inflation, on_grid, scattered_inflation,
+                               transfer_inflation, transfer_structure_noise)
 from twoview_cli.run_options import RunOptions
 from twoview_cli.synthetic import rotation_matrix
 
@@ -199,6 +200,17 @@ class TestScatteredInflation:
     def test_independent_noise_is_not_widened(self):
         ratio, infl = self._mc(np.random.default_rng(14), 0, 60)
         assert abs(ratio - 1) < 0.25 and infl < 1.3, (ratio, infl)
+
+    def test_on_a_full_grid_it_is_the_grids_estimate(self):
+        rng = np.random.default_rng(16)
+        gx, gy = 40, 30
+        cells = (np.column_stack([np.arange(gx * gy) % gx, np.arange(gx * gy) // gx]) + 0.5) * 10
+        used = np.ones(gx * gy, bool)
+        for k, expected in ((0, 1.0), (1, 9.0)):       # box (2k+1)^2: factor ~(2k+1)^2
+            f = _smooth_noise(rng, gx, gy, k)[:, 0]
+            grid = correlation_inflation(f, used, (gx, gy))
+            scattered = scattered_inflation(f, cells, 10.0, (gx * 10, gy * 10))
+            assert abs(scattered / grid - 1) < 0.1 and abs(grid / expected - 1) < 0.35, (k, grid, scattered)
 
     def test_grid_samples_are_told_from_scattered_ones(self):
         gx, gy = 6, 4

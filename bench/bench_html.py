@@ -5,12 +5,11 @@ Usage: python bench/bench_html.py [--repeat N] [--also FILE ...]
 - size: the run's report.html for samples/fountain-P11 0004-0005 (target <= 5 MB);
 - open: N fresh pages in one headless Chromium, medians (bench/html_open.py): from navigation
   start to the first paint, the load event (the page is there: text, tables, flow image; target
-  < 2 s), the 3-D view started (after the first frame that follows the load event), plotly.js
-  evaluated and the 3-D view drawn; and the CPU time of the browser's renderer and gpu
-  processes.  Beside the report, opened in turn with it: the same page without the 3-D view;
-  with the full plotly.min.js of the plotly Python package instead of the vendored gl3d bundle
-  (when plotly is installed); with 20 000 points (MAX_VIEW_POINTS: the most a view draws);
-  and any --also pages (e.g. a report.html written by an older twoview, for comparison);
+  < 2 s), the 3-D view started (after the first frame that follows the load event), three.js
+  evaluated and the 3-D view drawn (its frame painted; target < 2 s); and the CPU time of the
+  browser's renderer and gpu processes.  Beside the report, opened in turn with it: the same
+  page without the 3-D view; with 20 000 points (MAX_VIEW_POINTS: the most a view draws); and
+  any --also pages (e.g. a report.html written by an older twoview, for comparison);
 - write: write_outputs (the run's whole set) with html on and off, alternating, N times each,
   on one PairResult; the difference is what the HTML adds (target <= 0.1 s);
 - a 34-pair batch page: one pair's folder copied 34 times, its report.html built by
@@ -56,25 +55,20 @@ def time_writes(result, repeat: int, tmp: Path) -> tuple[dict, dict]:
 
 def open_pages(page: Path, repeat: int, tmp: Path, also=()) -> tuple[dict, dict]:
     """-> (times, sizes) of the report and its variants (html_open.open_times)."""
-    import importlib.util
     import json
     import numpy as np
     from html_open import open_times, variant
     from twoview_cli.report.html import run_html
-    from twoview_cli.report.plotlyjs import plotly_bundle
+    from twoview_cli.report.threejs import viewer_scripts
     from twoview_cli.report.scene3d import MAX_VIEW_POINTS
     pages = {"report.html": (page, True),
              "without the 3-D view": (variant(page, tmp / "no3d.html", None), False)}
-    spec = importlib.util.find_spec("plotly")
-    if spec is not None:
-        full = Path(next(iter(spec.submodule_search_locations))) / "package_data" / "plotly.min.js"
-        pages["full plotly.min.js"] = (variant(page, tmp / "full.html", full.read_text()), True)
     rep = json.loads((page.parent / "report.json").read_text())
     rng = np.random.default_rng(0)
     many = tmp / "points.html"
     many.write_text(run_html(rep, (page.parent / "flow.png").read_bytes(),
                              rng.normal(size=(MAX_VIEW_POINTS, 3)) + [0, 0, 4],
-                             rng.integers(0, 256, (MAX_VIEW_POINTS, 3)), plotly_bundle()))
+                             rng.integers(0, 256, (MAX_VIEW_POINTS, 3)), viewer_scripts()))
     pages[f"{MAX_VIEW_POINTS} points"] = (many, True)
     pages.update({f"--also {f.name}": (f, True) for f in map(Path, also)})
     return open_times(pages, repeat), {k: f.stat().st_size for k, (f, _) in pages.items()}
@@ -137,7 +131,7 @@ def main() -> None:
     print(f"| open: navigation start -> load event | {median(t['load']) / 1e3:.2f} s "
           f"(max {max(t['load']) / 1e3:.2f}) | < 2 s |")
     print(f"| open: navigation start -> 3-D view drawn | {median(t['drawn']) / 1e3:.2f} s "
-          f"(max {max(t['drawn']) / 1e3:.2f}) | |")
+          f"(max {max(t['drawn']) / 1e3:.2f}) | < 2 s |")
     print(f"| write_outputs --no-html | {med[False] * 1e3:.0f} ms | |")
     print(f"| write_outputs with html | {med[True] * 1e3:.0f} ms | |")
     print(f"| added by the HTML | {(med[True] - med[False]) * 1e3:.0f} ms | <= 100 ms |")

@@ -4,9 +4,11 @@ and the CPU time of the browser's processes by kind.  Used by bench_html.py.
 Marks, in ms from navigation start (median of the repeats):
 - fcp: first contentful paint; load: the load event (the page's text, tables and images are in);
 - start: the 3-D view starts, right after the first frame after the load event was painted
-  (page.py's SCENE_SCRIPT); plotly: plotly.js evaluated; drawn: every 3-D scene drawn.
+  (report/viewer.js); library: the 3-D library evaluated (three.js; plotly.js in a page written
+  before, whose mark was twoview-plotly); drawn: every 3-D scene drawn, and the frame it was
+  drawn in painted (viewer.js marks it at the next animation frame).
 CPU seconds: the renderer's main thread (a Chromium trace: the thread that parses the page, runs
-plotly.js and blocks clicks meanwhile); by process kind (psutil, this process's descendants, from
+three.js and blocks clicks meanwhile); by process kind (psutil, this process's descendants, from
 the page's creation to its last mark): the renderer (all its threads), the gpu-process (WebGL,
 in software: the browser runs with --disable-gpu), all of Chromium's.  Every page is opened in a
 fresh browser.
@@ -20,11 +22,12 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "tests"))
 
-MARKS = ("fcp", "load", "start", "plotly", "drawn")
+MARKS = ("fcp", "load", "start", "library", "drawn")
 MARKS_JS = """(() => { const nav = performance.getEntriesByType('navigation')[0];
   const m = n => { const e = performance.getEntriesByName(n)[0]; return e ? e.startTime : null; };
   return {fcp: m('first-contentful-paint'), load: nav.loadEventStart, start: m('twoview-start'),
-          plotly: m('twoview-plotly'), drawn: m('twoview-rendered')}; })()"""
+          library: m('twoview-library') ?? m('twoview-plotly'), drawn: m('twoview-rendered')};
+  })()"""
 
 
 def cpu_by_kind() -> dict:
@@ -103,7 +106,7 @@ def median(v: list) -> float | None:
 
 def table(times: dict, sizes: dict) -> str:
     """A markdown table: one row per page, the marks in s and the CPU s, medians."""
-    head = ("| page | MB | first paint | load event | 3-D start | plotly.js run | 3-D drawn "
+    head = ("| page | MB | first paint | load event | 3-D start | library run | 3-D drawn "
             "| CPU main thread | CPU renderer | CPU gpu | CPU all |\n"
             "|---|---|---|---|---|---|---|---|---|---|---|")
     lines = [head]
@@ -116,12 +119,12 @@ def table(times: dict, sizes: dict) -> str:
 
 
 def variant(page: Path, dest: Path, js: str | None) -> Path:
-    """page with its inlined plotly.js replaced by js (None: the 3-D view and plotly.js
-    removed, the page otherwise the same)."""
+    """page with its inlined three.js replaced by js (None: the 3-D view, three.js and the
+    viewer removed, the page otherwise the same)."""
     text = page.read_text()
-    lib = re.compile(r'(<script type="text/plain" id="plotly-js"[^>]*>).*?(</script>)', re.S)
+    lib = re.compile(r'(<script type="text/plain" id="three-js"[^>]*>).*?(</script>)', re.S)
     if js is None:
-        text = re.sub(r'<script type="text/plain" id="plotly-js".*?</script><script>.*?</script>',
+        text = re.sub(r'<script type="text/plain" id="three-js".*?</script><script>.*?</script>',
                       "", text, count=1, flags=re.S)
         text = re.sub(r'<div class="scene"[^>]*></div>', "", text)
     else:

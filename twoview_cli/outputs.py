@@ -81,7 +81,7 @@ def write_outputs(result: PairResult, out_dir: str | Path, report: dict,
     report["colmap"] = None
     rec = _colmap(result, report, pc, idx) if colmap else None
     data = to_json(report)            # serialise first: a bad value fails before any file exists
-    plotly = _plotly() if o.html else None
+    viewer = _viewer_scripts() if o.html else None
     created = not out_dir.exists()
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -90,7 +90,7 @@ def write_outputs(result: PairResult, out_dir: str | Path, report: dict,
         raise OutputError(f"cannot create output directory {out_dir}: {e.strerror or e}; "
                           "choose a writable --out") from e
     try:
-        _stage(stage, names, result, report, data, pc, rec, plotly)
+        _stage(stage, names, result, report, data, pc, rec, viewer)
         umask = os.umask(0)
         os.umask(umask)
         for name in names.values():           # report.json last: it indexes the others
@@ -110,7 +110,7 @@ def write_outputs(result: PairResult, out_dir: str | Path, report: dict,
 
 
 def _stage(stage: Path, names: dict, result: PairResult, report: dict, data: str, pc, rec,
-           plotly: tuple[str, str] | None) -> None:
+           viewer) -> None:
     """Write every output of the set into the staging folder (report.json last)."""
     m = result.motion
     if pc is not None:
@@ -119,25 +119,26 @@ def _stage(stage: Path, names: dict, result: PairResult, report: dict, data: str
     write_flow_overlay(stage / names["flow_overlay"], result.overlay, result.overlay_scale,
                        result.x1_px, result.x2_px, sample_classes(result), result.counts,
                        f"{name1} -> {name2}")
-    if plotly is not None:
+    if viewer is not None:
         _write_html(stage / names["report_html"], stage / names["flow_overlay"], report, pc,
-                    plotly)
+                    viewer)
     if rec is not None:
         from .colmap import write_reconstruction
         write_reconstruction(rec, stage / names["colmap_model"] / COLMAP_MODEL)
     (stage / names["report"]).write_text(data)
 
 
-def _plotly() -> tuple[str, str]:
-    from .report.plotlyjs import plotly_bundle
-    return plotly_bundle()
+def _viewer_scripts():
+    """three.js and the 3-D viewer for report.html (report/threejs.py), read once per process."""
+    from .report.threejs import viewer_scripts
+    return viewer_scripts()
 
 
-def _write_html(path: Path, flow_png: Path, report: dict, pc, plotly: tuple[str, str]) -> None:
+def _write_html(path: Path, flow_png: Path, report: dict, pc, viewer) -> None:
     """report.html from the staged flow.png and the exported cloud (report/html.py)."""
     from .report.html import run_html
     page = run_html(report, flow_png.read_bytes(), None if pc is None else pc.points,
-                    None if pc is None else pc.colours, plotly)
+                    None if pc is None else pc.colours, viewer)
     path.write_text(page, encoding="utf-8")
 
 

@@ -80,7 +80,7 @@ def triplet_table(rows: Sequence[Mapping]) -> str:
 
 
 def _models(rows: Sequence[Mapping]) -> list[tuple[str, object]]:
-    """(folder, SceneFigure or the reason it cannot be read) of every folder with a
+    """(folder, SceneView or the reason it cannot be read) of every folder with a
     reconstruction/ (model.read_model)."""
     from ..errors import InputError
     from .model import read_model
@@ -104,14 +104,14 @@ def batch_html(out: str | Path, pair_rows: Sequence[Mapping], triplet_rows: Sequ
     """report.html of a batch in ``out``.  pair_rows / triplet_rows: summary.json's rows (the
     pairs' PairSummary.columns(), the triplets'); stats, meta: summary.json's; plots:
     {title: PNG bytes} (summary.png).  Reads each pair's flow.png for its thumbnail and each
-    folder's reconstruction/ (cameras.json, points.ply); plotly.js is inlined only when there is
+    folder's reconstruction/ (cameras.json, points.ply); three.js is inlined only when there is
     a model to draw."""
     out = Path(out)
     models = _models(pair_rows)
-    plotly = None
+    viewer = None
     if any(not isinstance(f, str) for _, f in models):
-        from .plotlyjs import plotly_bundle
-        plotly = plotly_bundle()
+        from .threejs import viewer_scripts
+        viewer = viewer_scripts()
     imgs = "".join(f'<figure><img class="flow" alt="{esc(t)}" src="{data_uri(p, "image/png")}">'
                    f"<figcaption>{esc(t)}</figcaption></figure>" for t, p in plots.items())
     scenes = "".join(f"<h3>{esc(folder)}</h3>" + (
@@ -133,4 +133,4 @@ def batch_html(out: str | Path, pair_rows: Sequence[Mapping], triplet_rows: Sequ
             + (f"<h2>Reconstruction in 3-D</h2><p class=note>Every camera (the first red) and "
                f"the merged cloud, world coordinates of the model.</p>{scenes}" if scenes else "")
             + f"<details><summary>options</summary>{kv_table(meta.get('options') or {})}</details>")
-    return page(f"twoview batch ({n} pairs)", body, plotly)
+    return page(f"twoview batch ({n} pairs)", body, viewer)

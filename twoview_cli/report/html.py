@@ -1,13 +1,14 @@
 """The run's report.html: one self-contained page (nothing fetched) with the Table I report and
 its estimated errors and verdict, the flow overlay and its legend, the configuration evidence,
-the cross-check, and the points, both cameras and the baseline in 3-D (plotly.js, inlined)."""
+the cross-check, and the points, both cameras and the baseline in 3-D (three.js, inlined)."""
 
 from collections.abc import Sequence
 
 import numpy as np
 
 from .page import data_uri, esc, fmt, kv_table, page, scene_block
-from .scene3d import CAMERA_COLOURS, CameraView, scene_figure
+from .scene3d import CAMERA_COLOURS, CameraView, scene_view
+from .threejs import ViewerScripts
 
 
 def pair_cameras(report: dict) -> list[CameraView]:
@@ -112,14 +113,14 @@ def flow_block(report: dict, flow_png: bytes) -> str:
 
 
 def run_html(report: dict, flow_png: bytes, points: np.ndarray | None,
-             colours: np.ndarray | None, plotly: tuple[str, str]) -> str:
+             colours: np.ndarray | None, viewer: ViewerScripts) -> str:
     """report.html of one pair.  report: the ``twoview.report/1`` dict (outputs filled);
     flow_png: flow.png's bytes; points (N, 3) in camera-1 coordinates (baseline 1) with
-    colours (N, 3) uint8, or None; plotly: plotlyjs.plotly_bundle()."""
+    colours (N, 3) uint8, or None; viewer: threejs.viewer_scripts()."""
     from . import format_text, to_json
     from ..configuration import describe
     a, b = _names(report["images"])
-    fig = scene_figure(pair_cameras(report), points, colours)
+    fig = scene_view(pair_cameras(report), points, colours)
     conf = report["configuration"]
     warnings = "".join(f'<li class="badge warn">{esc(w)}</li>' for w in report["warnings"])
     body = (f"<h1>twoview: {esc(a)} &rarr; {esc(b)}</h1>"
@@ -139,4 +140,4 @@ def run_html(report: dict, flow_png: bytes, points: np.ndarray | None,
             + scene_block(fig, "pair-scene")
             + f"<h2>The text report</h2><pre>{esc(format_text(report))}</pre>"
             + f"<details><summary>report.json</summary><pre>{esc(to_json(report))}</pre></details>")
-    return page(f"twoview {a} -> {b}", body, plotly)
+    return page(f"twoview {a} -> {b}", body, viewer)

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import InputError
-from .scene3d import CAMERA_COLOURS, OTHER_CAMERA, CameraView, SceneFigure, scene_figure
+from .scene3d import CAMERA_COLOURS, OTHER_CAMERA, CameraView, SceneView, scene_view
 
 RECONSTRUCTION = "reconstruction"
 _PLY_TYPES = {"char": "i1", "int8": "i1", "uchar": "u1", "uint8": "u1", "short": "<i2",
@@ -77,9 +77,9 @@ def _natural(name: str):
     return [int(s) if s.isdigit() else s for s in re.split(r"(\d+)", name)]
 
 
-def model_figure(names: Sequence[str], R: np.ndarray, t: np.ndarray, points: np.ndarray | None,
+def model_view(names: Sequence[str], R: np.ndarray, t: np.ndarray, points: np.ndarray | None,
                  colours: np.ndarray | None, K: np.ndarray | None = None,
-                 sizes: Sequence[tuple[int, int]] | None = None) -> SceneFigure:
+                 sizes: Sequence[tuple[int, int]] | None = None) -> SceneView:
     """The 3-D view of a model: camera i is ``x_cam = R[i] @ x_world + t[i]`` (R (M, 3, 3),
     t (M, 3)), drawn as a frustum named names[i] (K (M, 3, 3) and sizes (width, height) per
     camera; default a unit camera of 4:3), the centres joined in the given order, and the
@@ -92,11 +92,11 @@ def model_figure(names: Sequence[str], R: np.ndarray, t: np.ndarray, points: np.
     cams = [CameraView(name=str(n), R=r, t=tt, K=k, size=tuple(s),
                        colour=CAMERA_COLOURS[0] if i == 0 else OTHER_CAMERA)
             for i, (n, r, tt, k, s) in enumerate(zip(names, R, t, Ks, sizes))]
-    return scene_figure(cams, points, colours, path_name="camera path")
+    return scene_view(cams, points, colours, path_name="camera path")
 
 
-def read_model(folder: str | Path) -> SceneFigure | None:
-    """The figure of ``folder/reconstruction`` (cameras.json + points.ply; cameras in natural
+def read_model(folder: str | Path) -> SceneView | None:
+    """The view of ``folder/reconstruction`` (cameras.json + points.ply; cameras in natural
     order of their image names), or None when either file is missing.  Raises InputError for
     unreadable files."""
     from ..ground_truth import load_ground_truth
@@ -111,5 +111,5 @@ def read_model(folder: str | Path) -> SceneFigure | None:
     except OSError as e:
         raise InputError(f"cannot read {ply}: {e.strerror or e}") from e
     K = np.array([gt[n][0] for n in names])
-    return model_figure(names, np.array([gt[n][1] for n in names]),
+    return model_view(names, np.array([gt[n][1] for n in names]),
                         np.array([gt[n][2] for n in names]), pts, cols, K)

@@ -1,6 +1,6 @@
 """The pieces every HTML report is made of: the page skeleton (style, scripts), escaped text,
-data URIs, key/value tables, and the 3-D scenes (plotly.js inlined once, run after the first
-paint: plotlyjs.py).  Plain string templates, every value escaped."""
+data URIs, key/value tables, and the 3-D scenes (three.js and viewer.js inlined once, three.js
+run after the first paint: threejs.py).  Plain string templates, every value escaped."""
 
 import base64
 import html
@@ -8,7 +8,8 @@ import json
 import math
 from collections.abc import Mapping, Sequence
 
-from .scene3d import SceneFigure
+from .scene3d import SceneView
+from .threejs import ViewerScripts
 
 STYLE = """
 body{font:14px/1.45 system-ui,-apple-system,"Segoe UI",sans-serif;margin:0 auto;max-width:1200px;
@@ -19,40 +20,14 @@ text-align:left;vertical-align:top}th{background:#f3f3f3}td.num{text-align:right
 font-variant-numeric:tabular-nums}.note{color:#555;font-size:.92em}.badge{padding:.1em .5em;
 border-radius:.3em;font-weight:600}.good{background:#d9f2d9}.bad{background:#f9d6d5}
 .warn{background:#fbe8c8}img.flow{max-width:100%;border:1px solid #ccc}.scene{width:100%;
-height:640px;border:1px solid #ccc}table.sortable th{cursor:pointer}table.sortable th:after{
+height:640px;border:1px solid #ccc;position:relative;overflow:hidden}.scene canvas{display:block}
+.legend{position:absolute;top:.4em;left:.4em;background:#fffd;padding:.2em .5em;font-size:13px;
+border:1px solid #ddd}.legend label{display:block;cursor:pointer}table.sortable th{cursor:pointer}table.sortable th:after{
 content:" \\2195";color:#999}tr.failed td{background:#fdecec}
 #pairs{font-size:13px}#pairs td:nth-child(6){max-width:22em}tr.degenerate td{background:#fff3e0}
 .scene:empty:before{content:"Drawing the 3-D view\\2026";display:block;padding:1em;color:#777}
 .swatch{display:inline-block;width:.9em;height:.9em;margin-right:.3em;vertical-align:-.1em}
 pre{background:#f7f7f7;padding:.6em;overflow:auto;font-size:12px}
-"""
-
-#: After the first paint with the tables (the load event, then the next frame), runs the
-#: inlined plotly.js (inert text until then, so that it delays neither the load event nor the
-#: first paint) and draws every .scene from its JSON script.  The marks: bench/bench_html.py.
-SCENE_SCRIPT = """
-(function () {
-  const scenes = document.querySelectorAll(".scene");
-  if (!scenes.length) return;
-  async function draw() {
-    performance.mark("twoview-start");
-    const s = document.createElement("script");
-    s.textContent = document.getElementById("plotly-js").textContent;
-    document.head.appendChild(s);
-    performance.mark("twoview-plotly");
-    for (const el of scenes) {
-      const fig = JSON.parse(document.getElementById(el.dataset.figure).textContent);
-      await Plotly.newPlot(el, fig.data, fig.layout, {responsive: true, displaylogo: false});
-      el.dataset.rendered = "1";
-    }
-    performance.mark("twoview-rendered");
-    document.body.dataset.scenes = "rendered";
-  }
-  const fail = e => { window.__twoviewFailed = true;
-                      console.error("twoview: the 3-D view failed: " + e); };
-  const later = () => requestAnimationFrame(() => setTimeout(() => draw().catch(fail), 0));
-  if (document.readyState === "complete") later(); else window.addEventListener("load", later);
-})();
 """
 
 #: Click a header to sort by that column (numbers as numbers, blanks last).
@@ -112,22 +87,22 @@ def kv_table(d: Mapping, skip: Sequence[str] = ()) -> str:
     return "<table>" + "".join(rows) + "</table>"
 
 
-def scene_block(fig: SceneFigure, fig_id: str, what: str = "points") -> str:
-    """A .scene div, its figure as JSON, and the note on subsampling."""
+def scene_block(fig: SceneView, fig_id: str, what: str = "points") -> str:
+    """A .scene div, its view as JSON (viewer.js draws it), and the note on subsampling."""
     note = (f"Showing {fig.shown} of {fig.total} {what}: subsampled for the view (every point is "
             "in points.ply)." if fig.shown < fig.total else f"All {fig.total} {what} shown.")
     return (f'<div class="scene" id="{fig_id}-div" data-figure="{fig_id}"></div>'
-            f'<p class="note">{esc(note)} Drag to rotate, scroll to zoom; click a legend entry to '
-            f'hide it.</p><script type="application/json" id="{fig_id}">'
-            f'{script_json({"data": fig.data, "layout": fig.layout})}</script>')
+            f'<p class="note">{esc(note)} Drag to rotate, right-drag to pan, scroll to zoom, '
+            f'double-click to return to the first view; untick a legend entry to hide it.</p>'
+            f'<script type="application/json" id="{fig_id}">{script_json(fig.view)}</script>')
 
 
-def page(title: str, body: str, plotly: tuple[str, str] | None = None) -> str:
-    """The whole document.  plotly: (version, plotly.js) when the body has scenes
-    (plotlyjs.plotly_bundle)."""
-    lib = "" if plotly is None else (
-        f'<script type="text/plain" id="plotly-js" data-version="{esc(plotly[0])}">'
-        f"{plotly[1]}</script><script>{SCENE_SCRIPT}</script>")
+def page(title: str, body: str, viewer: ViewerScripts | None = None) -> str:
+    """The whole document.  viewer: three.js and the viewer (threejs.viewer_scripts) when the
+    body has scenes: three.js inert text until viewer.js runs it after the first paint."""
+    lib = "" if viewer is None else (
+        f'<script type="text/plain" id="three-js" data-version="{esc(viewer.version)}">'
+        f"{viewer.three}</script><script>{viewer.viewer}</script>")
     return (f'<!DOCTYPE html><html lang="en"><head><meta charset="utf-8">'
             f'<meta name="viewport" content="width=device-width, initial-scale=1">'
             f'<link rel="icon" href="data:,"><title>{esc(title)}</title>'

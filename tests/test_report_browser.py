@@ -1,6 +1,7 @@
 """report.html of a run and of a batch, opened in headless Chromium (tests/browser.py): offline
-(no request but file: and data:), no console error, the 3-D view drawn, one table row per pair,
-every image decoded and every link a file.  With TWOVIEW_SCREENSHOTS=docs the README's
+(no request but file: and data:), no console error, the 3-D view drawn (three.js, viewer.js) and
+answering the mouse, the legend and a resize, one table row per pair, every image decoded and
+every link a file.  With TWOVIEW_SCREENSHOTS=docs the README's
 screenshots are written there."""
 
 import json
@@ -11,16 +12,27 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
-from browser import (broken_images, distinct_colours, drawn_fraction, missing_links, open_page,
-                     save_screenshot, start)
+from browser import (RENDER_TIMEOUT_MS, broken_images, distinct_colours, drawn_fraction,
+                     missing_links, open_page, pixels, save_screenshot, start)
 from twoview_cli.cli.main import cli
 from twoview_cli.export import ply_bytes
 from twoview_cli.ground_truth import load_ground_truth
+from twoview_cli.report import threejs
 from twoview_cli.report.model import read_ply
 
 ROOT = Path(__file__).resolve().parents[1]
 SAMPLES = ROOT / "samples" / "fountain-P11"
 CALIB = ROOT / "calib" / "fountain-P11.yaml"
+
+
+#: The first scene's viewer state (viewer.js: el.view3d) and its point count.
+VIEW = "document.querySelector('.scene').view3d"
+POINT_COUNT = f"{VIEW}.points.geometry.getAttribute('position').count"
+
+
+def canvas_shot(page) -> bytes:
+    """A screenshot of the first scene's WebGL canvas alone (not its legend)."""
+    return page.locator(".scene canvas").first.screenshot()
 
 
 def invoke(args):
@@ -100,27 +112,67 @@ class TestRunPage:
         out, loaded = run_page
         page = loaded.page
         rep = json.loads((out / "report.json").read_text())
-        names = page.evaluate("document.querySelector('.scene').data.map(t => t.name)")
-        assert len(names) == 4 and names[1:3] == ["camera 1: 0004.jpg", "camera 2: 0005.jpg"]
-        # the typed arrays decoded to every exported point (the PLY less its two centres)
-        n = page.evaluate("document.querySelector('.scene')._fullData[0].x.length")
-        assert n == rep["point_cloud"]["points"]
-        shot = page.locator(".scene").first.screenshot()
+        names = page.evaluate(f"{VIEW}.layers.map(l => l.name)")
+        assert len(names) == 4 and names[1:] == ["camera 1: 0004.jpg", "camera 2: 0005.jpg",
+                                                 "baseline"]
+        # the base64 arrays decoded to every exported point (the PLY less its two centres)
+        assert page.evaluate(POINT_COUNT) == rep["point_cloud"]["points"]
+        shot = canvas_shot(page)
         assert drawn_fraction(shot) > 0.01 and distinct_colours(shot) > 20
         save_screenshot(page, "report-run.png")
         save_screenshot(page, "report-run-3d.png", ".scene")
 
     def test_3d_view_runs_after_the_load_event(self, run_page):
-        """plotly.js is inert text until the page has loaded and painted (page.py): the load
-        event comes before the 3-D view starts, and plotly.js runs once."""
+        """three.js is inert text until the page has loaded and painted (viewer.js): the load
+        event comes before the 3-D view starts, three.js runs once and is the vendored one."""
         page = run_page[1].page
         load, marks = page.evaluate(
             "[performance.getEntriesByType('navigation')[0].loadEventEnd, ['twoview-start', "
-            "'twoview-plotly', 'twoview-rendered'].map(n => performance.getEntriesByName(n)"
+            "'twoview-library', 'twoview-rendered'].map(n => performance.getEntriesByName(n)"
             ".map(e => e.startTime))]")
         assert [len(m) for m in marks] == [1, 1, 1]
         assert 0 < load <= marks[0][0] <= marks[1][0] <= marks[2][0]
-        assert page.evaluate("document.getElementById('plotly-js').type") == "text/plain"
+        assert page.evaluate("document.getElementById('three-js').type") == "text/plain"
+        assert page.evaluate("THREE.REVISION") == threejs.REVISION
+
+    def test_drag_rotates_and_double_click_returns(self, run_page):
+        """A drag across the canvas turns the view (the picture changes); a double-click puts
+        the camera back where it started (the same picture, drawn again)."""
+        page = run_page[1].page
+        first = pixels(canvas_shot(page))
+        box = page.locator(".scene canvas").first.bounding_box()
+        x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
+        page.mouse.move(x, y)
+        page.mouse.down()
+        page.mouse.move(x + 150, y + 40, steps=5)
+        page.mouse.up()
+        turned = pixels(canvas_shot(page))
+        page.mouse.dblclick(x, y)
+        back = pixels(canvas_shot(page))
+        assert np.mean(np.any(turned != first, axis=2)) > 0.005
+        assert np.array_equal(back, first)
+
+    def test_legend_hides_a_layer(self, run_page):
+        """Unticking the points leaves only the cameras and the baseline: far fewer pixels."""
+        page = run_page[1].page
+        before = drawn_fraction(canvas_shot(page))
+        tick = page.locator(".scene .legend input").first
+        tick.uncheck()
+        hidden = drawn_fraction(canvas_shot(page))
+        tick.check()
+        assert page.evaluate(f"{VIEW}.points.visible") is True
+        assert 0 < hidden < before / 2 and drawn_fraction(canvas_shot(page)) == before
+
+    def test_canvas_follows_a_resize(self, run_page):
+        page = run_page[1].page
+        size = "[...document.querySelectorAll('.scene canvas')].map(c => c.clientWidth)[0]"
+        wide = page.evaluate(size)
+        page.set_viewport_size({"width": 800, "height": 900})
+        page.wait_for_function(f"{size} < {wide}", timeout=RENDER_TIMEOUT_MS)
+        narrow = page.evaluate(f"[{size}, document.querySelector('.scene').clientWidth]")
+        page.set_viewport_size({"width": 1280, "height": 900})
+        page.wait_for_function(f"{size} === {wide}", timeout=RENDER_TIMEOUT_MS)
+        assert narrow[0] == narrow[1] and drawn_fraction(canvas_shot(page)) > 0.01
 
     def test_images_and_links_resolve(self, run_page):
         from PIL import Image
@@ -174,10 +226,10 @@ class TestBatchPage:
     def test_model_in_3d(self, batch_page):
         out, loaded, n_points = batch_page
         page = loaded.page
-        names = page.evaluate("document.querySelector('.scene').data.map(t => t.name)")
-        assert names[1:4] == ["0004.jpg", "0005.jpg", "0006.jpg"] and names[4] == "camera path"
-        assert page.evaluate("document.querySelector('.scene')._fullData[0].x.length") == n_points
-        shot = page.locator(".scene").first.screenshot()
+        names = page.evaluate(f"{VIEW}.layers.map(l => l.name)")
+        assert names[1:] == ["0004.jpg", "0005.jpg", "0006.jpg", "camera path"]
+        assert page.evaluate(POINT_COUNT) == n_points
+        shot = canvas_shot(page)
         assert drawn_fraction(shot) > 0.01 and distinct_colours(shot) > 20
         save_screenshot(page, "report-batch.png")
         save_screenshot(page, "report-batch-3d.png", ".scene")

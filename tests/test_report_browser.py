@@ -31,8 +31,20 @@ POINT_COUNT = f"{VIEW}.points.geometry.getAttribute('position').count"
 
 
 def canvas_shot(page) -> bytes:
-    """A screenshot of the first scene's WebGL canvas alone (not its legend)."""
-    return page.locator(".scene canvas").first.screenshot()
+    """The first scene's WebGL canvas alone (not the legend over it), as PNG: drawn again and
+    read back in the same task (the drawing buffer is not kept after a frame)."""
+    import base64
+    url = page.evaluate(f"(() => {{ const v = {VIEW}; v.renderer.render(v.scene, v.camera); "
+                        "return v.renderer.domElement.toDataURL('image/png'); })()")
+    return base64.b64decode(url.split(",", 1)[1])
+
+
+def dots_fraction(page) -> float:
+    """The fraction of the canvas the points' square dots would cover without overlap: a
+    lower bound for what is drawn, halved (dots overlap; a few fall outside the view)."""
+    return page.evaluate(f"(() => {{ const v = {VIEW}, c = v.renderer.domElement; "
+                         "const n = v.points.geometry.getAttribute('position').count; "
+                         "return 0.5 * n * v.points.material.size ** 2 / (c.width * c.height); })()")
 
 
 def invoke(args):
@@ -118,7 +130,7 @@ class TestRunPage:
         # the base64 arrays decoded to every exported point (the PLY less its two centres)
         assert page.evaluate(POINT_COUNT) == rep["point_cloud"]["points"]
         shot = canvas_shot(page)
-        assert drawn_fraction(shot) > 0.01 and distinct_colours(shot) > 20
+        assert drawn_fraction(shot) > dots_fraction(page) > 0 and distinct_colours(shot) > 20
         save_screenshot(page, "report-run.png")
         save_screenshot(page, "report-run-3d.png", ".scene")
 
@@ -140,7 +152,9 @@ class TestRunPage:
         the camera back where it started (the same picture, drawn again)."""
         page = run_page[1].page
         first = pixels(canvas_shot(page))
-        box = page.locator(".scene canvas").first.bounding_box()
+        canvas = page.locator(".scene canvas").first
+        canvas.scroll_into_view_if_needed()
+        box = canvas.bounding_box()
         x, y = box["x"] + box["width"] / 2, box["y"] + box["height"] / 2
         page.mouse.move(x, y)
         page.mouse.down()
@@ -172,7 +186,7 @@ class TestRunPage:
         narrow = page.evaluate(f"[{size}, document.querySelector('.scene').clientWidth]")
         page.set_viewport_size({"width": 1280, "height": 900})
         page.wait_for_function(f"{size} === {wide}", timeout=RENDER_TIMEOUT_MS)
-        assert narrow[0] == narrow[1] and drawn_fraction(canvas_shot(page)) > 0.01
+        assert narrow[0] == narrow[1] and drawn_fraction(canvas_shot(page)) > dots_fraction(page)
 
     def test_images_and_links_resolve(self, run_page):
         from PIL import Image
@@ -230,6 +244,6 @@ class TestBatchPage:
         assert names[1:] == ["0004.jpg", "0005.jpg", "0006.jpg", "camera path"]
         assert page.evaluate(POINT_COUNT) == n_points
         shot = canvas_shot(page)
-        assert drawn_fraction(shot) > 0.01 and distinct_colours(shot) > 20
+        assert drawn_fraction(shot) > dots_fraction(page) > 0 and distinct_colours(shot) > 20
         save_screenshot(page, "report-batch.png")
         save_screenshot(page, "report-batch-3d.png", ".scene")

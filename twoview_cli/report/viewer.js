@@ -94,7 +94,9 @@
   }
 
   function drawScene(el, fig) {
-    const renderer = new THREE.WebGLRenderer({antialias: true});
+    // No multisampling: in software WebGL (SwiftShader) it put the first frame ~0.4 s later
+    // (bench/README.md, bench_html.py), and square dots and thin lines hardly change without it.
+    const renderer = new THREE.WebGLRenderer({antialias: false});
     renderer.outputColorSpace = THREE.LinearSRGBColorSpace;   // colours drawn as given (sRGB)
     renderer.setPixelRatio(devicePixelRatio);
     renderer.setSize(el.clientWidth, el.clientHeight);

@@ -112,10 +112,11 @@
     placeCamera(camera, controls, fig.view);
     controls.addEventListener("change", render);
     renderer.domElement.addEventListener("dblclick", () => controls.reset());
-    new ResizeObserver(() => {
-      if (!el.clientWidth || !el.clientHeight) return;
-      renderer.setSize(el.clientWidth, el.clientHeight);
-      camera.aspect = el.clientWidth / el.clientHeight;
+    new ResizeObserver(() => {               // also called once at the start: no change then
+      const w = el.clientWidth, h = el.clientHeight, now = renderer.getSize(new THREE.Vector2());
+      if (!w || !h || (w === now.x && h === now.y)) return;
+      renderer.setSize(w, h);
+      camera.aspect = w / h;
       camera.updateProjectionMatrix();
       render();
     }).observe(el);

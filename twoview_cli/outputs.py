@@ -21,6 +21,7 @@ from .errors import OutputError
 from .export import CLASS_DTYPE, CloudOptions, prepare_cloud, write_flow_overlay, write_ply
 from .pipeline import PairResult
 from .report.json import to_json
+from .report.threejs import ViewerScripts
 
 #: Every file (or folder) a run may write, by report key.
 OUTPUT_FILES = {"points": "points.ply", "flow_overlay": "flow.png", "colmap_model": "colmap",
@@ -110,7 +111,7 @@ def write_outputs(result: PairResult, out_dir: str | Path, report: dict,
 
 
 def _stage(stage: Path, names: dict, result: PairResult, report: dict, data: str, pc, rec,
-           viewer) -> None:
+           viewer: ViewerScripts | None) -> None:
     """Write every output of the set into the staging folder (report.json last)."""
     m = result.motion
     if pc is not None:
@@ -128,13 +129,13 @@ def _stage(stage: Path, names: dict, result: PairResult, report: dict, data: str
     (stage / names["report"]).write_text(data)
 
 
-def _viewer_scripts():
+def _viewer_scripts() -> ViewerScripts:
     """three.js and the 3-D viewer for report.html (report/threejs.py), read once per process."""
     from .report.threejs import viewer_scripts
     return viewer_scripts()
 
 
-def _write_html(path: Path, flow_png: Path, report: dict, pc, viewer) -> None:
+def _write_html(path: Path, flow_png: Path, report: dict, pc, viewer: ViewerScripts) -> None:
     """report.html from the staged flow.png and the exported cloud (report/html.py)."""
     from .report.html import run_html
     page = run_html(report, flow_png.read_bytes(), None if pc is None else pc.points,

@@ -78,8 +78,8 @@ def _natural(name: str):
 
 
 def model_view(names: Sequence[str], R: np.ndarray, t: np.ndarray, points: np.ndarray | None,
-                 colours: np.ndarray | None, K: np.ndarray | None = None,
-                 sizes: Sequence[tuple[int, int]] | None = None) -> SceneView:
+               colours: np.ndarray | None, K: np.ndarray | None = None,
+               sizes: Sequence[tuple[int, int]] | None = None) -> SceneView:
     """The 3-D view of a model: camera i is ``x_cam = R[i] @ x_world + t[i]`` (R (M, 3, 3),
     t (M, 3)), drawn as a frustum named names[i] (K (M, 3, 3) and sizes (width, height) per
     camera; default a unit camera of 4:3), the centres joined in the given order, and the
@@ -112,4 +112,4 @@ def read_model(folder: str | Path) -> SceneView | None:
         raise InputError(f"cannot read {ply}: {e.strerror or e}") from e
     K = np.array([gt[n][0] for n in names])
     return model_view(names, np.array([gt[n][1] for n in names]),
-                        np.array([gt[n][2] for n in names]), pts, cols, K)
+                      np.array([gt[n][2] for n in names]), pts, cols, K)

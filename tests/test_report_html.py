@@ -244,6 +244,15 @@ class TestThreeBundle:
         assert used and used <= exported
         assert all(re.search(rf"\b{name}:\(\)=>", got.three) for name in used)
 
+    def test_installed_as_package_data(self):
+        """pyproject.toml's package-data names every file threejs.py reads (an installed
+        twoview has nothing else)."""
+        import tomllib
+        data = tomllib.loads((ROOT / "pyproject.toml").read_text())
+        listed = data["tool"]["setuptools"]["package-data"]["twoview_cli.report"]
+        assert {threejs.VIEWER, f"vendor/{threejs.BUNDLE}", f"vendor/{threejs.LICENSE}",
+                "vendor/README.md"} <= set(listed)
+
     def test_a_missing_or_other_bundle_fails_clearly(self, tmp_path, monkeypatch):
         from twoview_cli.errors import OutputError
         (tmp_path / "vendor").mkdir()

@@ -8,20 +8,39 @@ import numpy as np
 from .linalg import skew, sym_eig, eigvec_perturbation
 
 
+def _b_part(c: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """B_i of (2.21) for one column pair c, d (3,) of C, D -> (4, 4); linear in (c, d)."""
+    Bi = np.zeros((4, 4))
+    Bi[0, 1:] = c - d
+    Bi[1:, 0] = d - c
+    Bi[1:, 1:] = skew(d + c)
+    return Bi
+
+
+#: B_i of (2.21) for unit columns: _B_C[a] = B_i(e_a, 0), _B_D[a] = B_i(0, e_a), each (3, 4, 4),
+#: so that B_i = sum_a C[a, i] _B_C[a] + D[a, i] _B_D[a].
+_B_C = np.array([_b_part(e, np.zeros(3)) for e in np.eye(3)])
+_B_D = np.array([_b_part(np.zeros(3), e) for e in np.eye(3)])
+#: [e_a]_x of the three axes as rows (3, 9): s @ _GENERATORS = vec_rows([s]_x).
+_GENERATORS = np.array([skew(e) for e in np.eye(3)]).reshape(3, 9)
+
+
+def _b_parts(C: np.ndarray, D: np.ndarray) -> np.ndarray:
+    """The three B_i of (2.21), i = column of C, D (3, 3) -> (3, 4, 4)."""
+    Bi = np.zeros((3, 4, 4))
+    Bi[:, 0, 1:] = (C - D).T
+    Bi[:, 1:, 0] = (D - C).T
+    Bi[:, 1:, 1:] = ((C + D).T @ _GENERATORS).reshape(3, 3, 3)      # skew(d_i + c_i)
+    return Bi
+
+
 def b_matrix(C: np.ndarray, D: np.ndarray) -> np.ndarray:
     """B = sum_i B_i^T B_i of (2.20) with B_i of (2.21).  C, D: (3, 3) -> (4, 4).
 
     ``||R C - D||^2 = q^T B q`` for the unit quaternion q of R (Appendix B, (B.1)).
     """
-    B = np.zeros((4, 4))
-    for i in range(3):
-        c, d = C[:, i], D[:, i]
-        Bi = np.zeros((4, 4))
-        Bi[0, 1:] = c - d
-        Bi[1:, 0] = d - c
-        Bi[1:, 1:] = skew(d + c)
-        B += Bi.T @ Bi
-    return B
+    F = _b_parts(C, D).reshape(12, 4)                 # the B_i stacked
+    return F.T @ F
 
 
 def rotation_from_quaternion(q: np.ndarray) -> np.ndarray:
@@ -64,34 +83,20 @@ def jacobian_R_q(q: np.ndarray) -> np.ndarray:
     return J
 
 
-def _b_linear_part(C, D, dC, dD):
-    """First-order change of B (3.40) for perturbations dC, dD of C, D (all (3, 3)) -> (4, 4)."""
-    dB = np.zeros((4, 4))
-    for i in range(3):
-        c, d, dc, dd = C[:, i], D[:, i], dC[:, i], dD[:, i]
-        Bi = np.zeros((4, 4))
-        Bi[0, 1:], Bi[1:, 0], Bi[1:, 1:] = c - d, d - c, skew(d + c)
-        dBi = np.zeros((4, 4))
-        dBi[0, 1:], dBi[1:, 0], dBi[1:, 1:] = dc - dd, dd - dc, skew(dd + dc)
-        dB += Bi.T @ dBi + dBi.T @ Bi
-    return dB
-
-
 def jacobians_B_CD(C: np.ndarray, D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """d vec(B) / d vec(C) and d vec(B) / d vec(D) of (3.39)-(3.40): each (16, 9).
 
-    B is quadratic in (C, D), so its derivative is exactly linear; each column is (3.40)
-    evaluated on one unit perturbation (this replaces the garbled (3.44) and Appendix C).
+    B is quadratic in (C, D), so its derivative is exactly linear (this replaces the garbled
+    (3.44) and Appendix C): (3.40) on the unit perturbation of entry (a, i), column
+    k = a + 3 i of vec, changes only B_i, by _B_C[a] (of C) or _B_D[a] (of D), so
+    ``dB = B_i^T dB_i + dB_i^T B_i``; all 9 entries at once (symmetric, so vec in either order).
     """
-    JC, JD = np.empty((16, 9)), np.empty((16, 9))
-    Z = np.zeros((3, 3))
-    for k in range(9):
-        E = np.zeros(9)
-        E[k] = 1.0
-        Ek = E.reshape(3, 3, order="F")
-        JC[:, k] = _b_linear_part(C, D, Ek, Z).reshape(-1, order="F")
-        JD[:, k] = _b_linear_part(C, D, Z, Ek).reshape(-1, order="F")
-    return JC, JD
+    Bt = _b_parts(C, D).transpose(0, 2, 1)[:, None]              # (3 i, 1, 4, 4): B_i^T
+    out = []
+    for unit in (_B_C, _B_D):
+        P = Bt @ unit[None]                                       # (3 i, 3 a, 4, 4)
+        out.append((P + P.transpose(0, 1, 3, 2)).reshape(9, 16).T)
+    return out[0], out[1]
 
 
 def jacobian_q_B(q: np.ndarray, w: np.ndarray, H: np.ndarray) -> np.ndarray:

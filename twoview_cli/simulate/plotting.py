@@ -29,11 +29,16 @@ def panels(n: int, titles: Sequence[str], xlabel: str, ylabel: str, suptitle: st
 
 
 def finalize(fig: Any, axes: Sequence) -> Any:
-    """Legends in every panel that has labelled lines, and a tight layout.  -> fig."""
+    """Legends in every panel that has labelled lines, and a tight layout.  -> fig.
+
+    tight_layout leaves a placeholder layout engine on the figure, and savefig then lays the
+    whole figure out once more (a draw without rendering, for a layout that no longer
+    changes: a third of simulate's drawing time); without an engine the PNG is the same."""
     for ax in axes:
         if ax.get_legend_handles_labels()[0]:
             ax.legend(fontsize=7)
     fig.tight_layout()
+    fig.set_layout_engine(None)
     return fig
 
 

@@ -14,8 +14,7 @@ from dataclasses import dataclass, fields, replace
 import numpy as np
 
 from ..errors import InputError, ShapeError
-from .linalg import (eigvec_perturbation, homogeneous, rotation_axis, rotation_log, skew, sym_eig,
-                     unskew, vec)
+from .linalg import eigvec_perturbation, homogeneous, rotation_axis, rotation_log, skew, sym_eig, vec
 from .quaternion import fit_rotation, jacobian_q_B, jacobian_R_q, jacobians_B_CD
 from .result import LinearSolution
 from .weng1989 import design_matrix, w_matrix
@@ -163,18 +162,22 @@ def jacobian_T_E(E: np.ndarray, T_s: np.ndarray) -> np.ndarray:
     """D_{T_s} of (3.33)-(3.35): d T_s / d vec(E), (3, 9).  E (3, 3), T_s (3,)."""
     w, H = sym_eig(E @ E.T)
     G = eigvec_perturbation(w, H)
-    return G @ (E @ np.kron(np.eye(3), T_s[None, :]) + np.kron((E.T @ T_s)[None, :], np.eye(3)))
+    # d(E E^T T_s) / d vec(E) = E kron(I3, T_s^T) + kron((E^T T_s)^T, I3), both (3, 9) with
+    # column 3 i + j: E[:, i] T_s[j] and delta_{a j} (E^T T_s)_i (no kron products of zeros).
+    dE = (E[:, :, None] * T_s[None, None, :]).reshape(3, 9)
+    dE += (np.eye(3)[:, None, :] * (E.T @ T_s)[None, :, None]).reshape(3, 9)
+    return G @ dE
 
 
 def jacobian_W_K(E: np.ndarray, T_s: np.ndarray) -> np.ndarray:
     """G_W of (3.42): d vec(W) / d (T_s, vec(E)), (9, 12).  E (3, 3), T_s (3,)."""
     E1, E2, E3 = E.T
-    S = skew
-    return np.block([
-        [S(E1), -S(T_s), -S(E3), S(E2)],
-        [S(E2), S(E3), -S(T_s), -S(E1)],
-        [S(E3), -S(E2), S(E1), -S(T_s)],
-    ])
+    S1, S2, S3, St = skew(E1), skew(E2), skew(E3), skew(T_s)
+    G = np.empty((9, 12))
+    for r, row in enumerate(((S1, -St, -S3, S2), (S2, S3, -St, -S1), (S3, -S2, S1, -St))):
+        for c, block in enumerate(row):
+            G[3 * r:3 * r + 3, 3 * c:3 * c + 3] = block
+    return G
 
 
 def _skew_matrix_jacobian():
@@ -219,7 +222,10 @@ def jacobian_R_E(E: np.ndarray, T_s: np.ndarray,
 def omega_from_dR(R: np.ndarray) -> np.ndarray:
     """L (3, 9) with ``omega = L vec(dR)``, the right perturbation ``[omega]_x = R^T dR``;
     R (3, 3)."""
-    return np.column_stack([unskew(R.T @ e.reshape(3, 3, order="F")) for e in np.eye(9)])
+    # R^T E_ab = R[a, :] e_b^T for the unit matrix E_ab (column a + 3 b of vec); its unskew
+    # (unskew's formula on all nine at once).
+    M = (np.eye(3)[:, None, None, :] * R[None, :, :, None]).reshape(9, 3, 3)   # [b, a, i, j]
+    return 0.5 * np.array([M[:, 2, 1] - M[:, 1, 2], M[:, 0, 2] - M[:, 2, 0], M[:, 1, 0] - M[:, 0, 1]])
 
 
 def inverse_right_jacobian(r: np.ndarray) -> np.ndarray:

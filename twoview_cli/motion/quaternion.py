@@ -21,8 +21,9 @@ def _b_part(c: np.ndarray, d: np.ndarray) -> np.ndarray:
 #: so that B_i = sum_a C[a, i] _B_C[a] + D[a, i] _B_D[a].
 _B_C = np.array([_b_part(e, np.zeros(3)) for e in np.eye(3)])
 _B_D = np.array([_b_part(np.zeros(3), e) for e in np.eye(3)])
-#: [e_a]_x of the three axes as rows (3, 9): s @ _GENERATORS = vec_rows([s]_x).
-_GENERATORS = np.array([skew(e) for e in np.eye(3)]).reshape(3, 9)
+#: [e_a]_x of the three axes (3, 3, 3), and as rows (3, 9): s @ _GENERATORS = [s]_x, row-major.
+_AXIS_SKEWS = np.array([skew(e) for e in np.eye(3)])
+_GENERATORS = _AXIS_SKEWS.reshape(3, 9)
 
 
 def _b_parts(C: np.ndarray, D: np.ndarray) -> np.ndarray:
@@ -73,13 +74,13 @@ def jacobian_R_q(q: np.ndarray) -> np.ndarray:
     R = (q0^2 - |v|^2) I + 2 v v^T + 2 q0 [v]_x with v = (q1, q2, q3).
     """
     q0, v = q[0], np.asarray(q[1:])
+    I = np.eye(3)
     J = np.empty((9, 4))
-    J[:, 0] = (2 * q0 * np.eye(3) + 2 * skew(v)).reshape(-1, order="F")
-    for k in range(3):
-        e = np.zeros(3)
-        e[k] = 1.0
-        dR = -2 * v[k] * np.eye(3) + 2 * (np.outer(e, v) + np.outer(v, e)) + 2 * q0 * skew(e)
-        J[:, k + 1] = dR.reshape(-1, order="F")
+    J[:, 0] = (2 * q0 * I + 2 * skew(v)).reshape(-1, order="F")
+    # dR / dv_k = -2 v_k I + 2 (e_k v^T + v e_k^T) + 2 q0 [e_k]_x, k = 0, 1, 2: (3, 3, 3)
+    dR = ((-2 * v)[:, None, None] * I + 2 * (I[:, :, None] * v[None, None, :] + v[None, :, None] * I[:, None, :])
+          + (2 * q0) * _AXIS_SKEWS)
+    J[:, 1:] = dR.transpose(0, 2, 1).reshape(3, 9).T         # vec in column order
     return J
 
 

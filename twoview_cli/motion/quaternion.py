@@ -78,8 +78,8 @@ def jacobian_R_q(q: np.ndarray) -> np.ndarray:
     J = np.empty((9, 4))
     J[:, 0] = (2 * q0 * I + 2 * skew(v)).reshape(-1, order="F")
     # dR / dv_k = -2 v_k I + 2 (e_k v^T + v e_k^T) + 2 q0 [e_k]_x, k = 0, 1, 2: (3, 3, 3)
-    dR = ((-2 * v)[:, None, None] * I + 2 * (I[:, :, None] * v[None, None, :] + v[None, :, None] * I[:, None, :])
-          + (2 * q0) * _AXIS_SKEWS)
+    outer = I[:, :, None] * v[None, None, :] + v[None, :, None] * I[:, None, :]    # e_k v^T + v e_k^T
+    dR = (-2 * v)[:, None, None] * I + 2 * outer + (2 * q0) * _AXIS_SKEWS
     J[:, 1:] = dR.transpose(0, 2, 1).reshape(3, 9).T         # vec in column order
     return J
 
@@ -104,4 +104,5 @@ def jacobian_q_B(q: np.ndarray, w: np.ndarray, H: np.ndarray) -> np.ndarray:
     """d q / d vec(B) of (3.45): ``H Delta H^T [q0 I4, q1 I4, q2 I4, q3 I4]``.
 
     q (4,) the unit quaternion, w (4,), H (4, 4) the eigen-decomposition of B.  -> (4, 16)."""
-    return eigvec_perturbation(w, H) @ np.kron(q[None, :], np.eye(4))
+    G = eigvec_perturbation(w, H)
+    return (q[None, :, None] * G[:, None, :]).reshape(4, 16)    # [c, 4 i + b] = G[c, b] q_i

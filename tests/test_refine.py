@@ -6,7 +6,7 @@ import pytest
 from twoview_cli.motion import estimate_motion, estimate_motion_lt
 from twoview_cli.motion.linalg import homogeneous, rotation_exp, rotation_log, skew
 from twoview_cli.motion.refine import (_retract, coordinate_gradients, pencil_starts, refine_motion,
-                                       refine_rt, residual_jacobian, sampson_residuals)
+                                       refine_rt, residual_jacobian, sampson_residuals, tangent_basis)
 from twoview_cli.motion.refined_covariance import point_variances, refined_covariance
 from twoview_cli.motion.robust import cauchy_weights, refine_motion_robust, robust_weights
 from twoview_cli.synthetic import make_scene
@@ -328,6 +328,19 @@ class TestCauchyRefinement:
             w = robust_weights(x1, x2, b)
             assert np.sum(np.argsort(w)[:6] < 4) >= 3
         assert err[1] < 0.8 * err[0], err
+
+
+class TestTangentBasis:
+    def test_orthonormal_complement_and_the_svd_basis(self):
+        """B (3, 2): B^T B = I, B^T T = 0, and the basis of numpy's SVD of T^T (which the
+        closed form replaced), signs included, for random directions and the axes (+-0 too)."""
+        rng = np.random.default_rng(3)
+        Ts = [t / np.linalg.norm(t) for t in rng.normal(size=(500, 3))]
+        Ts += [s * e for e in np.eye(3) for s in (1.0, -1.0)] + [np.array([-0.0, 1.0, 0.0])]
+        for T in Ts:
+            B = tangent_basis(T)
+            assert np.abs(B.T @ B - np.eye(2)).max() < 1e-15 and np.abs(B.T @ T).max() < 1e-15
+            assert np.abs(B - np.linalg.svd(T[None, :])[2][1:].T).max() < 1e-14
 
 
 class TestRotationLogExp:

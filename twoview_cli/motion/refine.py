@@ -16,6 +16,8 @@ pencil of A^T A's two smallest eigenvectors (``pencil_starts``) and keeps the lo
 
 """
 
+import math
+
 import numpy as np
 
 from .linalg import check_correspondences, homogeneous, rotation_exp, skew, sym_eig
@@ -23,9 +25,18 @@ from .result import MotionResult
 from .weng1989 import ata_matrix, solve_r, solve_ts, structure_from_motion, translation_sign
 
 
+#: The last two columns of I3.
+_AXES_23 = np.eye(3)[:, 1:]
+
+
 def tangent_basis(T: np.ndarray) -> np.ndarray:
-    """Orthonormal (3, 2) basis of the plane orthogonal to the unit vector T (3,)."""
-    return np.linalg.svd(T[None, :])[2][1:].T
+    """Orthonormal (3, 2) basis of the plane orthogonal to the unit vector T (3,): the last two
+    columns of the Householder reflection ``I - v v^T / (1 + |T_1|)``, v = T + sign(T_1) e_1,
+    which maps e_1 to -sign(T_1) T.  The same basis, signs included, as rows 2-3 of V^T in
+    numpy's SVD of T^T (LAPACK's Householder step), to rounding, in a third of its time."""
+    t0 = float(T[0])
+    v = np.array([t0 + math.copysign(1.0, t0), T[1], T[2]])
+    return _AXES_23 - v[:, None] * v[None, 1:] / (1.0 + abs(t0))
 
 
 def _num_den(X1, X2, E):

@@ -77,14 +77,17 @@ def residual_jacobian(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarr
 
     All five parameters at once: the numerator's derivative ``X2^T dE_k X1`` is the outer
     products X2 (x) X1 (N, 9) against vec(dE_k), and the denominator needs the first two rows
-    of dE_k X1 and of dE_k^T X2: a few (N, 3) x (3, 5) products instead of a loop over k."""
+    of dE_k X1 and of dE_k^T X2: two (N, 3) x (3, 10) products instead of a loop over k."""
     E = skew(T) @ R
     Ex1, Etx2, num, den = _num_den(X1, X2, E)
     dE, _ = essential_jacobian(R, T, B)                                # (5, 3, 3)
-    outer = (X2[:, :, None] * X1[:, None, :]).reshape(len(X1), 9)      # [i, j] -> X2_i X1_j
+    n = len(X1)
+    outer = (X2[:, :, None] * X1[:, None, :]).reshape(n, 9)            # [i, j] -> X2_i X1_j
     dnum = outer @ dE.reshape(5, 9).T                                  # (N, 5)
-    dden = 2 * (Ex1[:, :1] * (X1 @ dE[:, 0, :].T) + Ex1[:, 1:2] * (X1 @ dE[:, 1, :].T)
-                + Etx2[:, :1] * (X2 @ dE[:, :, 0].T) + Etx2[:, 1:2] * (X2 @ dE[:, :, 1].T))
+    A = (X1 @ dE[:, :2, :].reshape(10, 3).T).reshape(n, 5, 2)          # rows 0, 1 of dE_k X1
+    C = (X2 @ dE[:, :, :2].transpose(1, 0, 2).reshape(3, 10)).reshape(n, 5, 2)   # of dE_k^T X2
+    dden = 2 * (Ex1[:, None, 0] * A[:, :, 0] + Ex1[:, None, 1] * A[:, :, 1]
+                + Etx2[:, None, 0] * C[:, :, 0] + Etx2[:, None, 1] * C[:, :, 1])
     root = np.sqrt(den)
     J = dnum / root[:, None] - (0.5 * num / (den * root))[:, None] * dden
     return J, num / root

@@ -1,5 +1,7 @@
 """Small shared linear-algebra helpers and input validation for the motion modules."""
 
+import math
+
 import numpy as np
 
 from ..errors import InputError, ShapeError
@@ -88,10 +90,11 @@ def check_correspondences(x1_n: np.ndarray, x2_n: np.ndarray,
 
 def rotation_exp(w: np.ndarray) -> np.ndarray:
     """Rodrigues: ``exp([w]_x)`` for a rotation vector w (3,) -> (3, 3)."""
-    th = float(np.linalg.norm(w))
+    w = np.asarray(w, dtype=float)
+    th = math.sqrt(w @ w)                       # np.linalg.norm's arithmetic, without its overhead
     if th < 1e-12:
         return np.eye(3) + skew(w)
-    K = skew(np.asarray(w) / th)
+    K = skew(w / th)
     return np.eye(3) + np.sin(th) * K + (1.0 - np.cos(th)) * (K @ K)
 
 

@@ -25,8 +25,9 @@ from .result import MotionResult
 from .weng1989 import ata_matrix, solve_r, solve_ts, structure_from_motion, translation_sign
 
 
-#: The last two columns of I3.
+#: The last two columns of I3; the diagonal of a 5 x 5 matrix.
 _AXES_23 = np.eye(3)[:, 1:]
+_DIAG5 = np.diag_indices(5)
 
 
 def tangent_basis(T: np.ndarray) -> np.ndarray:
@@ -111,7 +112,7 @@ def coordinate_gradients(X1: np.ndarray, X2: np.ndarray, E: np.ndarray) -> np.nd
 def _retract(R, T, p, B=None):
     R = rotation_exp(p[:3]) @ R
     T = T + (tangent_basis(T) if B is None else B) @ p[3:]
-    return R, T / np.linalg.norm(T)
+    return R, T / math.sqrt(T @ T)                  # np.linalg.norm's arithmetic, without its overhead
 
 
 def refine_rt(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray, max_iter: int = 50,
@@ -129,7 +130,9 @@ def refine_rt(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray, max_
         JtJ, g = J.T @ J, J.T @ r
         while True:
             try:
-                p = -np.linalg.solve(JtJ + lam * np.diag(np.diag(JtJ)), g)
+                damped = JtJ.copy()
+                damped[_DIAG5] += lam * JtJ[_DIAG5]             # JtJ + lam diag(JtJ)
+                p = -np.linalg.solve(damped, g)
             except np.linalg.LinAlgError:
                 return R, T, it, cost
             R2, T2 = _retract(R, T, p, B)
@@ -143,7 +146,7 @@ def refine_rt(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray, max_
             if lam > 1e12:
                 return R, T, it, cost
         R, T, lam = R2, T2, max(lam / 10, 1e-12)
-        done = np.linalg.norm(p) < tol or cost - c2 <= tol * cost
+        done = math.sqrt(p @ p) < tol or cost - c2 <= tol * cost
         cost = c2
         if done:
             break

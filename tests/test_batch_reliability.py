@@ -103,9 +103,16 @@ class TestOverwrite:
 
 
 class TestResumeCalibration:
-    def test_changed_calibration_is_redone(self, seq, tmp_path):
-        out = tmp_path / "out"
-        assert batch(seq, out).exit_code == 0
+    def test_changed_calibration_is_redone(self, reference, tmp_path):
+        """A finished run (a copy of the shared reference run, over a copy of its views)
+        resumes whole; with fx 0.1 % off in the sequence's calib.yaml both pairs are redone,
+        and a further --resume takes them."""
+        _, out = reference_copy(reference, tmp_path)
+        seq = tmp_path / "seq"
+        shutil.copytree(reference[0], seq)
+        r = batch(seq, out, "--resume")
+        assert r.exit_code == 0, r.output
+        assert [r["resumed"] for r in read_csv(out / "summary.csv")] == ["true", "true"]
         cal = read_calibration(CALIB)
         K = cal.K.copy()
         K[0, 0] *= 1.001

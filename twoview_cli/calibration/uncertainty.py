@@ -6,6 +6,8 @@ calibrated coordinates move with k by ``dx_n/dk``, and the refined motion by
 ``motion.refine.calibration_covariance``.  Both images share k when they share a calibration.
 """
 
+import copy
+
 import numpy as np
 
 from .model import Calibration
@@ -25,8 +27,24 @@ def with_intrinsics(cal: Calibration, k: np.ndarray) -> Calibration:
     """The same camera (same ``model``: pinhole or fisheye) with intrinsics k (see
     :func:`intrinsics`)."""
     from dataclasses import replace
-    K = np.array([[k[0], cal.K[0, 1], k[2]], [0.0, k[1], k[3]], [0.0, 0.0, 1.0]])
-    return replace(cal, K=K, dist=np.asarray(k[4:], float))
+    return replace(cal, **_fields(cal, k))
+
+
+def _fields(cal: Calibration, k: np.ndarray) -> dict:
+    """{"K": (3, 3), "dist": (len(k) - 4,)} of intrinsics k, with cal's skew entry."""
+    return {"K": np.array([[k[0], cal.K[0, 1], k[2]], [0.0, k[1], k[3]], [0.0, 0.0, 1.0]]),
+            "dist": np.asarray(k[4:], float)}
+
+
+def _step(cal: Calibration, k: np.ndarray) -> Calibration:
+    """:func:`with_intrinsics` without the constructor's checks of the whole lens (a grid
+    undistorted and re-distorted, ~1 ms): for the finite-difference steps (1e-4 of a focal
+    length, 1e-6 of a coefficient) of a calibration that passed them; its ``undistort`` still
+    checks every point's round trip."""
+    step = copy.copy(cal)
+    for name, value in _fields(cal, k).items():
+        object.__setattr__(step, name, value)
+    return step
 
 
 def undistort_jacobian(cal: Calibration, x_px: np.ndarray, m: int,
@@ -50,8 +68,7 @@ def undistort_jacobian(cal: Calibration, x_px: np.ndarray, m: int,
         kp, km = k0.copy(), k0.copy()
         kp[j] += h
         km[j] -= h
-        d[:, :, j] = (with_intrinsics(cal, kp).undistort(x_px)
-                      - with_intrinsics(cal, km).undistort(x_px)) / (2 * h)
+        d[:, :, j] = (_step(cal, kp).undistort(x_px) - _step(cal, km).undistort(x_px)) / (2 * h)
     return d
 
 

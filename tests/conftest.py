@@ -74,7 +74,8 @@ def batch_reference(tmp_path_factory):
 
 # ---- scheduling under pytest-xdist (order only: every test runs, none is skipped) ----------
 #: The longest tests outside the groups below (6-22 s each in a -n 2 run at load 2.6,
-#: longest first), moved to the front of the collection: with ``--dist loadgroup``
+#: longest first; Fig. 8 and the planar Monte Carlo moved down after they halved, bench/README
+#: "make test"), moved to the front of the collection: with ``--dist loadgroup``
 #: (pyproject addopts) xdist hands out the groups (largest first), then single tests one
 #: at a time in this order, so the long ones start early on both workers instead of one
 #: worker ending the run alone.  A renamed test only loses its place.
@@ -83,14 +84,13 @@ LONG_FIRST = (
     "test_refine.py::TestCauchyRefinement::test_sandwich_covariance_matches_monte_carlo",
     "test_simulate.py::TestSimulateCommand::test_all_writes_every_experiment",
     "test_weng1989.py::TestSignDecisions::",
-    "test_covariance.py::TestFig8Statistics::",
     "test_fisheye.py::TestFisheyeCalibrate::test_std_matches_monte_carlo",
-    "test_batch_reliability.py::TestResumeCalibration::test_changed_calibration_is_redone",
+    "test_covariance.py::TestFig8Statistics::",
     "test_simulate.py::TestCRB::",
-    "test_homography_noise.py::TestEstimateHomography::test_structure_noise_and_calibration_share",
     "test_refine.py::TestRefineMotion::test_more_accurate_than_linear",
     "test_refine.py::TestWeightedRefinement::test_weighted_covariance_matches_monte_carlo",
     "test_refine.py::TestRefinedCovariance::test_matches_monte_carlo",
+    "test_homography_noise.py::TestEstimateHomography::test_structure_noise_and_calibration_share",
     "test_batch.py::TestBatchCommand::test_killed_run_leaves_no_incomplete_pair",
     "test_batch_closure.py::TestBatchClosure::test_triplet_row_and_stats",
     "test_cli.py::TestCalib::test_chessboard",

@@ -16,6 +16,8 @@ pencil of A^T A's two smallest eigenvectors (``pencil_starts``) and keeps the lo
 
 """
 
+import math
+
 import numpy as np
 
 from .linalg import check_correspondences, homogeneous, rotation_exp, skew, sym_eig
@@ -23,9 +25,19 @@ from .result import MotionResult
 from .weng1989 import ata_matrix, solve_r, solve_ts, structure_from_motion, translation_sign
 
 
+#: The last two columns of I3; the diagonal of a 5 x 5 matrix.
+_AXES_23 = np.eye(3)[:, 1:]
+_DIAG5 = np.diag_indices(5)
+
+
 def tangent_basis(T: np.ndarray) -> np.ndarray:
-    """Orthonormal (3, 2) basis of the plane orthogonal to the unit vector T (3,)."""
-    return np.linalg.svd(T[None, :])[2][1:].T
+    """Orthonormal (3, 2) basis of the plane orthogonal to the unit vector T (3,): the last two
+    columns of the Householder reflection ``I - v v^T / (1 + |T_1|)``, v = T + sign(T_1) e_1,
+    which maps e_1 to -sign(T_1) T.  The same basis, signs included, as rows 2-3 of V^T in
+    numpy's SVD of T^T (LAPACK's Householder step), to rounding, in a third of its time."""
+    t0 = float(T[0])
+    v = np.array([t0 + math.copysign(1.0, t0), T[1], T[2]])
+    return _AXES_23 - v[:, None] * v[None, 1:] / (1.0 + abs(t0))
 
 
 def _num_den(X1, X2, E):
@@ -66,14 +78,17 @@ def residual_jacobian(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarr
 
     All five parameters at once: the numerator's derivative ``X2^T dE_k X1`` is the outer
     products X2 (x) X1 (N, 9) against vec(dE_k), and the denominator needs the first two rows
-    of dE_k X1 and of dE_k^T X2: a few (N, 3) x (3, 5) products instead of a loop over k."""
+    of dE_k X1 and of dE_k^T X2: two (N, 3) x (3, 10) products instead of a loop over k."""
     E = skew(T) @ R
     Ex1, Etx2, num, den = _num_den(X1, X2, E)
     dE, _ = essential_jacobian(R, T, B)                                # (5, 3, 3)
-    outer = (X2[:, :, None] * X1[:, None, :]).reshape(len(X1), 9)      # [i, j] -> X2_i X1_j
+    n = len(X1)
+    outer = (X2[:, :, None] * X1[:, None, :]).reshape(n, 9)            # [i, j] -> X2_i X1_j
     dnum = outer @ dE.reshape(5, 9).T                                  # (N, 5)
-    dden = 2 * (Ex1[:, :1] * (X1 @ dE[:, 0, :].T) + Ex1[:, 1:2] * (X1 @ dE[:, 1, :].T)
-                + Etx2[:, :1] * (X2 @ dE[:, :, 0].T) + Etx2[:, 1:2] * (X2 @ dE[:, :, 1].T))
+    A = (X1 @ dE[:, :2, :].reshape(10, 3).T).reshape(n, 5, 2)          # rows 0, 1 of dE_k X1
+    C = (X2 @ dE[:, :, :2].transpose(1, 0, 2).reshape(3, 10)).reshape(n, 5, 2)   # of dE_k^T X2
+    dden = 2 * (Ex1[:, None, 0] * A[:, :, 0] + Ex1[:, None, 1] * A[:, :, 1]
+                + Etx2[:, None, 0] * C[:, :, 0] + Etx2[:, None, 1] * C[:, :, 1])
     root = np.sqrt(den)
     J = dnum / root[:, None] - (0.5 * num / (den * root))[:, None] * dden
     return J, num / root
@@ -97,7 +112,7 @@ def coordinate_gradients(X1: np.ndarray, X2: np.ndarray, E: np.ndarray) -> np.nd
 def _retract(R, T, p, B=None):
     R = rotation_exp(p[:3]) @ R
     T = T + (tangent_basis(T) if B is None else B) @ p[3:]
-    return R, T / np.linalg.norm(T)
+    return R, T / math.sqrt(T @ T)                  # np.linalg.norm's arithmetic, without its overhead
 
 
 def refine_rt(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray, max_iter: int = 50,
@@ -115,7 +130,9 @@ def refine_rt(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray, max_
         JtJ, g = J.T @ J, J.T @ r
         while True:
             try:
-                p = -np.linalg.solve(JtJ + lam * np.diag(np.diag(JtJ)), g)
+                damped = JtJ.copy()
+                damped[_DIAG5] += lam * JtJ[_DIAG5]             # JtJ + lam diag(JtJ)
+                p = -np.linalg.solve(damped, g)
             except np.linalg.LinAlgError:
                 return R, T, it, cost
             R2, T2 = _retract(R, T, p, B)
@@ -129,7 +146,7 @@ def refine_rt(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray, max_
             if lam > 1e12:
                 return R, T, it, cost
         R, T, lam = R2, T2, max(lam / 10, 1e-12)
-        done = np.linalg.norm(p) < tol or cost - c2 <= tol * cost
+        done = math.sqrt(p @ p) < tol or cost - c2 <= tol * cost
         cost = c2
         if done:
             break

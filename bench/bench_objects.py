@@ -63,13 +63,13 @@ def run_set(folder: Path, spacings, opts: RunOptions):
     names = sorted(gt)
     K = gt[names[0]][0]
     cal = Calibration(K, np.zeros(5), 1536, 1024)
-    last, orig = {}, pipemod.find_correspondences
+    last, orig = {}, pipemod.pair_correspondences
 
     def spy(*a, **kw):
         last["c"] = orig(*a, **kw)
         return last["c"]
 
-    pipemod.find_correspondences = spy
+    pipemod.pair_correspondences = spy
     rows = []
     try:
         for k in spacings:
@@ -89,7 +89,7 @@ def run_set(folder: Path, spacings, opts: RunOptions):
                 sd = r.errors.rotation_std_deg if r.errors is not None else np.nan
                 rows.append((k, er, et, er / sd, _kind(last["c"]), _secs(last["c"])))
     finally:
-        pipemod.find_correspondences = orig
+        pipemod.pair_correspondences = orig
     return rows
 
 

@@ -23,6 +23,7 @@ OKABE_ITO = {"sky_blue": (86, 180, 233), "orange": (230, 159, 0), "reddish_purpl
 #: Sample classes of flow.png, drawn in this order (used last, on top): label, colour.
 CLASSES = {"out_of_image": ("rejected: target outside image 2", "yellow"),
            "forward_backward": ("rejected: forward-backward", "reddish_purple"),
+           "silhouette": ("rejected: on a silhouette", "bluish_green"),
            "robust_outlier": ("rejected: robust outlier", "orange"),
            "off_homography": ("rejected: off the plane's homography", "vermillion"),
            "used": ("used", "sky_blue")}
@@ -253,7 +254,7 @@ def _banner(img, title, counts, classes, bgr, n_drawn):
                                  f" + robust outlier {rej.get('robust_outlier', 0)}"))
     else:
         rows += [(k, f"{CLASSES[k][0]}: {rej.get(k, 0)}")
-                 for k in ("robust_outlier", "forward_backward")]
+                 for k in ("robust_outlier", "forward_backward", "silhouette") if k in rej]
     rows.append(("out_of_image", f"{CLASSES['out_of_image'][0]}: {rej.get('out_of_image', 0)}"))
     w = img.shape[1]
     cols = 2 if w >= 720 else 1

@@ -36,7 +36,8 @@ def default_out_dir(image1: str | Path, image2: str | Path) -> Path:
 
 def sample_classes(result: PairResult) -> np.ndarray:
     """The class of every sample for flow.png, (N,) str: "used", else the pipeline's reason
-    (PairResult.reason: "out_of_image", "forward_backward", "robust_outlier", "off_homography")."""
+    (PairResult.reason: "out_of_image", "forward_backward", "silhouette", "robust_outlier",
+    "off_homography")."""
     return np.where(result.used, "used", result.reason).astype(CLASS_DTYPE)
 
 

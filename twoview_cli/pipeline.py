@@ -46,7 +46,7 @@ class PairResult:
 
     x1_px, x2_px (N, 2): every sample, pixels of each image; used (N,): the inliers the motion
     was computed from; reason (N,) str: why each other sample was rejected ("" when used):
-    "out_of_image", "forward_backward", "robust_outlier" or "off_homography".  counts: {"sampled", "rejected": {reason: count}, "used"}.
+    "out_of_image", "forward_backward", "silhouette", "robust_outlier" or "off_homography".  counts: {"sampled", "rejected": {reason: count}, "used"}.
     motion: the reported estimate (the Sampson refinement by default); errors: its covariance,
     None without an error estimate; noise_errors / calibration_errors: its shares from the
     image noise and from the intrinsics' uncertainty (None when unknown).  linear / linear_errors: the Section II solution and its
@@ -169,6 +169,8 @@ def sample_reasons(corr: Correspondences, kept: ConsistentSamples, used: np.ndar
     """(N,) str: why each sample is not used (see PairResult.reason); "" for the used ones.
     A sample outside image 2 has no forward-backward error (corr.fb_error_px is NaN)."""
     reason = np.where(np.isfinite(corr.fb_error_px), "forward_backward", "out_of_image").astype("<U16")
+    if corr.reason is not None:
+        reason[corr.reason == "silhouette"] = "silhouette"
     reason[kept.idx] = "off_homography"
     reason[kept.idx[~kept.essential]] = "robust_outlier"
     reason[used] = ""

@@ -16,6 +16,7 @@ from .interpolated import sample_field as sample
 from .noise import covariance_shapes
 from .linked import with_given_points
 from .sampling import SAMPLING_MODES, grid_points, spread_points, textured_points
+from .silhouette import away_from_background, background_mask, window_touches
 from .subpixel import lk_track
 
 DIS_PRESETS = {"ultrafast": 0, "fast": 1, "medium": 2}
@@ -46,7 +47,8 @@ class Correspondences:
     covariance in pixels is sigma_px**2 * cov, one sigma_px per pair.  guidance: the Guidance
     used (H maps image-1 to image-2 pixels), which kind, why, and the SIFT matches.
     timing_s: seconds per sub-stage.  reason (N,) str: "" for the kept samples, else
-    "out_of_image" or "forward_backward" (why the flow could not follow there).  source (N,)
+    "out_of_image" or "forward_backward" (why the flow could not follow there) or
+    "silhouette" (followed, but its window reaches textureless background: silhouette.py).  source (N,)
     str: "flow" (a sample of the dense flow) or "sift" (a guidance match re-tracked by LK,
     sparse.py), the "sift" ones last.
     """
@@ -95,9 +97,10 @@ def _flow_images(grey1, grey2, max_side):
             scale_matrix(r2.shape[1] / w2, r2.shape[0] / h2), s)
 
 
-def _samples(g1, A1, full_shape, grid, sampling, points1_px):
+def _samples(g1, A1, full_shape, grid, sampling, points1_px, away=None):
     """Sample positions (N, 2) in flow-resolution pixels of image 1: the budget of
-    grid[0] * grid[1] by `sampling`, then the given full-size points1_px (M, 2), if any."""
+    grid[0] * grid[1] by `sampling` (spread ones only where `away`, a goodFeaturesToTrack
+    mask, is non-zero), then the given full-size points1_px (M, 2), if any."""
     h, w = full_shape
     per_cell = sampling in ("grid", "texture") or texture_box(g1) == (0, 0, g1.shape[1], g1.shape[0])
     if sampling == "grid":
@@ -105,7 +108,7 @@ def _samples(g1, A1, full_shape, grid, sampling, points1_px):
     elif per_cell:
         p1 = textured_points(g1, grid)       # "spread" on an image textured all over
     else:
-        p1 = spread_points(g1, grid[0] * grid[1])
+        p1 = spread_points(g1, grid[0] * grid[1], mask=away)
     if points1_px is not None and len(points1_px):
         given = apply_homography(A1, np.asarray(points1_px, float))
         # one sample per cell stays one per cell (the residuals' correlation is measured on
@@ -155,7 +158,8 @@ def _join_sparse(sparse, g1, r2, A1, A2, guide, p1, q2, fb, consistent, s, fb_th
     m1 = apply_homography(A1, guide.sift1_px[inl])
     m2 = apply_homography(A2, guide.sift2_px[inl])
     spacing = 0.25 * np.sqrt(g1.shape[0] * g1.shape[1] / (grid[0] * grid[1]))
-    a, b, e = sift_tracks(g1, r2, m1, m2, p1[consistent], spacing, s, fb_threshold_px)
+    Hr = A2 @ guide.H @ np.linalg.inv(A1) if guide.kind == "homography" else None
+    a, b, e = sift_tracks(g1, r2, m1, m2, p1[consistent], spacing, s, fb_threshold_px, Hr)
     inside = _inside(b, r2.shape)
     b = np.where(inside[:, None], b, np.nan)
     return (np.concatenate([p1, a]), np.concatenate([q2, b]), np.concatenate([fb, e]),
@@ -170,7 +174,7 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
                          fb_check: str = "lk", guidance_side: int = 640,
                          noise_window: int = 21, seed: int = 0,
                          points1_px: "np.ndarray | None" = None,
-                         sparse: str = "auto") -> Correspondences:
+                         sparse: str = "auto", silhouette: bool = True) -> Correspondences:
     """Correspondences from image 1 (H1, W1) to image 2 (H2, W2), uint8 grey; sizes may differ.
 
     0. with max_side, both images are first reduced by the same factor (longest side of
@@ -197,14 +201,20 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
     4. sparse "always", or "auto" where the flow followed under sparse.SPARSE_FOLLOWED (1/4)
        of the budget: the guidance's fundamental-matrix SIFT inliers re-tracked by LK at the
        flow resolution join as samples of their own (source "sift", sparse.py).
-    5. noise shapes from structure tensors over noise_window x noise_window (noise.py).
+    5. with silhouette, samples whose noise_window x noise_window window reaches textureless
+       background in either image (silhouette.py: an object's contour, a mask's edge) are
+       dropped, reason "silhouette"; spread samples are placed away from it in the first place.
+    6. noise shapes from structure tensors over noise_window x noise_window (noise.py).
     -> Correspondences (reason per sample; guidance with the SIFT matches)."""
     _check_modes(guidance, sampling, fb_check, sparse)
     if grey1.ndim != 2 or grey2.ndim != 2:
         raise InputError(f"grey images expected, got shapes {grey1.shape} and {grey2.shape}")
     t, t0 = {}, time.perf_counter()
     g1, r2, A1, A2, s = _flow_images(grey1, grey2, max_side)
-    p1 = _samples(g1, A1, grey1.shape, grid, sampling, points1_px)
+    r = noise_window // 2
+    bg1 = background_mask(g1) if silhouette else None
+    p1 = _samples(g1, A1, grey1.shape, grid, sampling, points1_px,
+                  None if bg1 is None else away_from_background(bg1, r))
     t["sampling"] = time.perf_counter() - t0
     track = _tracker(g1, p1, method, preset, fb_check, s, r2.shape, fb_threshold_px)
     guide, q2, fb, consistent = guide_and_track(
@@ -214,19 +224,27 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
     p1, q2, fb, consistent = _join_sparse(sparse, g1, r2, A1, A2, guide, p1, q2, fb, consistent,
                                           s, fb_threshold_px, grid)
     t["sparse"], t0 = time.perf_counter() - t0, time.perf_counter()
-    c = _assemble(g1, r2, A1, A2, guide, p1, q2, fb, consistent, n_flow, noise_window)
+    contour = np.zeros(len(p1), bool)
+    if silhouette:
+        contour = consistent & (window_touches(bg1, p1, r)
+                                | window_touches(background_mask(r2), q2, r))
+    t["silhouette"], t0 = time.perf_counter() - t0, time.perf_counter()
+    c = _assemble(g1, r2, A1, A2, guide, p1, q2, fb, consistent & ~contour, n_flow,
+                  noise_window, contour)
     return replace(c, timing_s={**t, "noise": time.perf_counter() - t0})
 
 
-def _assemble(g1, r2, A1, A2, guide, p1, q2, fb, consistent, n_flow, noise_window):
+def _assemble(g1, r2, A1, A2, guide, p1, q2, fb, consistent, n_flow, noise_window, contour):
     """Samples (flow-resolution px) -> Correspondences in full-size pixels, with reasons,
-    sources and noise shapes."""
+    sources and noise shapes; contour (N,) bool: the flow followed them, but on a silhouette."""
     x1 = apply_homography(np.linalg.inv(A1), p1)
     x2 = apply_homography(np.linalg.inv(A2), q2)
     inside = np.isfinite(x2).all(1)
-    reason = np.where(consistent, "", np.where(inside, "forward_backward", "out_of_image"))
+    reason = np.where(consistent, "", np.where(contour, "silhouette", np.where(
+        inside, "forward_backward", "out_of_image")))
     rejected = {"out_of_image": int((~inside).sum()),
-                "forward_backward": int((inside & ~consistent).sum())}
+                "forward_backward": int((inside & ~consistent & ~contour).sum()),
+                "silhouette": int(contour.sum())}
     # structure tensors where the flow matched (flow resolution), shapes in full-size pixels
     cov1, cov2 = covariance_shapes(g1, p1, r2, q2, consistent, noise_window,
                                    (A1[0, 0], A1[1, 1]), (A2[0, 0], A2[1, 1]))

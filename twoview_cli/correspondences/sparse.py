@@ -8,6 +8,7 @@ forward-backward test means the same."""
 
 import numpy as np
 
+from .guidance import apply_homography, warp_to_image1
 from .subpixel import lk_track
 
 SPARSE_MODES = ("auto", "always", "never")
@@ -21,13 +22,17 @@ SPARSE_FOLLOWED = 0.25
 
 def sift_tracks(g1: np.ndarray, r2: np.ndarray, p1: np.ndarray, p2_init: np.ndarray,
                 away_from: np.ndarray, min_distance: float, scale: float,
-                fb_threshold_px: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+                fb_threshold_px: float, Hr: "np.ndarray | None" = None
+                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """LK tracks of matches p1 (M, 2) in g1 -> r2 from p2_init (M, 2) (flow-resolution px).
 
     Matches closer than min_distance to a point of away_from (K, 2) (the samples the flow
     already followed) or to a stronger-ranked match are dropped first, so the samples stay
     roughly independent.  -> (p1 kept (L, 2), p2 (L, 2) NaN where lost, fb (L,) forward-
-    backward error in full-size px: the tracked point brought back by LK, over `scale`)."""
+    backward error in full-size px: the tracked point brought back by LK, over `scale`).
+    Hr (3, 3) or None: the guidance homography g1 -> r2 pixels; given, LK runs between g1 and
+    r2 warped onto g1 by it (as the flow does: the patches then differ by the residual
+    parallax, not by the whole perspective change) and the tracks are mapped back by Hr."""
     keep = np.ones(len(p1), bool)
     for i in range(0, len(away_from), 256):            # (M, 256) distances at a time
         d = np.linalg.norm(p1[:, None, :] - away_from[None, i:i + 256, :], axis=2)
@@ -43,7 +48,13 @@ def sift_tracks(g1: np.ndarray, r2: np.ndarray, p1: np.ndarray, p2_init: np.ndar
     q1 = p1[chosen].reshape(-1, 2)
     if not len(q1):
         return q1, q1.copy(), np.zeros(0)
-    q2 = lk_track(g1, r2, q1, p2_init[chosen].reshape(-1, 2), levels=0)
-    back = lk_track(r2, g1, q2, q1, levels=0)
+    init = p2_init[chosen].reshape(-1, 2)
+    if Hr is None:
+        target, to2 = r2, (lambda q: q)
+    else:
+        target = warp_to_image1(r2, Hr, g1.shape)
+        init, to2 = apply_homography(np.linalg.inv(Hr), init), (lambda q: apply_homography(Hr, q))
+    q2 = lk_track(g1, target, q1, init, levels=0)
+    back = lk_track(target, g1, q2, q1, levels=0)
     fb = np.linalg.norm(back - q1, axis=1) / scale
-    return q1, q2, np.where(np.isfinite(fb), fb, np.inf)
+    return q1, to2(q2), np.where(np.isfinite(fb), fb, np.inf)

@@ -16,7 +16,7 @@ from .interpolated import sample_field as sample
 from .noise import covariance_shapes
 from .linked import with_given_points
 from .sampling import SAMPLING_MODES, grid_points, spread_points, textured_points
-from .silhouette import away_from_background, background_mask, window_touches
+from .silhouette import background_mask, window_touches
 from .subpixel import lk_track
 
 DIS_PRESETS = {"ultrafast": 0, "fast": 1, "medium": 2}
@@ -48,9 +48,9 @@ class Correspondences:
     used (H maps image-1 to image-2 pixels), which kind, why, and the SIFT matches.
     timing_s: seconds per sub-stage.  reason (N,) str: "" for the kept samples, else
     "out_of_image" or "forward_backward" (why the flow could not follow there) or
-    "silhouette" (followed, but its window reaches textureless background: silhouette.py).  source (N,)
-    str: "flow" (a sample of the dense flow) or "sift" (a guidance match re-tracked by LK,
-    sparse.py), the "sift" ones last.
+    "silhouette" (followed, but its window reaches textureless background: silhouette.py).
+    source (N,) str: "flow" (a sample of the dense flow) or "sift" (a guidance match
+    re-tracked by LK, sparse.py), the "sift" ones last.
     """
 
     x1_px: np.ndarray
@@ -97,10 +97,9 @@ def _flow_images(grey1, grey2, max_side):
             scale_matrix(r2.shape[1] / w2, r2.shape[0] / h2), s)
 
 
-def _samples(g1, A1, full_shape, grid, sampling, points1_px, away=None):
+def _samples(g1, A1, full_shape, grid, sampling, points1_px):
     """Sample positions (N, 2) in flow-resolution pixels of image 1: the budget of
-    grid[0] * grid[1] by `sampling` (spread ones only where `away`, a goodFeaturesToTrack
-    mask, is non-zero), then the given full-size points1_px (M, 2), if any."""
+    grid[0] * grid[1] by `sampling`, then the given full-size points1_px (M, 2), if any."""
     h, w = full_shape
     per_cell = sampling in ("grid", "texture") or texture_box(g1) == (0, 0, g1.shape[1], g1.shape[0])
     if sampling == "grid":
@@ -108,7 +107,7 @@ def _samples(g1, A1, full_shape, grid, sampling, points1_px, away=None):
     elif per_cell:
         p1 = textured_points(g1, grid)       # "spread" on an image textured all over
     else:
-        p1 = spread_points(g1, grid[0] * grid[1], mask=away)
+        p1 = spread_points(g1, grid[0] * grid[1])
     if points1_px is not None and len(points1_px):
         given = apply_homography(A1, np.asarray(points1_px, float))
         # one sample per cell stays one per cell (the residuals' correlation is measured on
@@ -203,7 +202,8 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
        flow resolution join as samples of their own (source "sift", sparse.py).
     5. with silhouette, samples whose noise_window x noise_window window reaches textureless
        background in either image (silhouette.py: an object's contour, a mask's edge) are
-       dropped, reason "silhouette"; spread samples are placed away from it in the first place.
+       dropped, reason "silhouette" (placing the spread samples away from it instead measured
+       worse on the masked fountain and the cylinder: bench/README.md).
     6. noise shapes from structure tensors over noise_window x noise_window (noise.py).
     -> Correspondences (reason per sample; guidance with the SIFT matches)."""
     _check_modes(guidance, sampling, fb_check, sparse)
@@ -211,10 +211,7 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
         raise InputError(f"grey images expected, got shapes {grey1.shape} and {grey2.shape}")
     t, t0 = {}, time.perf_counter()
     g1, r2, A1, A2, s = _flow_images(grey1, grey2, max_side)
-    r = noise_window // 2
-    bg1 = background_mask(g1) if silhouette else None
-    p1 = _samples(g1, A1, grey1.shape, grid, sampling, points1_px,
-                  None if bg1 is None else away_from_background(bg1, r))
+    p1 = _samples(g1, A1, grey1.shape, grid, sampling, points1_px)
     t["sampling"] = time.perf_counter() - t0
     track = _tracker(g1, p1, method, preset, fb_check, s, r2.shape, fb_threshold_px)
     guide, q2, fb, consistent = guide_and_track(
@@ -226,7 +223,8 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
     t["sparse"], t0 = time.perf_counter() - t0, time.perf_counter()
     contour = np.zeros(len(p1), bool)
     if silhouette:
-        contour = consistent & (window_touches(bg1, p1, r)
+        r = noise_window // 2
+        contour = consistent & (window_touches(background_mask(g1), p1, r)
                                 | window_touches(background_mask(r2), q2, r))
     t["silhouette"], t0 = time.perf_counter() - t0, time.perf_counter()
     c = _assemble(g1, r2, A1, A2, guide, p1, q2, fb, consistent & ~contour, n_flow,

@@ -51,8 +51,7 @@ def textured_points(grey: np.ndarray, grid: tuple, block: int = 7,
 
 
 def spread_points(grey: np.ndarray, n: int, min_distance: float | None = None,
-                  quality: float = SPREAD_QUALITY, block: int = 7,
-                  mask: "np.ndarray | None" = None) -> np.ndarray:
+                  quality: float = SPREAD_QUALITY, block: int = 7) -> np.ndarray:
     """Up to n samples where the image has texture, spread over the whole image: local maxima
     of the structure tensor's minimum eigenvalue (block x block), strongest first, none closer
     than min_distance px to a stronger one (cv2.goodFeaturesToTrack, Shi-Tomasi), and none
@@ -63,16 +62,14 @@ def spread_points(grey: np.ndarray, n: int, min_distance: float | None = None,
     evenly as a grid; on an object filling a tenth of the frame the budget moves onto it, each
     sample at least a few LK windows' worth of pixels from the next (their flow errors nearly
     independent, as Section III assumes).  grey (H, W) uint8 -> (M, 2) float64, M <= n,
-    integer pixel positions, strongest first.  mask (H, W) uint8 or None: samples only
-    where it is non-zero (silhouette.away_from_background).
+    integer pixel positions, strongest first.
     """
     import cv2
     h, w = grey.shape
     if min_distance is None:
         min_distance = 0.5 * np.sqrt(h * w / max(n, 1))
     pts = cv2.goodFeaturesToTrack(grey, maxCorners=int(n), qualityLevel=float(quality),
-                                  minDistance=float(min_distance), blockSize=block,
-                                  mask=mask)
+                                  minDistance=float(min_distance), blockSize=block)
     if pts is None:
         return np.zeros((0, 2))
     return pts.reshape(-1, 2).astype(np.float64)

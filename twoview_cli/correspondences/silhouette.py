@@ -16,6 +16,10 @@ flat stripe inside texture is not background.  sigma_I is estimated robustly fro
 import numpy as np
 
 #: Background: mean squared gradient over the block at most this many times noise's own.
+#: At 3 the bundled fountain-P11 views at 768 px were 2.0-5.1 % background and a pair lost
+#: 3.6 % of its kept samples; at 2, 1.2 % (tests/test_correspondences_silhouette.py), and
+#: black with noise 2 clipped at 0 (a real black background's: noise_sigma reads 1.0) is
+#: still > 99 % background once every pixel of a flat window counts.
 NOISE_FACTOR = 2.0
 #: Smallest image noise std assumed (grey levels): 8-bit quantisation and JPEG's smoothing
 #: leave a real image's estimate near it; an exactly black mask estimates 0.
@@ -36,16 +40,19 @@ def noise_sigma(grey: np.ndarray) -> float:
 
 def background_mask(grey: np.ndarray, factor: float = NOISE_FACTOR,
                     block: int = BLOCK) -> np.ndarray:
-    """(H, W) bool: textureless background of grey (H, W) uint8 (module docstring): the
-    block x block mean of gx^2 + gy^2 (central differences) <= factor * 4 sigma_I^2, eroded
-    by a block x block square (only regions at least a block across)."""
+    """(H, W) bool: textureless background of grey (H, W) uint8 (module docstring): every
+    pixel of a block x block window whose mean of gx^2 + gy^2 (central differences) is
+    <= factor * 4 sigma_I^2, among the windows left by an erosion with a block x block
+    square (only flat regions at least a block across: no specks inside texture)."""
     import cv2
     g = grey.astype(np.float32)
     gx = cv2.Sobel(g, cv2.CV_32F, 1, 0, ksize=1, borderType=cv2.BORDER_REPLICATE)
     gy = cv2.Sobel(g, cv2.CV_32F, 0, 1, ksize=1, borderType=cv2.BORDER_REPLICATE)
     energy = cv2.blur(gx * gx + gy * gy, (block, block))
     flat = (energy <= factor * 4.0 * noise_sigma(grey) ** 2).astype(np.uint8)
-    return cv2.erode(flat, np.ones((block, block), np.uint8)).astype(bool)
+    centres = cv2.erode(flat, np.ones((block, block), np.uint8))
+    # opening (erode, dilate by block) and every pixel of each flat window (dilate by block)
+    return cv2.dilate(centres, np.ones((2 * block - 1, 2 * block - 1), np.uint8)).astype(bool)
 
 
 def window_touches(mask: np.ndarray, pts: np.ndarray, radius: int) -> np.ndarray:
@@ -61,11 +68,3 @@ def window_touches(mask: np.ndarray, pts: np.ndarray, radius: int) -> np.ndarray
     s = cv2.integral(mask.astype(np.uint8))
     n = s[y1, x1] - s[y0, x1] - s[y1, x0] + s[y0, x0]
     return ok & (n > 0)
-
-
-def away_from_background(mask: np.ndarray, radius: int) -> np.ndarray:
-    """(H, W) uint8 0/255 mask of the pixels whose (2 radius + 1)^2 window holds no background
-    (cv2.goodFeaturesToTrack's mask: samples placed there only)."""
-    import cv2
-    near = cv2.dilate(mask.astype(np.uint8), np.ones((2 * radius + 1, 2 * radius + 1), np.uint8))
-    return np.where(near > 0, 0, 255).astype(np.uint8)

@@ -129,7 +129,9 @@ class TestGuidance:
         c = find_correspondences(pair.image1, pair.image2, grid=(20, 15))
         g = c.guidance
         assert g.requested == "auto" and g.kind == "homography" and g.fallback == ""
-        assert list(g.followed) == ["homography"] and g.followed["homography"] == c.keep.sum()
+        # followed: the flow's verdict, before the silhouette rule (the warp's black border)
+        assert list(g.followed) == ["homography"]
+        assert g.followed["homography"] == c.keep.sum() + c.rejected["silhouette"]
         assert g.sift1_px.shape == g.sift2_px.shape and g.sift_inliers.shape == (len(g.sift1_px),)
         # the shared SIFT matches are in full-size pixels: the inliers obey the true H
         e = np.linalg.norm(pair.to2(g.sift1_px[g.sift_inliers]) - g.sift2_px[g.sift_inliers], axis=1)

@@ -34,7 +34,8 @@ def check_schema(rep):
                 "estimated_errors", "image_error", "crosscheck", "timing_s", "outputs"):
         assert key in rep, key
     c = rep["correspondences"]
-    assert c["used"] <= c["sampled"] and set(c["rejected"]) == {"out_of_image", "forward_backward", "robust_outlier"}
+    assert c["used"] <= c["sampled"] and set(c["rejected"]) == {
+        "out_of_image", "forward_backward", "silhouette", "robust_outlier"}
     m = rep["motion"]
     R = np.array(m["R"])
     assert R.shape == (3, 3) and np.allclose(R @ R.T, np.eye(3), atol=1e-9)

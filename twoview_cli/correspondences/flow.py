@@ -199,11 +199,11 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
        sub-pixel step follows: LK again at full size gained nothing, bench/README.md.)
     4. sparse "always", or "auto" where the flow followed under sparse.SPARSE_FOLLOWED (1/4)
        of the budget: the guidance's fundamental-matrix SIFT inliers re-tracked by LK at the
-       flow resolution join as samples of their own (source "sift", sparse.py).
+       flow resolution (in the homography-aligned frame) join as samples of their own
+       (source "sift", sparse.py).
     5. with silhouette, samples whose noise_window x noise_window window reaches textureless
        background in either image (silhouette.py: an object's contour, a mask's edge) are
-       dropped, reason "silhouette" (placing the spread samples away from it instead measured
-       worse on the masked fountain and the cylinder: bench/README.md).
+       dropped, reason "silhouette" (spread samples placed away from it: worse, bench/).
     6. noise shapes from structure tensors over noise_window x noise_window (noise.py).
     -> Correspondences (reason per sample; guidance with the SIFT matches)."""
     _check_modes(guidance, sampling, fb_check, sparse)
@@ -221,15 +221,21 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
     p1, q2, fb, consistent = _join_sparse(sparse, g1, r2, A1, A2, guide, p1, q2, fb, consistent,
                                           s, fb_threshold_px, grid)
     t["sparse"], t0 = time.perf_counter() - t0, time.perf_counter()
-    contour = np.zeros(len(p1), bool)
-    if silhouette:
-        r = noise_window // 2
-        contour = consistent & (window_touches(background_mask(g1), p1, r)
-                                | window_touches(background_mask(r2), q2, r))
+    contour = _on_silhouette(g1, r2, p1, q2, consistent, noise_window // 2, silhouette)
     t["silhouette"], t0 = time.perf_counter() - t0, time.perf_counter()
     c = _assemble(g1, r2, A1, A2, guide, p1, q2, fb, consistent & ~contour, n_flow,
                   noise_window, contour)
     return replace(c, timing_s={**t, "noise": time.perf_counter() - t0})
+
+
+def _on_silhouette(g1, r2, p1, q2, consistent, radius, on):
+    """(N,) bool: the consistent samples whose (2 radius + 1)^2 window at p1 in g1 or at q2 in
+    r2 (N, 2, flow-resolution px) reaches textureless background (silhouette.py); none
+    unless `on`."""
+    if not on:
+        return np.zeros(len(p1), bool)
+    return consistent & (window_touches(background_mask(g1), p1, radius)
+                         | window_touches(background_mask(r2), q2, radius))
 
 
 def _assemble(g1, r2, A1, A2, guide, p1, q2, fb, consistent, n_flow, noise_window, contour):

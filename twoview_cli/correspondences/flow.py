@@ -198,9 +198,8 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
        backward dense flow.  Rejected beyond fb_threshold_px, or outside image 2.  (No
        sub-pixel step follows: LK again at full size gained nothing, bench/README.md.)
     4. sparse "always", or "auto" where the flow followed under sparse.SPARSE_FOLLOWED (1/4)
-       of the budget: the guidance's fundamental-matrix SIFT inliers re-tracked by LK at the
-       flow resolution (in the homography-aligned frame) join as samples of their own
-       (source "sift", sparse.py).
+       of the budget: the guidance's fundamental-matrix SIFT inliers, re-tracked by LK in the
+       homography-aligned frame, join as samples of their own (source "sift", sparse.py).
     5. with silhouette, samples whose noise_window x noise_window window reaches textureless
        background in either image (silhouette.py: an object's contour, a mask's edge) are
        dropped, reason "silhouette" (spread samples placed away from it: worse, bench/).

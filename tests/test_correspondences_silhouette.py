@@ -95,10 +95,14 @@ class TestSilhouetteRule:
         assert on.keep.sum() >= 30
         assert np.all(off.keep[dropped])                              # the flow had followed them
 
-    def test_a_real_pair_loses_under_two_percent(self):
-        c = find_correspondences(_grey("0004.jpg"), _grey("0005.jpg"), grid=(40, 30))
-        n = c.rejected["silhouette"]
-        assert n < 0.02 * (c.keep.sum() + n)
+    def test_a_scene_textured_all_over_is_left_alone(self):
+        """fountain-P11 is textured all over (its texture box is the whole image): a flat patch
+        there is no background the object is seen against, and the rule does not run (it
+        would drop 9 of the 743 samples kept on this pair, measured)."""
+        g1, g2 = _grey("0004.jpg"), _grey("0005.jpg")
+        on = find_correspondences(g1, g2, grid=(40, 30))
+        off = find_correspondences(g1, g2, grid=(40, 30), silhouette=False)
+        assert on.rejected["silhouette"] == 0 and np.array_equal(on.keep, off.keep)
 
 
 class TestAlignedSiftTracks:

@@ -97,11 +97,12 @@ def _flow_images(grey1, grey2, max_side):
             scale_matrix(r2.shape[1] / w2, r2.shape[0] / h2), s)
 
 
-def _samples(g1, A1, full_shape, grid, sampling, points1_px):
+def _samples(g1, A1, full_shape, grid, sampling, points1_px, all_over):
     """Sample positions (N, 2) in flow-resolution pixels of image 1: the budget of
-    grid[0] * grid[1] by `sampling`, then the given full-size points1_px (M, 2), if any."""
+    grid[0] * grid[1] by `sampling`, then the given full-size points1_px (M, 2), if any.
+    all_over: image 1 is textured all over (its texture box is the whole image)."""
     h, w = full_shape
-    per_cell = sampling in ("grid", "texture") or texture_box(g1) == (0, 0, g1.shape[1], g1.shape[0])
+    per_cell = sampling in ("grid", "texture") or all_over
     if sampling == "grid":
         p1 = apply_homography(A1, grid_points(w, h, grid))   # full-size cell centres
     elif per_cell:
@@ -195,14 +196,12 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
        the size ratio (plain flow).
     3. dense flow image 1 -> aligned image 2, sampled bilinearly; forward-backward at the
        samples: fb_check "lk" tracks each target back with sparse LK, "dense" computes the
-       backward dense flow.  Rejected beyond fb_threshold_px, or outside image 2.  (No
-       sub-pixel step follows: LK again at full size gained nothing, bench/README.md.)
+       backward dense flow.  Rejected beyond fb_threshold_px, or outside image 2.
     4. sparse "always", or "auto" where the flow followed under sparse.SPARSE_FOLLOWED (1/4)
        of the budget: the guidance's fundamental-matrix SIFT inliers, re-tracked by LK in the
        homography-aligned frame, join as samples of their own (source "sift", sparse.py).
-    5. with silhouette, samples whose noise_window x noise_window window reaches textureless
-       background in either image (silhouette.py: an object's contour, a mask's edge) are
-       dropped, reason "silhouette" (spread samples placed away from it: worse, bench/).
+    5. silhouette, where image 1 is not textured all over: samples whose noise_window window
+       reaches textureless background in either image dropped, reason "silhouette".
     6. noise shapes from structure tensors over noise_window x noise_window (noise.py).
     -> Correspondences (reason per sample; guidance with the SIFT matches)."""
     _check_modes(guidance, sampling, fb_check, sparse)
@@ -210,7 +209,8 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
         raise InputError(f"grey images expected, got shapes {grey1.shape} and {grey2.shape}")
     t, t0 = {}, time.perf_counter()
     g1, r2, A1, A2, s = _flow_images(grey1, grey2, max_side)
-    p1 = _samples(g1, A1, grey1.shape, grid, sampling, points1_px)
+    all_over = texture_box(g1) == (0, 0, g1.shape[1], g1.shape[0])
+    p1 = _samples(g1, A1, grey1.shape, grid, sampling, points1_px, all_over)
     t["sampling"] = time.perf_counter() - t0
     track = _tracker(g1, p1, method, preset, fb_check, s, r2.shape, fb_threshold_px)
     guide, q2, fb, consistent = guide_and_track(
@@ -220,7 +220,8 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
     p1, q2, fb, consistent = _join_sparse(sparse, g1, r2, A1, A2, guide, p1, q2, fb, consistent,
                                           s, fb_threshold_px, grid)
     t["sparse"], t0 = time.perf_counter() - t0, time.perf_counter()
-    contour = _on_silhouette(g1, r2, p1, q2, consistent, noise_window // 2, silhouette)
+    contour = _on_silhouette(g1, r2, p1, q2, consistent, noise_window // 2,
+                             silhouette and not all_over)
     t["silhouette"], t0 = time.perf_counter() - t0, time.perf_counter()
     c = _assemble(g1, r2, A1, A2, guide, p1, q2, fb, consistent & ~contour, n_flow,
                   noise_window, contour)

@@ -30,7 +30,8 @@ from twoview_cli.metrics import rotation_error_deg, translation_error_deg  # noq
 from twoview_cli.run_options import RunOptions                     # noqa: E402
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared/data/fountain-P11"
-#: RunOptions fields of each configuration (crosscheck off).
+#: RunOptions fields of each configuration (crosscheck off); "_corr": find_correspondences
+#: options RunOptions has no field for.
 CONFIGS = {
     "previous default (homography, texture per cell)": dict(guidance="homography",
                                                             sampling="texture", sparse="never"),
@@ -38,6 +39,7 @@ CONFIGS = {
     "auto guidance, spread, no SIFT tracks": dict(sparse="never"),
     "default (auto guidance, spread, SIFT tracks where the flow fails)": dict(),
     "auto guidance, spread, SIFT tracks always": dict(sparse="always"),
+    "default + silhouette rule": dict(_corr=dict(silhouette=True)),
 }
 #: fountain's spacings: FOUNTAIN_SPACINGS="2345" in the environment runs a subset.
 SPACINGS = {"fountain": tuple(int(k) for k in os.environ.get("FOUNTAIN_SPACINGS", "12345")),
@@ -57,16 +59,19 @@ def build_sets(names, root: Path) -> dict[str, Path]:
     return out
 
 
-def run_set(folder: Path, spacings, opts: RunOptions):
-    """[(spacing, rot err, transl err, z = rot err / rotation std, guidance, stage s)]."""
+def run_set(folder: Path, spacings, opts: RunOptions, corr: "dict | None" = None):
+    """[(spacing, rot err, transl err, z = rot err / rotation std, guidance, stage s)].
+    corr: extra find_correspondences options (those RunOptions has no field for)."""
     gt = load_ground_truth(folder / "cameras.json")
     names = sorted(gt)
     K = gt[names[0]][0]
     cal = Calibration(K, np.zeros(5), 1536, 1024)
     last, orig = {}, pipemod.pair_correspondences
 
+    extra = corr or {}                      # find_correspondences options RunOptions lacks
+
     def spy(*a, **kw):
-        last["c"] = orig(*a, **kw)
+        last["c"] = orig(*a, **kw, **extra)
         return last["c"]
 
     pipemod.pair_correspondences = spy
@@ -164,8 +169,10 @@ def main(configs=None, sets=None, data=None, peers="peers"):
         folders = build_sets(set_names, Path(tmp))
         for n, folder in folders.items():
             for label in chosen:
-                opts = RunOptions(crosscheck=False, **CONFIGS[label])
-                report(n, label, run_set(folder, SPACINGS[n], opts), SPACINGS[n])
+                cfg = dict(CONFIGS[label])
+                corr = cfg.pop("_corr", {})
+                opts = RunOptions(crosscheck=False, **cfg)
+                report(n, label, run_set(folder, SPACINGS[n], opts, corr), SPACINGS[n])
             if peers != "nopeers":
                 report(n, "PoseLib (full-size SIFT)", peer_set(folder, SPACINGS[n]), SPACINGS[n])
 

@@ -80,7 +80,7 @@ class TestBackground:
 class TestSilhouetteRule:
     def test_edge_samples_are_dropped_and_the_interior_kept(self, square_pair):
         g1, g2 = square_pair
-        on = find_correspondences(g1, g2, grid=(30, 20))
+        on = find_correspondences(g1, g2, grid=(30, 20), silhouette=True)
         off = find_correspondences(g1, g2, grid=(30, 20), silhouette=False)
         assert np.array_equal(on.x1_px, off.x1_px)                   # the same samples
         e = _edge_distance(on.x1_px)
@@ -100,7 +100,7 @@ class TestSilhouetteRule:
         there is no background the object is seen against, and the rule does not run (it
         would drop 9 of the 743 samples kept on this pair, measured)."""
         g1, g2 = _grey("0004.jpg"), _grey("0005.jpg")
-        on = find_correspondences(g1, g2, grid=(40, 30))
+        on = find_correspondences(g1, g2, grid=(40, 30), silhouette=True)
         off = find_correspondences(g1, g2, grid=(40, 30), silhouette=False)
         assert on.rejected["silhouette"] == 0 and np.array_equal(on.keep, off.keep)
 

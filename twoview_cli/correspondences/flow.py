@@ -174,7 +174,7 @@ def find_correspondences(grey1: np.ndarray, grey2: np.ndarray, grid: tuple = (32
                          fb_check: str = "lk", guidance_side: int = 640,
                          noise_window: int = 21, seed: int = 0,
                          points1_px: "np.ndarray | None" = None,
-                         sparse: str = "auto", silhouette: bool = True) -> Correspondences:
+                         sparse: str = "auto", silhouette: bool = False) -> Correspondences:
     """Correspondences from image 1 (H1, W1) to image 2 (H2, W2), uint8 grey; sizes may differ.
 
     0. with max_side, both images are first reduced by the same factor (longest side of

@@ -153,8 +153,6 @@ def timing(folder: Path, pairs, repeats: int = 3, **kw):
 def main(configs=None, sets=None, data=None, peers="peers"):
     global DATA
     DATA = Path(data) if data else DATA
-    chosen = list(CONFIGS) if configs in (None, "all") else [list(CONFIGS)[int(i)]
-                                                              for i in configs.split(",")]
     set_names = list(SPACINGS) if sets in (None, "all") else sets.split(",")
     if configs == "timing":
         with tempfile.TemporaryDirectory() as tmp:
@@ -162,6 +160,8 @@ def main(configs=None, sets=None, data=None, peers="peers"):
                 names = sorted(load_ground_truth(folder / "cameras.json"))
                 timing(folder, [(names[0], names[1]), (names[3], names[5])])
         return
+    chosen = list(CONFIGS) if configs in (None, "all") else [list(CONFIGS)[int(i)]
+                                                              for i in configs.split(",")]
     print("| set | method | spacing | posed | median rot ° | median transl ° | max rot ° | "
           "max transl ° | rot > 3σ̂ | guidance | corr. s |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")

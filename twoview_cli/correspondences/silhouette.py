@@ -35,7 +35,10 @@ def noise_sigma(grey: np.ndarray) -> float:
     import cv2
     k = np.float32([[1, -2, 1], [-2, 4, -2], [1, -2, 1]])
     r = cv2.filter2D(grey.astype(np.float32), -1, k, borderType=cv2.BORDER_REFLECT)
-    return max(MIN_SIGMA, 1.4826 * float(np.median(np.abs(r[1:-1, 1:-1]))) / 6.0)
+    # integer responses (|r| <= 16 * 255): the median from a histogram, not a sort
+    counts = np.bincount(np.abs(r[1:-1, 1:-1]).astype(np.int32).ravel())
+    med = int(np.searchsorted(np.cumsum(counts), (counts.sum() + 1) / 2))
+    return max(MIN_SIGMA, 1.4826 * med / 6.0)
 
 
 def background_mask(grey: np.ndarray, factor: float = NOISE_FACTOR,

@@ -3,15 +3,17 @@ background (an object on black, a masked image), the strong corner Shi-Tomasi fi
 the boundary between object and background, not a fixed 3-D point: for an object it is an
 occluding contour, for a masked image the projection of the mask, and the flow follows it by
 a motion that is not the object's.  Measured on fountain-P11 masked to its sculpture, two views
-apart: the kept flow samples whose window touches the black had a median epipolar error
-against the ground truth of 0.4-7.9 px, the others 0.12-0.20 px (bench/README.md).
+apart, kept flow samples within 3 px of the black had a median epipolar error against the
+ground truth of 4.0 px (3-6 px away: 0.57 px), those further in 0.12-0.16 px (bench/README.md).
+The pose did not improve with them dropped (the estimate moves by more when any 3 samples
+go), so find_correspondences runs the rule only when asked (silhouette=True).
 
 Background is where the image's gradient energy is what its noise alone gives: the mean of
 |grad I|^2 (central differences) over a block x block window at most NOISE_FACTOR times its
 expectation for white noise of the image's std sigma_I, 4 sigma_I^2 (each central difference
-has variance 2 sigma_I^2), and the region at least one block across (eroded by it), so that a
-flat stripe inside texture is not background.  sigma_I is estimated robustly from the image
-(noise_sigma), with a floor of quantisation size."""
+has variance 2 sigma_I^2), among flat windows that survive an erosion by one block (so that a
+flat stripe inside texture is not background), every pixel of each such window.  sigma_I is
+estimated robustly from the image (noise_sigma), with a floor of quantisation size."""
 
 import numpy as np
 

@@ -1,10 +1,12 @@
 """The guidance's SIFT matches as correspondences of their own, where the dense flow cannot
 follow (a less textured object turning by 20-30 degrees: the flow keeps a few dozen of 1200
 samples).  Each fundamental-matrix inlier match is re-tracked by pyramidal LK at the flow
-resolution from its SIFT position (SIFT on 640 px copies locates to ~1 px there; LK to a
-tenth) and kept when LK tracks it back to where it started: so it is a correspondence of the
-same kind as the flow's, with the same structure-tensor noise model (noise.py), and the
-forward-backward test means the same."""
+resolution from its SIFT position, between image 1 and image 2 warped onto it by the guidance
+homography as the flow is (on a turning cylinder LK on image 2 itself left the tracks at a
+median 0.39-0.66 px from the true epipolar lines on five of seven pairs, aligned 0.06-0.31 px,
+the flow's samples 0.06-0.12 px; bench/README.md) and kept when LK tracks it back to where it
+started: so it is a correspondence of the same kind as the flow's, with the same
+structure-tensor noise model (noise.py), and the forward-backward test means the same."""
 
 import numpy as np
 

@@ -97,7 +97,7 @@ class TestFindCorrespondences:
         H = similarity(texture.shape, 4, 1.05, 15, -10)
         pair = homography_pair(texture, H, noise_std=2, rng=np.random.default_rng(5))
         c, e = endpoint_errors(pair, fb_check="dense", sampling="grid")
-        # followed by the flow: kept, or dropped after it for reaching the warp's black border
+        # followed by the flow: kept, or dropped after it by the silhouette rule (when it runs)
         assert (c.keep | (c.reason == "silhouette")).mean() > 0.8 and np.median(e) < 0.1
         assert np.all(np.isfinite(c.fb_error_px[c.keep]))
         assert np.all(c.fb_error_px[c.keep] <= 1.0)

@@ -129,7 +129,7 @@ class TestGuidance:
         c = find_correspondences(pair.image1, pair.image2, grid=(20, 15))
         g = c.guidance
         assert g.requested == "auto" and g.kind == "homography" and g.fallback == ""
-        # followed: the flow's verdict, before the silhouette rule (the warp's black border)
+        # followed: the flow's verdict, before the silhouette rule (when it runs)
         assert list(g.followed) == ["homography"]
         assert g.followed["homography"] == c.keep.sum() + c.rejected["silhouette"]
         assert g.sift1_px.shape == g.sift2_px.shape and g.sift_inliers.shape == (len(g.sift1_px),)

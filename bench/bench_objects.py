@@ -30,7 +30,8 @@ from twoview_cli.metrics import rotation_error_deg, translation_error_deg  # noq
 from twoview_cli.run_options import RunOptions                     # noqa: E402
 
 DATA = Path(__file__).resolve().parents[1].parent / "shared/data/fountain-P11"
-#: RunOptions fields of each configuration (crosscheck off).
+#: RunOptions fields of each configuration (crosscheck off); "_corr": find_correspondences
+#: options RunOptions has no field for.
 CONFIGS = {
     "previous default (homography, texture per cell)": dict(guidance="homography",
                                                             sampling="texture", sparse="never"),
@@ -38,6 +39,7 @@ CONFIGS = {
     "auto guidance, spread, no SIFT tracks": dict(sparse="never"),
     "default (auto guidance, spread, SIFT tracks where the flow fails)": dict(),
     "auto guidance, spread, SIFT tracks always": dict(sparse="always"),
+    "default + silhouette rule": dict(_corr=dict(silhouette=True)),
 }
 #: fountain's spacings: FOUNTAIN_SPACINGS="2345" in the environment runs a subset.
 SPACINGS = {"fountain": tuple(int(k) for k in os.environ.get("FOUNTAIN_SPACINGS", "12345")),
@@ -57,19 +59,22 @@ def build_sets(names, root: Path) -> dict[str, Path]:
     return out
 
 
-def run_set(folder: Path, spacings, opts: RunOptions):
-    """[(spacing, rot err, transl err, z = rot err / rotation std, guidance, stage s)]."""
+def run_set(folder: Path, spacings, opts: RunOptions, corr: "dict | None" = None):
+    """[(spacing, rot err, transl err, z = rot err / rotation std, guidance, stage s)].
+    corr: extra find_correspondences options (those RunOptions has no field for)."""
     gt = load_ground_truth(folder / "cameras.json")
     names = sorted(gt)
     K = gt[names[0]][0]
     cal = Calibration(K, np.zeros(5), 1536, 1024)
-    last, orig = {}, pipemod.find_correspondences
+    last, orig = {}, pipemod.pair_correspondences
+
+    extra = corr or {}                      # find_correspondences options RunOptions lacks
 
     def spy(*a, **kw):
-        last["c"] = orig(*a, **kw)
+        last["c"] = orig(*a, **kw, **extra)
         return last["c"]
 
-    pipemod.find_correspondences = spy
+    pipemod.pair_correspondences = spy
     rows = []
     try:
         for k in spacings:
@@ -89,7 +94,7 @@ def run_set(folder: Path, spacings, opts: RunOptions):
                 sd = r.errors.rotation_std_deg if r.errors is not None else np.nan
                 rows.append((k, er, et, er / sd, _kind(last["c"]), _secs(last["c"])))
     finally:
-        pipemod.find_correspondences = orig
+        pipemod.pair_correspondences = orig
     return rows
 
 
@@ -148,8 +153,6 @@ def timing(folder: Path, pairs, repeats: int = 3, **kw):
 def main(configs=None, sets=None, data=None, peers="peers"):
     global DATA
     DATA = Path(data) if data else DATA
-    chosen = list(CONFIGS) if configs in (None, "all") else [list(CONFIGS)[int(i)]
-                                                              for i in configs.split(",")]
     set_names = list(SPACINGS) if sets in (None, "all") else sets.split(",")
     if configs == "timing":
         with tempfile.TemporaryDirectory() as tmp:
@@ -157,6 +160,8 @@ def main(configs=None, sets=None, data=None, peers="peers"):
                 names = sorted(load_ground_truth(folder / "cameras.json"))
                 timing(folder, [(names[0], names[1]), (names[3], names[5])])
         return
+    chosen = list(CONFIGS) if configs in (None, "all") else [list(CONFIGS)[int(i)]
+                                                              for i in configs.split(",")]
     print("| set | method | spacing | posed | median rot ° | median transl ° | max rot ° | "
           "max transl ° | rot > 3σ̂ | guidance | corr. s |")
     print("|---|---|---|---|---|---|---|---|---|---|---|")
@@ -164,8 +169,10 @@ def main(configs=None, sets=None, data=None, peers="peers"):
         folders = build_sets(set_names, Path(tmp))
         for n, folder in folders.items():
             for label in chosen:
-                opts = RunOptions(crosscheck=False, **CONFIGS[label])
-                report(n, label, run_set(folder, SPACINGS[n], opts), SPACINGS[n])
+                cfg = dict(CONFIGS[label])
+                corr = cfg.pop("_corr", {})
+                opts = RunOptions(crosscheck=False, **cfg)
+                report(n, label, run_set(folder, SPACINGS[n], opts, corr), SPACINGS[n])
             if peers != "nopeers":
                 report(n, "PoseLib (full-size SIFT)", peer_set(folder, SPACINGS[n]), SPACINGS[n])
 

@@ -202,7 +202,11 @@ class TestModesAndSignals:
         for k in range(6):
             shutil.copy(SAMPLES / f"000{4 + k % 3}.jpg", seq / f"f{k}.jpg")
         out = tmp_path / "out"
-        p = batch_process(seq, out, start_new_session=True)
+        # a Ctrl-C reaches it as in a terminal even when this test runs as a background job
+        # (a shell starts those with SIGINT ignored, and a child inherits that: twoview, like
+        # any program, then leaves it ignored)
+        p = batch_process(seq, out, start_new_session=True,
+                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
         deadline = time.time() + 60
         while time.time() < deadline and not any((out / "seq").glob("f*__f*")):
             time.sleep(0.05)

@@ -27,10 +27,10 @@ def map_unordered(fn: Callable[..., Any], args: Iterable[tuple], jobs: int = 1,
                   ) -> Iterator[tuple[int, Any]]:
     """Yield ``(k, fn(*args[k]))`` as each call finishes, on ``jobs`` processes.
 
-    jobs <= 1 (or a single item, without a pool) runs in this process, in order.  start_method: "spawn" (safe
-    after OpenCV has started its thread pool: a forked child of such a process can hang) or
-    "fork" (children inherit the imported modules, so a pool of pure-numpy work starts in
-    milliseconds).  On an exception or interruption the pending calls are cancelled and it is
+    jobs <= 1 (or a single item, without a pool) runs in this process, in order.
+    start_method: "spawn" (safe after OpenCV has started its thread pool: a forked child of
+    such a process can hang) or "fork" (children inherit the imported modules, so a pool of
+    pure-numpy work starts in milliseconds).  On an exception or interruption the pending calls are cancelled and it is
     re-raised.  fn and args must be picklable for jobs > 1.  pool: a worker_pool to run on
     (left open; start_method is then the pool's), else one of ``jobs`` workers for this call.
     """

@@ -125,3 +125,14 @@ def pytest_collection_modifyitems(config, items):
     def rank(item):
         return next((i for i, key in enumerate(LONG_FIRST) if key in item.nodeid), len(LONG_FIRST))
     items.sort(key=rank)            # stable: the rest keep their order
+
+
+def pytest_configure(config):
+    """Under pytest-xdist each worker is one of the machine's cores (make test: -n 2, one BLAS
+    thread each): OpenCV's own thread pool would put a second thread on the other worker's
+    core, so a worker runs OpenCV on one thread too.  Pools and Dask workers the tests start
+    choose their own (batch/execute.py)."""
+    import os
+    if os.environ.get("PYTEST_XDIST_WORKER"):
+        import cv2
+        cv2.setNumThreads(1)

@@ -74,11 +74,13 @@ class TestPlanBatch:
         ("consecutive", [(0, 1), (1, 2), (2, 3)]),
         ("step=2", [(0, 2), (1, 3)]),
         ("all", [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)]),
+        ("window=2", [(0, 1), (0, 2), (1, 2), (1, 3), (2, 3)]),
+        ("window=9", [(0, 1), (0, 2), (0, 3), (1, 2), (1, 3), (2, 3)]),
     ])
     def test_pairs(self, spec, expected):
         assert B.pair_indices(4, spec) == expected
 
-    @pytest.mark.parametrize("spec", ["step=0", "every", "step=x"])
+    @pytest.mark.parametrize("spec", ["step=0", "every", "step=x", "window=0", "window=-1"])
     def test_bad_pairs_spec(self, spec):
         with pytest.raises(InputError):
             B.parse_pairs(spec)
@@ -286,7 +288,7 @@ class TestBatchCommand:
 class TestFountainGroundTruth:
     def test_ten_consecutive_pairs(self, tmp_path):
         r = run(["batch", FOUNTAIN / "images", "--calib", CALIB, "--out", tmp_path, "-q",
-                 "--jobs", "2", "--ground-truth", FOUNTAIN / "cameras.json"])
+                 "--ground-truth", FOUNTAIN / "cameras.json"])      # in this process: no workers to start
         assert r.exit_code == 0, r.output
         st = json.loads((tmp_path / "summary.json").read_text())["stats"]
         assert st["ok"] == 10

@@ -7,7 +7,11 @@ import numpy as np
 
 from test_batch import batch, read_csv, seq  # noqa: F401 (fixture)
 
-from twoview_cli.batch.plan import with_closure_pairs
+from pathlib import Path
+
+from twoview_cli.batch.closure import triplets
+from twoview_cli.batch.plan import PairJob, pair_indices, with_closure_pairs
+from twoview_cli.batch.record import PairSummary
 
 
 class TestClosurePairs:
@@ -16,6 +20,32 @@ class TestClosurePairs:
 
     def test_keeps_other_pairs(self):
         assert (0, 3) in with_closure_pairs([(0, 3)], 4)
+
+
+class TestTripletsOfPlannedPairs:
+    """Which triplets are closed: every a < b < c whose three pairs were planned."""
+
+    @staticmethod
+    def planned(n, indices):
+        names = [f"v{i}.jpg" for i in range(n)]
+        jobs = [PairJob("f", Path(names[i]), Path(names[j]), None, Path(".")) for i, j in indices]
+        failed = [PairSummary("f", names[i], names[j], "failed", ".", error="x") for i, j in indices]
+        return [(t.image1, t.image2, t.image3) for t in triplets(jobs, failed)]
+
+    def test_closure_pairs_give_the_consecutive_triplets(self):
+        got = self.planned(11, with_closure_pairs(pair_indices(11, "consecutive"), 11))
+        assert got == [(f"v{i}.jpg", f"v{i + 1}.jpg", f"v{i + 2}.jpg") for i in range(9)]
+
+    def test_window_gives_every_triplet_within_reach(self):
+        got = self.planned(11, pair_indices(11, "window=5"))
+        idx = [tuple(int(n[1:-4]) for n in t) for t in got]
+        expected = [(a, b, c) for a in range(11) for b in range(a + 1, 11) for c in range(b + 1, min(a + 5, 10) + 1)]
+        assert idx == expected and len(idx) == 70
+
+    def test_left_out_with_the_reason(self):
+        jobs = [PairJob("f", Path(a), Path(b), None, Path(".")) for a, b in (("a", "b"), ("b", "c"), ("a", "c"))]
+        (t,) = triplets(jobs, [PairSummary("f", "a", "b", "failed", ".", error="x")])
+        assert t.closure is None and t.error == "a-b failed; pair not processed; pair not processed"
 
 
 class TestBatchClosure:

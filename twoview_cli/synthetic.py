@@ -11,9 +11,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial.transform import Rotation
-
 from .errors import InputError
+from .motion.linalg import rotation_exp
 
 
 @dataclass(frozen=True)
@@ -59,7 +58,7 @@ def rotation_matrix(axis: Sequence[float] | np.ndarray, angle_deg: float) -> np.
     n = np.linalg.norm(axis)
     if n == 0:
         return np.eye(3)
-    return Rotation.from_rotvec(axis / n * np.radians(angle_deg)).as_matrix()
+    return rotation_exp(axis / n * np.radians(angle_deg))
 
 
 def quantize(x: np.ndarray, image_size: float, resolution: int) -> np.ndarray:

@@ -60,20 +60,23 @@ def _estimate(s: PairSummary | None) -> tuple[PairEstimate | None, str | None]:
 
 
 def triplets(jobs: Sequence[PairJob], summaries: Sequence[PairSummary]) -> list[TripletSummary]:
-    """Every triplet of consecutive views of each folder, in folder then image order."""
+    """Every triplet a < b < c of a folder whose three pairs (a, b), (b, c), (a, c) were
+    planned, in folder then image order: (i, i+1, i+2) for --closure's added pairs, more with
+    --pairs window=K or all (O(n K^2) triplets)."""
     by_pair = {(s.folder, s.image1, s.image2): s for s in summaries}
-    images: dict[str, set[str]] = {}
+    later: dict[str, dict[str, set[str]]] = {}
     for j in jobs:
-        images.setdefault(j.folder, set()).update((j.image1.name, j.image2.name))
+        later.setdefault(j.folder, {}).setdefault(j.image1.name, set()).add(j.image2.name)
     out = []
-    for folder, names in images.items():
-        names = sorted(names, key=natural_key)
-        for a, b, c in zip(names, names[1:], names[2:]):
-            got = [_estimate(by_pair.get((folder, u, v))) for u, v in ((a, b), (b, c), (a, c))]
-            reasons = [r for _, r in got if r]
-            closure = None if reasons else close_triplet(*(e for e, _ in got))
-            out.append(TripletSummary(folder=folder, image1=a, image2=b, image3=c, closure=closure,
-                                      error="; ".join(reasons) or None))
+    for folder, succ in later.items():
+        for a in sorted(succ, key=natural_key):
+            for b in sorted(succ[a], key=natural_key):
+                for c in sorted(succ[a] & succ.get(b, set()), key=natural_key):
+                    got = [_estimate(by_pair.get((folder, u, v))) for u, v in ((a, b), (b, c), (a, c))]
+                    reasons = [r for _, r in got if r]
+                    closure = None if reasons else close_triplet(*(e for e, _ in got))
+                    out.append(TripletSummary(folder=folder, image1=a, image2=b, image3=c,
+                                              closure=closure, error="; ".join(reasons) or None))
     return out
 
 

@@ -51,7 +51,8 @@ def list_images(folder: str | Path) -> list[Path]:
 
 
 def parse_pairs(spec: str) -> tuple[str, int]:
-    """``consecutive`` | ``all`` | ``step=K`` -> ("step", 1) | ("all", 0) | ("step", K).
+    """``consecutive`` | ``all`` | ``step=K`` | ``window=K`` -> ("step", 1) | ("all", 0) |
+    ("step", K) | ("window", K).
 
     Raises InputError for anything else, K < 1, or a K too long to be a number of images."""
     spec = str(spec).strip().lower()
@@ -59,25 +60,29 @@ def parse_pairs(spec: str) -> tuple[str, int]:
         return "step", 1
     if spec == "all":
         return "all", 0
-    m = re.fullmatch(r"step\s*=\s*(\d+)", spec)
+    m = re.fullmatch(r"(step|window)\s*=\s*(\d+)", spec)
     if m:
-        digits = m.group(1).lstrip("0")
+        digits = m.group(2).lstrip("0")
         if len(digits) > _MAX_STEP_DIGITS:
-            raise InputError(f"--pairs step=K: K has {len(digits)} digits, more images than any "
-                             "sequence holds; give K smaller than the number of images")
+            raise InputError(f"--pairs {m.group(1)}=K: K has {len(digits)} digits, more images than "
+                             "any sequence holds; give K smaller than the number of images")
         if digits:
-            return "step", int(digits)
-    raise InputError(f"--pairs must be consecutive, all or step=K with K >= 1, got {spec!r}")
+            return m.group(1), int(digits)
+    raise InputError("--pairs must be consecutive, all, step=K or window=K with K >= 1, "
+                     f"got {spec!r}")
 
 
 def pair_indices(n: int, spec: str) -> list[tuple[int, int]]:
     """Index pairs (i, j), i < j, of n naturally sorted images for a --pairs spec.
 
-    consecutive: (i, i+1); step=K: (i, i+K); all: every i < j.
+    consecutive: (i, i+1); step=K: (i, i+K); window=K: every i < j <= i+K (n K - K (K+1) / 2
+    pairs, COLMAP's sequential matching); all: every i < j.
     """
     kind, k = parse_pairs(spec)
     if kind == "all":
-        return [(i, j) for i in range(n) for j in range(i + 1, n)]
+        k = n
+    if kind in ("all", "window"):
+        return [(i, j) for i in range(n) for j in range(i + 1, min(i + k, n - 1) + 1)]
     return [(i, i + k) for i in range(n - k)]
 
 

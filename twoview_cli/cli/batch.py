@@ -22,7 +22,8 @@ EXIT_INTERRUPTED = 130
 @click.option("-o", "--out", required=True, type=click.Path(file_okay=False),
               help="Output folder: OUT/<folder>/<img1>__<img2>/ per pair, OUT/summary.*.")
 @click.option("--pairs", default="consecutive", show_default=True,
-              help="consecutive, all, or step=K (image i with image i+K).")
+              help="consecutive, all, step=K (image i with image i+K) or window=K (image i with "
+                   "each of the K after it).")
 @click.option("-j", "--jobs", type=click.IntRange(min=1), default=1, show_default=True,
               help="Pairs processed in parallel (worker processes).")
 @click.option("--threads", type=click.IntRange(min=1), default=None,
@@ -37,7 +38,8 @@ EXIT_INTERRUPTED = 130
               help="Run on a Dask cluster (tcp://host:8786) or a local one (needs twoview[dask]).")
 @click.option("--closure", is_flag=True,
               help="Also run the pairs (i, i+2) and check the error bars without ground truth: "
-                   "every triplet i, i+1, i+2 must close (R02 = R12 R01, coplanar baselines).")
+                   "every triplet whose three pairs ran (i, i+1, i+2; more with window=K or "
+                   "all) must close (R02 = R12 R01, coplanar baselines).")
 @click.option("--reconstruct", is_flag=True,
               help="Also build one COLMAP model per folder from its pairs, on pycolmap's mapper "
                    "(adds the pairs (i, i+2)): OUT/<folder>/reconstruction/.")

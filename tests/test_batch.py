@@ -212,14 +212,18 @@ class TestBatchCommand:
         r = batch(seq, out, "--overwrite")
         assert r.exit_code == 0 and "0 from an earlier run" in r.output
 
-    def test_corrupt_image_is_one_failed_row(self, seq, tmp_path):
+    def test_corrupt_image_is_one_failed_row(self, reference, tmp_path):
+        """A corrupt fourth view joins a finished run (resumed: the good pairs are not redone)."""
+        _, out = reference_copy(reference, tmp_path)
+        seq = tmp_path / "seq"
+        shutil.copytree(reference[0], seq)
         (seq / "0099.jpg").write_bytes(b"\xff\xd8 not a jpeg")
-        r = batch(seq, tmp_path / "out")
+        r = batch(seq, out, "--resume")
         assert r.exit_code == 4, r.output
-        rows = read_csv(tmp_path / "out" / "summary.csv")
+        rows = read_csv(out / "summary.csv")
         assert [r["status"] for r in rows] == ["ok", "ok", "failed"]
         assert "cannot be decoded" in rows[2]["error"]
-        assert not (tmp_path / "out" / "seq" / "0006__0099").exists()
+        assert not (out / "seq" / "0006__0099").exists()
 
     def test_jobs_2_equals_jobs_1(self, reference, tmp_path):
         seq, out = reference

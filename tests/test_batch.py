@@ -153,6 +153,17 @@ def reference_copy(reference, tmp_path):
     return seq, tmp_path / "out"
 
 
+class TestCrashedWorker:
+    def test_a_pair_whose_worker_died_twice_is_a_failed_row(self, tmp_path):
+        from twoview_cli.batch.execute import crashed_summary
+        job = B.PairJob("seq", SAMPLES / "0004.jpg", SAMPLES / "0005.jpg", None, tmp_path / "seq" / "0004__0005")
+        s = crashed_summary(job)
+        assert s.status == "failed" and "died twice" in s.error and "--resume" in s.error
+        assert "earlier result" not in s.error
+        job.out_dir.mkdir(parents=True)
+        assert "earlier result" in crashed_summary(job).error
+
+
 class TestBatchCommand:
     def test_outputs_and_summary(self, reference):
         seq, out = reference

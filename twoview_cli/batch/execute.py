@@ -174,7 +174,19 @@ def _execute(jobs: list[PairJob], options: RunOptions, n_jobs: int, scheduler: s
     with _blas_threads(threads if n > 1 else None):
         yield from map_unordered(process_pair, [(job, options, threads, extra_output)
                                                   for job in jobs], jobs=n,
-                                 start_method="spawn", pool=pool)
+                                 start_method="spawn", pool=pool,
+                                 crashed=lambda k: crashed_summary(jobs[k]))
+
+
+def crashed_summary(job: PairJob) -> PairSummary:
+    """The "failed" row of a pair whose worker process died twice (parallel.map_unordered
+    restarts the pool once): a crash in a native library, not the pair's input."""
+    error = ("its worker process died twice (a crash inside OpenCV or another native library, "
+             "not an error in the images); rerun with --resume")
+    if job.out_dir.exists():
+        error += f" (the earlier result in {job.out_dir} is kept)"
+    return PairSummary.failed(folder=job.folder, image1=job.image1.name, image2=job.image2.name,
+                              out_dir=str(job.out_dir), error=error)
 
 
 @contextmanager

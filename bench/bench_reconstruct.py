@@ -183,8 +183,8 @@ def main():
         wall = timed([sys.executable, __file__, str(a.data), "--colmap-into", str(work)])
         rows.append(("COLMAP SIFT + exhaustive + incremental", wall, score(work / "sparse" / "0", gt, None)))
     n = len(list(images.glob("*.jpg")))
-    print(f"| pipeline | registered | centre error max / mean (% spread) | median rel. rotation ° "
-          f"| wall s | consecutive within 2σ |\n|---|---|---|---|---|---|")
+    print("| pipeline | registered | centre error max / mean (% spread) | median rel. rotation ° "
+          "| wall s | consecutive within 2σ |\n|---|---|---|---|---|---|")
     for name, wall, r in rows:
         cover = "n/a" if r["cover"] is None else f"{r['cover']:.0%}"
         print(f"| {name} | {r['registered']}/{n} | {r['max_c']:.3f} / {r['mean_c']:.3f} | "

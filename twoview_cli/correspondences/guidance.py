@@ -6,12 +6,8 @@ All homographies map image-1 pixels to image-2 pixels, x2 ~ H @ [x1, 1], pixel c
 integer coordinates (OpenCV)."""
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING
 
 import numpy as np
-
-if TYPE_CHECKING:     # mirror.py imports this module
-    from .mirror import MirrorEvidence
 
 GUIDANCE_MODES = ("auto", "homography", "interpolated", "none")
 #: A texture box over this share of the image is taken as the whole image.

@@ -32,6 +32,33 @@ def scene12():
     return make_scene(12, rounding=False, rng=np.random.default_rng(12))
 
 
+def write_small_views(folder: Path, names: dict[str, str] | None = None) -> Path:
+    """The three bundled fountain views (0004-0006) at half size (768 x 512, INTER_AREA, JPEG
+    95) into ``folder`` with their calib.yaml (the bundled calibration scaled_to that size),
+    for the tests of batch's machinery (resume, locks, signals, failures), where a pair's cost
+    is all they pay for: a half-size pair costs ~0.5 s less than a full one.  names: {name to
+    write: bundled name} to rename or repeat views (default: the three as they are)."""
+    import cv2
+
+    from twoview_cli.calibration import read_calibration, write_calibration
+    root = Path(__file__).resolve().parents[1]
+    folder.mkdir(parents=True, exist_ok=True)
+    names = names or {n: n for n in ("0004.jpg", "0005.jpg", "0006.jpg")}
+    for dst, src in names.items():
+        im = cv2.imread(str(root / "samples" / "fountain-P11" / src))
+        small = cv2.resize(im, (im.shape[1] // 2, im.shape[0] // 2), interpolation=cv2.INTER_AREA)
+        cv2.imwrite(str(folder / dst), small, [cv2.IMWRITE_JPEG_QUALITY, 95])
+    cal = read_calibration(root / "calib" / "fountain-P11.yaml")
+    write_calibration(folder / "calib.yaml", cal.scaled_to(cal.width // 2, cal.height // 2))
+    return folder
+
+
+@pytest.fixture(scope="session")
+def small_views(tmp_path_factory) -> Path:
+    """write_small_views once per test process: copy it, do not change it."""
+    return write_small_views(tmp_path_factory.mktemp("small") / "seq")
+
+
 @pytest.fixture(scope="session")
 def bundled_run(tmp_path_factory):
     """(result, out): one default ``twoview run --json`` on the bundled pair 0004-0005 into
@@ -51,9 +78,9 @@ def bundled_run(tmp_path_factory):
 
 
 @pytest.fixture(scope="session")
-def batch_reference(tmp_path_factory):
+def batch_reference(tmp_path_factory, small_views):
     """(seq, out, result): one ``batch -q --no-crosscheck`` (--jobs 1) run over a copy of the
-    three bundled views, computed once per test process and shared by test_batch.py and
+    three bundled views at half size (small_views), computed once per test process and shared by test_batch.py and
     test_batch_reliability.py (their ``reference``); tests that change a finished run work on
     a copy (test_batch.reference_copy).  result: the CliRunner result (its stdout, stderr)."""
     from click.testing import CliRunner
@@ -62,9 +89,7 @@ def batch_reference(tmp_path_factory):
     root = Path(__file__).resolve().parents[1]
     base = tmp_path_factory.mktemp("ref")
     seq = base / "seq"
-    seq.mkdir()
-    for p in sorted((root / "samples" / "fountain-P11").glob("*.jpg")):
-        shutil.copy(p, seq / p.name)
+    shutil.copytree(small_views, seq)
     r = CliRunner().invoke(cli, [str(a) for a in ["batch", seq, "--calib", root / "calib" / "fountain-P11.yaml",
                                                   "--out", base / "out", "-q", "--no-crosscheck"]],
                            catch_exceptions=False)

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from conftest import write_small_views
 from twoview_cli import batch as B
 from twoview_cli.calibration import read_calibration
 from twoview_cli.cli.main import cli
@@ -38,13 +39,10 @@ def stable(rows):
 
 
 @pytest.fixture
-def seq(tmp_path):
-    """A copy of the three bundled views: two consecutive pairs."""
-    d = tmp_path / "seq"
-    d.mkdir()
-    for p in sorted(SAMPLES.glob("*.jpg")):
-        shutil.copy(p, d / p.name)
-    return d
+def seq(tmp_path, small_views):
+    """A copy of the three bundled views at half size with their calib.yaml (conftest
+    small_views): two consecutive pairs."""
+    return Path(shutil.copytree(small_views, tmp_path / "seq"))
 
 
 def batch(seq, out, *extra):
@@ -186,7 +184,7 @@ class TestBatchCommand:
     def test_same_as_run(self, reference, tmp_path):
         """batch and run share one code path: the same pair gives the same motion."""
         seq, out = reference
-        r = run(["run", seq / "0004.jpg", seq / "0005.jpg", "--calib", CALIB, "--no-crosscheck",
+        r = run(["run", seq / "0004.jpg", seq / "0005.jpg", "--calib", seq / "calib.yaml", "--no-crosscheck",
                  "--out", tmp_path / "run", "--json"])
         rep = json.loads(r.output)
         brep = json.loads((out / "seq" / "0004__0005" / "report.json").read_text())
@@ -255,10 +253,8 @@ class TestBatchCommand:
         import subprocess
         import sys
         import time
-        seq = tmp_path / "seq"
-        seq.mkdir()
-        for k in range(4):      # 3 pairs from the three views, renamed into a longer sequence
-            shutil.copy(SAMPLES / f"000{4 + k % 3}.jpg", seq / f"f{k}.jpg")
+        seq = write_small_views(tmp_path / "seq", {f"f{k}.jpg": f"000{4 + k % 3}.jpg" for k in range(4)})
+        # 3 pairs from the three views, renamed into a longer sequence
         out = tmp_path / "out"
         exe = Path(sys.executable).with_name("twoview")
         p = subprocess.Popen([exe, "batch", seq, "--calib", CALIB, "--out", out, "-q", "--no-crosscheck"],

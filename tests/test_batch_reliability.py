@@ -15,7 +15,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_batch import CALIB, SAMPLES, batch, read_csv, reference, reference_copy, seq  # noqa: F401 (fixtures)
+from conftest import write_small_views
+from test_batch import CALIB, batch, read_csv, reference, reference_copy, seq  # noqa: F401 (fixtures)
 
 from twoview_cli import batch as B
 from twoview_cli.calibration import read_calibration, write_calibration
@@ -113,7 +114,7 @@ class TestResumeCalibration:
         r = batch(seq, out, "--resume")
         assert r.exit_code == 0, r.output
         assert [r["resumed"] for r in read_csv(out / "summary.csv")] == ["true", "true"]
-        cal = read_calibration(CALIB)
+        cal = read_calibration(seq / "calib.yaml")
         K = cal.K.copy()
         K[0, 0] *= 1.001
         write_calibration(seq / "calib.yaml", type(cal)(K=K, dist=cal.dist, width=cal.width,
@@ -197,10 +198,7 @@ class TestModesAndSignals:
         assert (tmp_path / "f" / "a__b").stat().st_mode & 0o777 == 0o750
 
     def test_ctrl_c_exits_130_and_keeps_complete_pairs(self, tmp_path):
-        seq = tmp_path / "seq"
-        seq.mkdir()
-        for k in range(6):
-            shutil.copy(SAMPLES / f"000{4 + k % 3}.jpg", seq / f"f{k}.jpg")
+        seq = write_small_views(tmp_path / "seq", {f"f{k}.jpg": f"000{4 + k % 3}.jpg" for k in range(6)})
         out = tmp_path / "out"
         # a Ctrl-C reaches it as in a terminal even when this test runs as a background job
         # (a shell starts those with SIGINT ignored, and a child inherits that: twoview, like

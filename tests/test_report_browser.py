@@ -5,7 +5,6 @@ every link a file.  With TWOVIEW_SCREENSHOTS=docs the README's
 screenshots are written there."""
 
 import json
-import shutil
 from pathlib import Path
 
 import numpy as np
@@ -14,6 +13,7 @@ from click.testing import CliRunner
 
 from browser import (RENDER_TIMEOUT_MS, broken_images, distinct_colours, drawn_fraction,
                      missing_links, open_page, pixels, save_screenshot, start)
+from conftest import write_small_views
 from twoview_cli.cli.main import cli
 from twoview_cli.export import ply_bytes
 from twoview_cli.ground_truth import load_ground_truth
@@ -89,13 +89,10 @@ def add_reconstruction(folder: Path) -> int:
 
 @pytest.fixture(scope="module")
 def batch_page(browser, tmp_path_factory):
-    """The three bundled views and a corrupt fourth (a failed pair in place); then a
+    """The three bundled views (half size) and a corrupt fourth (a failed pair in place); then a
     reconstruction is added and the batch resumed, so the page has the model."""
     base = tmp_path_factory.mktemp("html-batch")
-    views = base / "fountain"
-    views.mkdir()
-    for n in ("0004.jpg", "0005.jpg", "0006.jpg"):
-        shutil.copy(SAMPLES / n, views / n)
+    views = write_small_views(base / "fountain")            # at half size, calib.yaml beside
     (views / "0007.jpg").write_bytes((SAMPLES / "0006.jpg").read_bytes()[:5000])
     out = base / "out"
     args = ["batch", views, "--calib", CALIB, "--out", out, "-q", "--ground-truth",

@@ -101,4 +101,3 @@ def map_unordered(fn: Callable[..., Any], args: Iterable[tuple], jobs: int = 1,
                 raise
         for k in sorted(pending):
             yield k, crashed(k)
-

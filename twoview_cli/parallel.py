@@ -1,8 +1,8 @@
 """The one process-pool helper: run a function over items on N worker processes and yield the
 results as they finish (batch pairs, simulate sweep points).  A worker that dies (a crash in a
-native library: OpenCV's ximgproc EdgeAwareInterpolator has been seen to segfault in its
-verifyHypothesis, rarely and not repeatably) breaks the whole pool; the pool is then started
-anew and the unfinished items are run once more."""
+native library, such as the one in OpenCV's EdgeAwareInterpolator that
+correspondences/interpolated.one_per_pixel now avoids) breaks the whole pool; the pool is then
+started anew and the unfinished items are run once more."""
 
 import multiprocessing
 from collections.abc import Callable, Iterable, Iterator

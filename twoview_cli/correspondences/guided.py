@@ -18,7 +18,8 @@ import numpy as np
 
 from .guidance import (Guidance, apply_homography, fit_homography, sift_matches,
                        size_homography, warp_to_image1)
-from .interpolated import fundamental_inliers, interpolated_map, remap_to_image1, sample_field
+from .interpolated import (fundamental_inliers, interpolated_map, one_per_pixel, remap_to_image1,
+                           sample_field)
 from .mirror import mirror_evidence
 
 #: "auto" also tries the interpolated map when the homography-guided flow follows fewer than
@@ -89,7 +90,8 @@ def guide_and_track(g1: np.ndarray, r2: np.ndarray, A1: np.ndarray, A2: np.ndarr
     frac = float((h_inl & f_inl).sum() / f_inl.sum()) if f_inl.any() else float("nan")
     gh = replace(_to_full(gh, m, A1, A2, f_inl), H=to_full(gh.H), requested=mode,
                  h_fraction=frac, mirror=mirror_evidence(m, int(f_inl.sum()), seed=seed))
-    can_map = int(f_inl.sum()) >= MIN_MAP_MATCHES
+    n_map = len(one_per_pixel(m.p1[f_inl], m.r1.shape))     # what the interpolator can take
+    can_map = n_map >= MIN_MAP_MATCHES
     timing["guidance"] = time.perf_counter() - t0
     tried, spent = {}, {"flow": 0.0, "guidance": 0.0}
 
@@ -112,12 +114,12 @@ def guide_and_track(g1: np.ndarray, r2: np.ndarray, A1: np.ndarray, A2: np.ndarr
     n = budget or len(tried[first][2])
     note = gh.fallback
     if mode == "interpolated" and not can_map:
-        note = f"{int(f_inl.sum())} fundamental-matrix inliers (< {MIN_MAP_MATCHES}): no map"
+        note = f"{n_map} fundamental-matrix inliers on distinct pixels (< {MIN_MAP_MATCHES}): no map"
     elif mode == "auto" and followed[first] < AUTO_FOLLOWED * n:
         if can_map:
             followed["interpolated"] = run("interpolated")
         note = (f"{gh.kind} followed {followed[first]} of {n} samples (< {AUTO_FOLLOWED:g})"
-                + ("" if can_map else f"; {int(f_inl.sum())} F inliers: no map"))
+                + ("" if can_map else f"; {n_map} F inliers on distinct pixels: no map"))
     best = max(followed, key=followed.get)
     timing["guidance"] += spent["guidance"]
     timing["flow"] = spent["flow"]

@@ -24,6 +24,25 @@ def fundamental_inliers(p1: np.ndarray, p2: np.ndarray, threshold_px: float,
     return mask.ravel()[:len(p1)].astype(bool)
 
 
+def one_per_pixel(p1: np.ndarray, shape: tuple) -> np.ndarray:
+    """Indices (sorted) of the matches to give cv2.ximgproc's EdgeAwareInterpolator: those
+    inside the (h, w) image, one per pixel as it rounds them (``int(x + 0.5)``, clamped to the
+    last column / row).  It seeds its geodesic regions at those pixels: of several matches on
+    one pixel only one gets a region, the others none, so fewer matches are reachable than its
+    K nearest neighbours; the missing neighbours are read as label -1, before the match array
+    (garbage: NaN transforms, a NaN flow field, or a segfault in its verifyHypothesis).  Seen
+    on real pairs (SIFT gives one point several orientations) and reproduced with duplicated
+    matches."""
+    h, w = shape[:2]
+    p = np.asarray(p1, np.float32)
+    inside = np.flatnonzero(np.isfinite(p).all(1) & (p[:, 0] >= 0) & (p[:, 0] < w)
+                            & (p[:, 1] >= 0) & (p[:, 1] < h))
+    x = np.minimum((p[inside, 0] + np.float32(0.5)).astype(np.int64), w - 1)
+    y = np.minimum((p[inside, 1] + np.float32(0.5)).astype(np.int64), h - 1)
+    _, first = np.unique(y * w + x, return_index=True)
+    return np.sort(inside[first])
+
+
 def interpolated_map(grey1: np.ndarray, grey2: np.ndarray, p1: np.ndarray, p2: np.ndarray,
                      shape1: tuple, A1: np.ndarray, A2: np.ndarray) -> np.ndarray:
     """Dense map from image 1 to image 2 (in the pixels of the images the flow runs on).
@@ -35,11 +54,12 @@ def interpolated_map(grey1: np.ndarray, grey2: np.ndarray, p1: np.ndarray, p2: n
     flow-resolution pixels.  -> (h, w, 2) float32.
     """
     import cv2
+    keep = one_per_pixel(p1, grey1.shape)
+    p1, p2 = np.float32(p1)[keep], np.float32(p2)[keep]
     eai = cv2.ximgproc.createEdgeAwareInterpolator()
     eai.setK(int(min(128, len(p1))))
     c1, c2 = (cv2.cvtColor(g, cv2.COLOR_GRAY2BGR) for g in (grey1, grey2))
-    flow = eai.interpolate(c1, np.float32(p1).reshape(-1, 1, 2), c2,
-                           np.float32(p2).reshape(-1, 1, 2))
+    flow = eai.interpolate(c1, p1.reshape(-1, 1, 2), c2, p2.reshape(-1, 1, 2))
     h, w = shape1
     X, Y = np.meshgrid(np.arange(w, dtype=np.float32), np.arange(h, dtype=np.float32))
     # reduced image-1 position of every flow-resolution pixel, and the flow sampled there

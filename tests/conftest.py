@@ -80,9 +80,10 @@ def bundled_run(tmp_path_factory):
 @pytest.fixture(scope="session")
 def batch_reference(tmp_path_factory, small_views):
     """(seq, out, result): one ``batch -q --no-crosscheck`` (--jobs 1) run over a copy of the
-    three bundled views at half size (small_views), computed once per test process and shared by test_batch.py and
-    test_batch_reliability.py (their ``reference``); tests that change a finished run work on
-    a copy (test_batch.reference_copy).  result: the CliRunner result (its stdout, stderr)."""
+    three bundled views at half size (small_views), computed once per test process and shared
+    by test_batch.py and test_batch_reliability.py (their ``reference``); tests that change a
+    finished run work on a copy (test_batch.reference_copy).  result: the CliRunner result
+    (its stdout, stderr)."""
     from click.testing import CliRunner
 
     from twoview_cli.cli.main import cli

@@ -253,8 +253,8 @@ class TestBatchCommand:
         import subprocess
         import sys
         import time
-        seq = write_small_views(tmp_path / "seq", {f"f{k}.jpg": f"000{4 + k % 3}.jpg" for k in range(4)})
         # 3 pairs from the three views, renamed into a longer sequence
+        seq = write_small_views(tmp_path / "seq", {f"f{k}.jpg": f"000{4 + k % 3}.jpg" for k in range(4)})
         out = tmp_path / "out"
         exe = Path(sys.executable).with_name("twoview")
         p = subprocess.Popen([exe, "batch", seq, "--calib", CALIB, "--out", out, "-q", "--no-crosscheck"],

@@ -128,8 +128,8 @@ def scattered_inflation(residuals: np.ndarray, points_px: np.ndarray, spacing_px
     that is Var(sum u) / (M var u) with far pairs uncorrelated; c_ij = (1/a_i + 1/a_j) / 2,
     a_i the share of sample i's window (2r x 2r) inside the image, makes up for the
     neighbours a sample at the edge cannot have, as the grid's per-lag correlations do (on a
-    full grid it is within a few per cent of correlation_inflation).  O(M k) for k samples within a window: a sweep over
-    the samples sorted by x, never an M x M matrix."""
+    full grid it is within a few per cent of correlation_inflation).  O(M k) for k samples
+    within a window: a sweep over the samples sorted by x, never an M x M matrix."""
     u = np.asarray(residuals, float) - np.mean(residuals)
     pts = np.asarray(points_px, float)
     order = np.argsort(pts[:, 0], kind="stable")

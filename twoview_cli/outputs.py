@@ -21,7 +21,7 @@ from .errors import OutputError
 from .export import CLASS_DTYPE, CloudOptions, prepare_cloud, write_flow_overlay, write_ply
 from .pipeline import PairResult
 from .report.json import to_json
-from .report.threejs import ViewerScripts
+from .report.threejs import ViewerScripts, viewer_scripts
 
 #: Every file (or folder) a run may write, by report key.
 OUTPUT_FILES = {"points": "points.ply", "flow_overlay": "flow.png", "colmap_model": "colmap",
@@ -83,7 +83,7 @@ def write_outputs(result: PairResult, out_dir: str | Path, report: dict,
     report["colmap"] = None
     rec = _colmap(result, report, pc, idx) if colmap else None
     data = to_json(report)            # serialise first: a bad value fails before any file exists
-    viewer = _viewer_scripts() if o.html else None
+    viewer = viewer_scripts() if o.html else None     # read once per process
     created = not out_dir.exists()
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
@@ -128,12 +128,6 @@ def _stage(stage: Path, names: dict, result: PairResult, report: dict, data: str
         from .colmap import write_reconstruction
         write_reconstruction(rec, stage / names["colmap_model"] / COLMAP_MODEL)
     (stage / names["report"]).write_text(data)
-
-
-def _viewer_scripts() -> ViewerScripts:
-    """three.js and the 3-D viewer for report.html (report/threejs.py), read once per process."""
-    from .report.threejs import viewer_scripts
-    return viewer_scripts()
 
 
 def _write_html(path: Path, flow_png: Path, report: dict, pc, viewer: ViewerScripts) -> None:

@@ -15,6 +15,10 @@ def skew(x: np.ndarray) -> np.ndarray:
     return S
 
 
+#: [e_k]_x of the three axes (3, 3, 3): the rotation's generators.
+AXIS_SKEWS = np.array([skew(e) for e in np.eye(3)])
+
+
 def cross_rows(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Row-wise cross products of a, b (N, 3) -> (N, 3): np.cross's arithmetic without its
     per-call overhead (axis handling), for the small arrays of the per-trial paths."""

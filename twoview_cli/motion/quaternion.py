@@ -5,34 +5,25 @@ Quaternions are ``q = (q0, q1, q2, q3)`` (scalar first, Hamilton), ``R X = q * X
 
 import numpy as np
 
-from .linalg import skew, sym_eig, eigvec_perturbation
+from .linalg import AXIS_SKEWS, eigvec_perturbation, skew, sym_eig
 
-
-def _b_part(c: np.ndarray, d: np.ndarray) -> np.ndarray:
-    """B_i of (2.21) for one column pair c, d (3,) of C, D -> (4, 4); linear in (c, d)."""
-    Bi = np.zeros((4, 4))
-    Bi[0, 1:] = c - d
-    Bi[1:, 0] = d - c
-    Bi[1:, 1:] = skew(d + c)
-    return Bi
-
-
-#: B_i of (2.21) for unit columns: _B_C[a] = B_i(e_a, 0), _B_D[a] = B_i(0, e_a), each (3, 4, 4),
-#: so that B_i = sum_a C[a, i] _B_C[a] + D[a, i] _B_D[a].
-_B_C = np.array([_b_part(e, np.zeros(3)) for e in np.eye(3)])
-_B_D = np.array([_b_part(np.zeros(3), e) for e in np.eye(3)])
-#: [e_a]_x of the three axes (3, 3, 3), and as rows (3, 9): s @ _GENERATORS = [s]_x, row-major.
-_AXIS_SKEWS = np.array([skew(e) for e in np.eye(3)])
-_GENERATORS = _AXIS_SKEWS.reshape(3, 9)
+#: The axes' [e_a]_x as rows (3, 9): ``s @ _GENERATORS`` is [s]_x, row-major.
+_GENERATORS = AXIS_SKEWS.reshape(3, 9)
 
 
 def _b_parts(C: np.ndarray, D: np.ndarray) -> np.ndarray:
-    """The three B_i of (2.21), i = column of C, D (3, 3) -> (3, 4, 4)."""
+    """The three B_i of (2.21), i = column of C, D (3, 3) -> (3, 4, 4); linear in (C, D)."""
     Bi = np.zeros((3, 4, 4))
     Bi[:, 0, 1:] = (C - D).T
     Bi[:, 1:, 0] = (D - C).T
     Bi[:, 1:, 1:] = ((C + D).T @ _GENERATORS).reshape(3, 3, 3)      # skew(d_i + c_i)
     return Bi
+
+
+#: B_i of (2.21) for unit columns: _B_C[a] = B_i(e_a, 0), _B_D[a] = B_i(0, e_a), each (3, 4, 4),
+#: so that B_i = sum_a C[a, i] _B_C[a] + D[a, i] _B_D[a].
+_B_C = _b_parts(np.eye(3), np.zeros((3, 3)))
+_B_D = _b_parts(np.zeros((3, 3)), np.eye(3))
 
 
 def b_matrix(C: np.ndarray, D: np.ndarray) -> np.ndarray:
@@ -79,7 +70,7 @@ def jacobian_R_q(q: np.ndarray) -> np.ndarray:
     J[:, 0] = (2 * q0 * I + 2 * skew(v)).reshape(-1, order="F")
     # dR / dv_k = -2 v_k I + 2 (e_k v^T + v e_k^T) + 2 q0 [e_k]_x, k = 0, 1, 2: (3, 3, 3)
     outer = I[:, :, None] * v[None, None, :] + v[None, :, None] * I[:, None, :]    # e_k v^T + v e_k^T
-    dR = (-2 * v)[:, None, None] * I + 2 * outer + (2 * q0) * _AXIS_SKEWS
+    dR = (-2 * v)[:, None, None] * I + 2 * outer + (2 * q0) * AXIS_SKEWS
     J[:, 1:] = dR.transpose(0, 2, 1).reshape(3, 9).T         # vec in column order
     return J
 

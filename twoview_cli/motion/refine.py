@@ -20,7 +20,7 @@ import math
 
 import numpy as np
 
-from .linalg import check_correspondences, homogeneous, rotation_exp, skew, sym_eig
+from .linalg import AXIS_SKEWS, check_correspondences, homogeneous, rotation_exp, skew, sym_eig
 from .result import MotionResult
 from .weng1989 import ata_matrix, solve_r, solve_ts, structure_from_motion, translation_sign
 
@@ -54,9 +54,6 @@ def sampson_residuals(X1: np.ndarray, X2: np.ndarray, E: np.ndarray) -> np.ndarr
     return num / np.sqrt(den)
 
 
-#: [e_k]_x of the three axes (3, 3, 3): the rotation's generators.
-_GENERATORS = np.array([skew(e) for e in np.eye(3)])
-
 
 def essential_jacobian(R: np.ndarray, T: np.ndarray,
                        B: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
@@ -65,7 +62,7 @@ def essential_jacobian(R: np.ndarray, T: np.ndarray,
     -> (dE, B)."""
     B = tangent_basis(T) if B is None else B
     dE = np.empty((5, 3, 3))
-    dE[:3] = skew(T) @ _GENERATORS @ R
+    dE[:3] = skew(T) @ AXIS_SKEWS @ R
     dE[3] = skew(B[:, 0]) @ R
     dE[4] = skew(B[:, 1]) @ R
     return dE, B

@@ -58,7 +58,8 @@ def render(texture, texel_per_unit, origin_texel, K, dist, model, rvec, tvec, si
     xn = pixel_rays(K, dist, model, size)
     R = cv2.Rodrigues(np.asarray(rvec, float))[0]
     H = np.column_stack([R[:, 0], R[:, 1], tvec])
-    b = np.linalg.solve(H, np.column_stack([xn, np.ones(len(xn))]).T).T
+    Hi = np.linalg.inv(H)           # board (x, y, 1) ~ H^-1 ray: one product, not 1.2 M solves
+    b = xn @ Hi[:, :2].T + Hi[:, 2]
     front = b[:, 2] > 1e-9
     with np.errstate(divide="ignore", invalid="ignore"):
         bx = np.where(front, b[:, 0] / b[:, 2], -1e6)

@@ -6,6 +6,10 @@ Usage: python bench/bench_objects.py [CONFIGS] [SETS] [DATA_DIR] [peers|nopeers]
   CONFIGS: comma-separated indices into CONFIGS (default all); SETS: comma-separated names
   (fountain, fountain-masked, turntable-box, turntable-cylinder; default all).
   CONFIGS "timing": best of 3 seconds per correspondence sub-stage on two pairs per set.
+  CONFIGS "trust": the default with the cross-check on, issue 18's count per set and spacing:
+  results whose R or T-hat error exceeds 3 x hypot(its std, the ground truth's own error:
+  0 for the renders, bench_gt_floor.py's per spacing for fountain) and whether anything
+  flags them (refused with exit 3, `degenerate`, or the cross-check disagrees).
 Needs the bench extra (poselib).  Prints per set and spacing: pairs posed, median / max errors,
 pairs whose rotation error exceeds 3 of its own estimated std, which guidance was used, and the
 mean seconds of the correspondence stage.  One run, not a test.
@@ -85,14 +89,20 @@ def run_set(folder: Path, spacings, opts: RunOptions, corr: "dict | None" = None
                 try:
                     r = pipemod.run_pair(folder / "images" / a, folder / "images" / b, cal,
                                          options=opts)
-                except TwoviewError:
+                except TwoviewError as e:
                     c = last.get("c")
-                    rows.append((k, np.nan, np.nan, np.nan, _kind(c), _secs(c)))
+                    rows.append((k, np.nan, np.nan, np.nan, _kind(c), _secs(c),
+                                 dict(pair=f"{a}-{b}", refused=str(e).splitlines()[0][:80])))
                     continue
                 er = rotation_error_deg(r.motion.R, R)
                 et = translation_error_deg(r.motion.T, T) if r.motion.T is not None else np.nan
                 sd = r.errors.rotation_std_deg if r.errors is not None else np.nan
-                rows.append((k, er, et, er / sd, _kind(last["c"]), _secs(last["c"])))
+                st = r.errors.translation_direction_std_deg if r.errors is not None else np.nan
+                x = r.crosscheck
+                rows.append((k, er, et, er / sd, _kind(last["c"]), _secs(last["c"]),
+                             dict(pair=f"{a}-{b}", std_r=sd, std_t=st, refused=None,
+                                  degenerate=bool(r.degenerate),
+                                  disagrees=None if x is None else bool(x.disagrees))))
     finally:
         pipemod.pair_correspondences = orig
     return rows
@@ -136,6 +146,33 @@ def report(set_name, label, rows, spacings):
         print(f"| {set_name} | {label} | {k} | {ok.sum()}/{len(e)} | {med} | {flag} | {kinds} | {s} |")
 
 
+def trust(set_name, rows, floors):
+    """Issue 18's count on run_set's rows (cross-check on): wrong = R or T-hat error above
+    3 x hypot(std, floor); flagged = refused (exit 3), degenerate or the check disagrees."""
+    for k in sorted({r[0] for r in rows}):
+        fr, ft = floors(k)
+        n = wrong = flagged_wrong = false_flags = 0
+        silent = []
+        for r in (r for r in rows if r[0] == k):
+            n += 1
+            d = r[6]
+            if d["refused"] is not None:
+                wrong += 1                              # no motion: counted wrong, and refused
+                flagged_wrong += 1
+                continue
+            big = (r[1] > 3 * np.hypot(d["std_r"], fr)
+                   or (np.isfinite(r[2]) and r[2] > 3 * np.hypot(d["std_t"], ft)))
+            flag = d["degenerate"] or bool(d["disagrees"])
+            wrong += big
+            flagged_wrong += big and flag
+            false_flags += flag and not big
+            if big and not flag:
+                silent.append(f"{d['pair']} R {r[1]:.3f}/{d['std_r']:.3f} T {r[2]:.3f}/"
+                              f"{d['std_t']:.3f}")
+        print(f"| {set_name} | {k} | {n} | {wrong} | {flagged_wrong} | {wrong - flagged_wrong} | "
+              f"{false_flags} | {'; '.join(silent) or '—'} |", flush=True)
+
+
 def timing(folder: Path, pairs, repeats: int = 3, **kw):
     """Best of `repeats` seconds per correspondence sub-stage (grey images loaded once)."""
     import cv2
@@ -159,6 +196,17 @@ def main(configs=None, sets=None, data=None, peers="peers"):
             for n, folder in build_sets(set_names, Path(tmp)).items():
                 names = sorted(load_ground_truth(folder / "cameras.json"))
                 timing(folder, [(names[0], names[1]), (names[3], names[5])])
+        return
+    if configs == "trust":
+        from bench_crosscheck import GT_FLOOR_BY_SPACING_DEG
+        print("| set | spacing | pairs | wrong (> 3 std) | of them flagged | **unflagged** | "
+              "flagged, not wrong | unflagged pairs: error / std R, T-hat (deg) |")
+        print("|---|---|---|---|---|---|---|---|")
+        with tempfile.TemporaryDirectory() as tmp:
+            for n, folder in build_sets(set_names, Path(tmp)).items():
+                floors = ((lambda k: (0.0, 0.0)) if n.startswith("turntable")
+                          else GT_FLOOR_BY_SPACING_DEG.__getitem__)
+                trust(n, run_set(folder, SPACINGS[n], RunOptions()), floors)
         return
     chosen = list(CONFIGS) if configs in (None, "all") else [list(CONFIGS)[int(i)]
                                                               for i in configs.split(",")]

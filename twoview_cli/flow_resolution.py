@@ -123,3 +123,10 @@ def overlay_image(pair: FlowPair, max_side: int) -> tuple[np.ndarray, float]:
     if s < 1.0:
         rgb = cv2.resize(rgb, None, fx=s, fy=s, interpolation=cv2.INTER_AREA)
     return rgb, s * pair.colour1.shape[1] / pair.size1[0]
+
+
+def check_grid(grid: tuple[int, int], width: int, height: int) -> None:
+    """A sample grid must leave at least 4 px per cell: InputError otherwise."""
+    if grid[0] * 4 > width or grid[1] * 4 > height:
+        raise InputError(f"--grid {grid[0]}x{grid[1]} does not fit a {width}x{height} image "
+                         f"(at most {width // 4}x{height // 4}: 4 px per cell)")

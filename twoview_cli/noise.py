@@ -205,28 +205,50 @@ def _structure_model(sigma_px: float, source: str, inflation: float, c1: np.ndar
                       cov2_n=v * c2, kind="structure")
 
 
+def sampson_variances(R: np.ndarray, T: np.ndarray, x1_n: np.ndarray, x2_n: np.ndarray,
+                      c1: np.ndarray, c2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(r^2 (N,), s (N,)): the squared Sampson residuals of E = [T]x R and the unit-sigma
+    variances s_i = g_i blockdiag(c1_i, c2_i) g_i^T that the calibrated shapes c1, c2
+    (N, 2, 2) give them.  x1_n, x2_n (N, 2) undistorted."""
+    from .motion.refine import coordinate_gradients
+    from .motion.refined_covariance import point_variances
+    X1, X2 = homogeneous(x1_n), homogeneous(x2_n)
+    E = skew(T) @ R
+    return (sampson_residuals(X1, X2, E) ** 2,
+            point_variances(coordinate_gradients(X1, X2, E), c1, c2))
+
+
+def transfer_variances(H: np.ndarray, x1_n: np.ndarray, x2_n: np.ndarray, c1: np.ndarray,
+                       c2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(|r|^2 (N,), s (N,)): the symmetric transfer residuals r_i (4,) of ``X2 ~ H X1``
+    squared, and their unit-sigma variances tr(G_i S_i G_i^T), G_i the residuals' coordinate
+    gradients (homography.coordinate_gradients), S_i = blockdiag(c1_i, c2_i)."""
+    from .motion.homography import coordinate_gradients, transfer_residuals
+    X1, X2 = homogeneous(x1_n), homogeneous(x2_n)
+    G = coordinate_gradients(X1, X2, H)
+    S = np.zeros((len(X1), 4, 4))
+    S[:, :2, :2], S[:, 2:, 2:] = c1, c2
+    return (np.sum(transfer_residuals(X1, X2, H) ** 2, 1),
+            np.einsum("nij,njk,nik->n", G, S, G))
+
+
 def structure_noise(motion: MotionResult, x1_n: np.ndarray, x2_n: np.ndarray,
                     cov1_px: np.ndarray, cov2_px: np.ndarray, cal1: Calibration,
                     cal2: Calibration, sigma: float | str, inflation: float) -> NoiseModel:
     """Per-point noise: sigma^2 times each correspondence's structure-tensor shape
     (correspondences.noise; unit median), one sigma per pair.  For "auto", sigma^2 is the
-    weighted fit of the Sampson residuals r_i to their predicted variances s_i:
-    ``sigma^2 = sum r_i^2 / sum s_i * n / (n - 5)`` (5 motion parameters).  x1_n, x2_n (M, 2)
-    and the shapes (M, 2, 2): the used samples."""
-    from .motion.refine import coordinate_gradients
-    from .motion.refined_covariance import point_variances
+    weighted fit of the Sampson residuals r_i to their predicted variances s_i
+    (sampson_variances): ``sigma^2 = sum r_i^2 / sum s_i * n / (n - 5)`` (5 motion
+    parameters).  x1_n, x2_n (M, 2) and the shapes (M, 2, 2): the used samples."""
     c1, c2 = calibrated_shapes(cov1_px, cal1), calibrated_shapes(cov2_px, cal2)
     if sigma != "auto":
         return _structure_model(float(sigma), "given", inflation, c1, c2)
     if motion.T is None:
         raise EstimationError("the translation vanishes, so sigma cannot be estimated from "
                               "residuals; give --sigma PIXELS")
-    X1, X2 = homogeneous(x1_n), homogeneous(x2_n)
-    E = skew(motion.T) @ motion.R
-    r = sampson_residuals(X1, X2, E)
-    s = point_variances(coordinate_gradients(X1, X2, E), c1, c2)
-    n = len(r)
-    sigma_px = float(np.sqrt(np.sum(r ** 2) / np.sum(s) * n / max(n - 5, 1)))
+    r2, s = sampson_variances(motion.R, motion.T, x1_n, x2_n, c1, c2)
+    n = len(r2)
+    sigma_px = float(np.sqrt(np.sum(r2) / np.sum(s) * n / max(n - 5, 1)))
     return _structure_model(sigma_px, "auto: Sampson residuals against their structure-tensor "
                             "variances, n - 5 degrees of freedom", inflation, c1, c2)
 
@@ -237,21 +259,14 @@ def transfer_structure_noise(x1_n: np.ndarray, x2_n: np.ndarray, H: np.ndarray,
                              n_params: int) -> NoiseModel:
     """structure_noise for a homography fit (planar scene, pure rotation): for "auto", sigma^2
     fits the symmetric transfer residuals r_i (4,) of ``X2 ~ H X1`` to their predicted
-    variances, ``sigma^2 = sum |r_i|^2 / sum tr(G_i S_i G_i^T) * 2n / (2n - P)`` with G_i the
-    residuals' coordinate gradients (homography.coordinate_gradients), S_i the unit shapes and
-    P = n_params (each point's 4 residuals span its 2 constraints, 2n in all).
+    variances s_i (transfer_variances), ``sigma^2 = sum |r_i|^2 / sum s_i * 2n / (2n - P)``
+    with P = n_params (each point's 4 residuals span its 2 constraints, 2n in all).
     x1_n, x2_n (M, 2), H (3, 3) and the shapes (M, 2, 2): the homography's inliers."""
-    from .motion.homography import coordinate_gradients, transfer_residuals
     c1, c2 = calibrated_shapes(cov1_px, cal1), calibrated_shapes(cov2_px, cal2)
     if sigma != "auto":
         return _structure_model(float(sigma), "given", inflation, c1, c2)
-    X1, X2 = homogeneous(x1_n), homogeneous(x2_n)
-    r = transfer_residuals(X1, X2, H)
-    G = coordinate_gradients(X1, X2, H)
-    S = np.zeros((len(r), 4, 4))
-    S[:, :2, :2], S[:, 2:, 2:] = c1, c2
-    s = np.einsum("nij,njk,nik->n", G, S, G)
-    n = len(r)
-    sigma_px = float(np.sqrt(np.sum(r ** 2) / np.sum(s) * 2 * n / max(2 * n - n_params, 1)))
+    r2, s = transfer_variances(H, x1_n, x2_n, c1, c2)
+    n = len(r2)
+    sigma_px = float(np.sqrt(np.sum(r2) / np.sum(s) * 2 * n / max(2 * n - n_params, 1)))
     return _structure_model(sigma_px, "auto: transfer residuals of the homography against their "
                             "structure-tensor variances, 2n - P degrees of freedom", inflation, c1, c2)

@@ -10,7 +10,7 @@ pixels of the input images, ``_n`` calibrated (K^-1, undistorted).
 import time
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
@@ -19,11 +19,12 @@ import numpy as np
 from .calibration import Calibration
 from .correspondences import Correspondences, essential_inliers
 from .crosscheck import CrossCheck, cross_check, matches_from_guidance
-from .errors import EstimationError, ImageSizeError, InputError
+from .errors import EstimationError, ImageSizeError
 from .conditioning import Conditioning, assess
 from .configuration import ConfigurationEvidence
 from .estimation import ConsistentSamples, Estimate, IntrinsicsStd, estimate
-from .flow_resolution import FlowPair, colours_at, overlay_image, pair_correspondences, read_pair
+from .flow_resolution import (FlowPair, check_grid, colours_at, overlay_image, pair_correspondences,
+                              read_pair)
 from .motion import LinearSolution, MotionResult
 from .motion.covariance import MotionCovariance
 from .noise import NoiseModel
@@ -46,7 +47,8 @@ class PairResult:
 
     x1_px, x2_px (N, 2): every sample, pixels of each image; used (N,): the inliers the motion
     was computed from; reason (N,) str: why each other sample was rejected ("" when used):
-    "out_of_image", "forward_backward", "silhouette", "robust_outlier" or "off_homography".  counts: {"sampled", "rejected": {reason: count}, "used"}.
+    "out_of_image", "forward_backward", "silhouette", "robust_outlier" (MAGSAC's, or trim.py's) or
+    "off_homography".  counts: {"sampled", "rejected": {reason: count}, "used", "trimmed"}.
     motion: the reported estimate (the Sampson refinement by default); errors: its covariance,
     None without an error estimate; noise_errors / calibration_errors: its shares from the
     image noise and from the intrinsics' uncertainty (None when unknown).  linear / linear_errors: the Section II solution and its
@@ -128,13 +130,6 @@ def load_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
     if pair.grey1.shape == pair.grey2.shape and np.array_equal(pair.grey1, pair.grey2):
         raise EstimationError("the two images are identical: there is no motion to estimate")
     return pair, cal1, cal2
-
-
-def check_grid(grid: tuple[int, int], width: int, height: int) -> None:
-    """A sample grid must leave at least 4 px per cell: InputError otherwise."""
-    if grid[0] * 4 > width or grid[1] * 4 > height:
-        raise InputError(f"--grid {grid[0]}x{grid[1]} does not fit a {width}x{height} image "
-                         f"(at most {width // 4}x{height // 4}: 4 px per cell)")
 
 
 def reject_outliers(corr: Correspondences, cal1: Calibration, cal2: Calibration,
@@ -227,14 +222,20 @@ def correspond(pair: FlowPair, options: RunOptions, points1_px: np.ndarray | Non
                                 points1_px=points1_px, sparse=options.sparse)
 
 
-def count_used(counts: dict, est: Estimate, kept: ConsistentSamples) -> None:
-    """counts["used"] from the estimate; on the homography paths, E's inliers the homography
-    leaves out are "off_homography" (none for a degenerate verdict)."""
+def count_used(counts: dict, est: Estimate, kept: ConsistentSamples) -> ConsistentSamples:
+    """counts["used"] from the estimate; what it trimmed (trim.py) are robust outliers too
+    (-> kept without them); on the homography paths, E's inliers the homography leaves out
+    are "off_homography" (none for a degenerate verdict)."""
+    if est.trimmed is not None:
+        kept = replace(kept, essential=kept.essential & ~est.trimmed)
+        counts["rejected"]["robust_outlier"] += int(est.trimmed.sum())
+        counts["trimmed"] = int(est.trimmed.sum())
     counts["used"] = int(est.used.sum())
     conf = None if est.configuration is None else est.configuration.configuration
     if conf is not None and conf != "general":
         counts["rejected"]["off_homography"] = (0 if conf == "degenerate" else
                                                 max(0, int(kept.essential.sum()) - counts["used"]))
+    return kept
 
 
 def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
@@ -269,7 +270,7 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
                        options.ransac_threshold_px / f_mean, f_mean,
                        intrinsics_std(cal1, cal2, calib2 is None, options))
     motion, errors = est.motion, est.errors
-    count_used(counts, est, kept)
+    kept = count_used(counts, est, kept)
     cond = assess(est, overlap.inlier_fraction) if est.linear_determined else None
     degenerate = is_degenerate(est, cond)
     used_options = options_used(options, est, corr.guidance)

@@ -1,0 +1,65 @@
+"""Correspondences the flow got wrong by less than the RANSAC threshold but far more than its
+noise: dropped after the fit, and the fit redone without them (estimation.py).
+
+MAGSAC's essential-matrix inliers lie within 1 px of a motion (RunOptions.ransac_threshold_px)
+and the homography's within 2 px, while the flow's noise is 0.05-0.2 px (bench/README.md).
+Between the two sit the flow's heavy tail: samples on an occluding edge, a highlight, a face
+seen too obliquely for the flow's patches.  Measured on the turntable renders (exact ground
+truth; bench/README.md, "trim"): most samples are better than their predicted noise, a few are
+off by 1-2 px, and those few move the motion by several of its own std.  Each residual is
+whitened by its predicted variance under the structure-tensor shapes (sigma cancels); the
+scale is their median, which a minority of gross errors moves little; the cut is
+chi^2's 99.9 % quantile at that scale, so Gaussian samples lose one in a thousand.
+"""
+
+import numpy as np
+
+from .noise import calibrated_shapes, sampson_variances, transfer_variances
+
+#: chi^2 quantile 0.999 over chi^2's median, by degrees of freedom: the Sampson residual is
+#: one (the distance to the epipolar line), the symmetric transfer residuals of a homography
+#: two (each point's two constraints).
+CUT = {1: 10.828 / 0.45494, 2: 13.816 / 1.38629}
+#: Fewer survivors than this and nothing is dropped (the fit needs 8).
+MIN_KEPT = 8
+#: z2 is a squared residual in pixels over its unit-sigma shape: nothing within 0.01 px is
+#: an outlier (noise-free data, whose residuals are rounding, keeps every point).
+MIN_Z2 = 0.01 ** 2
+
+
+def residual_outliers(z2: np.ndarray, dof: int) -> np.ndarray:
+    """(N,) bool: whitened squared residuals z2 (N,) above CUT[dof] times their median and
+    above MIN_Z2; none when the median is not finite, or when fewer than MIN_KEPT would stay."""
+    med = float(np.median(z2)) if len(z2) else float("nan")
+    if not np.isfinite(med):
+        return np.zeros(len(z2), bool)
+    out = z2 > max(CUT[dof] * med, MIN_Z2)
+    return out if len(z2) - out.sum() >= MIN_KEPT else np.zeros(len(z2), bool)
+
+
+def sampson_outliers(kept, motion, cal1, cal2) -> np.ndarray:
+    """(K,) bool: the essential-matrix inliers of kept (estimation.ConsistentSamples) whose
+    Sampson residual under ``motion`` (its R, T) residual_outliers drops (one dof)."""
+    e = kept.essential
+    r2, s = sampson_variances(motion.R, motion.T, kept.x1_n[e], kept.x2_n[e],
+                              *_shapes(kept, e, cal1, cal2))
+    return _over(e, residual_outliers(r2 / s, 1))
+
+
+def transfer_outliers(kept, m: np.ndarray, H: np.ndarray, cal1, cal2) -> np.ndarray:
+    """(K,) bool: the homography inliers ``m`` (K,) bool of kept whose symmetric transfer
+    residuals under ``X2 ~ H X1`` residual_outliers drops (two dof)."""
+    r2, s = transfer_variances(H, kept.x1_n[m], kept.x2_n[m], *_shapes(kept, m, cal1, cal2))
+    return _over(m, residual_outliers(r2 / s, 2))
+
+
+def _shapes(kept, m, cal1, cal2):
+    """The calibrated unit noise shapes (c1, c2) of kept's samples m."""
+    return calibrated_shapes(kept.cov1_px[m], cal1), calibrated_shapes(kept.cov2_px[m], cal2)
+
+
+def _over(mask: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """out (M,) over the M samples of mask (K,) -> (K,) bool."""
+    full = np.zeros(len(mask), bool)
+    full[np.flatnonzero(mask)[out]] = True
+    return full

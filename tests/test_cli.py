@@ -122,8 +122,11 @@ class TestRunEndToEnd:
                  tmp_path, "--no-crosscheck", "--no-refine", "--json"])
         m = json.loads(r.output)["motion"]
         assert m["algorithm"] == "weng" and m["linear"] is None
+        # the default's linear solution is the paper's algorithm on its samples, trimmed after
+        # the refinement (trim.py); --no-refine trims on the linear solution's residuals:
+        # a few samples differ, so the two agree to a small part of their std
         lin = json.loads(pair45[0].output)["motion"]["linear"]
-        assert np.allclose(m["R"], lin["R"], atol=1e-12)
+        assert rotation_error_deg(np.array(m["R"]), np.array(lin["R"])) < 0.2 * lin["rotation_std_deg"]
 
     def test_text_report(self, tmp_path):
         r = run(["run", SAMPLES / "0005.jpg", SAMPLES / "0006.jpg", "--calib", CALIB, "--out",

@@ -136,19 +136,14 @@ def estimate_general(kept: ConsistentSamples, n_samples: int, cal1: Calibration,
     Sampson refinement (squared or, ``loss="cauchy"``, robust: its weights enter the
     covariances), Section III and the refined covariance; with known intrinsics' std,
     their share is added to the refined covariance.  With ``trim``, inliers whose Sampson
-    residual under the linear solution is far beyond the others' (trim.py) are dropped and
-    the path redone (--no-refine gives the same linear solution)."""
+    residual under the (refined) motion is far beyond the others' (trim.py) are dropped and
+    the whole path redone without them."""
     if options.loss not in LOSSES:
         raise InputError(f"loss must be one of {list(LOSSES)}, got {options.loss!r:.40}")
     x1, x2 = kept.x1_n[kept.essential], kept.x2_n[kept.essential]
     used = np.zeros(n_samples, bool)
     used[kept.idx[kept.essential]] = True
     estimator, motion, internals = _linear(x1, x2, options, alpha)
-    drop = sampson_outliers(kept, motion, cal1, cal2) if trim and motion.T is not None else None
-    if drop is not None and drop.any():
-        return replace(estimate_general(replace(kept, essential=kept.essential & ~drop), n_samples,
-                                        cal1, cal2, options, alpha, evidence, intrinsics, False),
-                       trimmed=drop)
     linear = weights = None
     if options.refine and estimator.refinable and motion.T is not None:
         if options.loss == "cauchy":
@@ -156,6 +151,11 @@ def estimate_general(kept: ConsistentSamples, n_samples: int, cal1: Calibration,
             weights = robust_weights(x1, x2, motion)
         else:
             linear, motion = motion, refine_motion(x1, x2, motion, alpha=alpha)
+    drop = sampson_outliers(kept, motion, cal1, cal2) if trim and motion.T is not None else None
+    if drop is not None and drop.any():
+        return replace(estimate_general(replace(kept, essential=kept.essential & ~drop), n_samples,
+                                        cal1, cal2, options, alpha, evidence, intrinsics, False),
+                       trimmed=drop)
     inflation = (sampson_inflation(motion, x1, x2, used, options.grid, kept.x1_px[kept.essential],
                                    (cal1.width, cal1.height)) if options.correlated_noise else 1.0)
     if options.noise == "structure":

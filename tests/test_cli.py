@@ -122,11 +122,14 @@ class TestRunEndToEnd:
                  tmp_path, "--no-crosscheck", "--no-refine", "--json"])
         m = json.loads(r.output)["motion"]
         assert m["algorithm"] == "weng" and m["linear"] is None
-        # the default's linear solution is the paper's algorithm on its samples, trimmed after
-        # the refinement (trim.py); --no-refine trims on the linear solution's residuals:
-        # a few samples differ, so the two agree to a small part of their std
-        lin = json.loads(pair45[0].output)["motion"]["linear"]
-        assert rotation_error_deg(np.array(m["R"]), np.array(lin["R"])) < 0.2 * lin["rotation_std_deg"]
+        # the default's linear solution is the paper's algorithm on its samples trimmed after
+        # the refinement (trim.py); --no-refine trims on the linear solution's residuals.  An
+        # estimate on n - k of n samples differs from the whole's by ~std sqrt(k / (n - k))
+        full = json.loads(pair45[0].output)
+        lin, c = full["motion"]["linear"], full["correspondences"]
+        k = abs(c["trimmed"] - json.loads(r.output)["correspondences"].get("trimmed", 0))
+        bound = 3 * lin["rotation_std_deg"] * np.sqrt(max(k, 1) / c["used"])
+        assert rotation_error_deg(np.array(m["R"]), np.array(lin["R"])) < bound
 
     def test_text_report(self, tmp_path):
         r = run(["run", SAMPLES / "0005.jpg", SAMPLES / "0006.jpg", "--calib", CALIB, "--out",

@@ -152,7 +152,7 @@ def trust(set_name, rows, floors):
     for k in sorted({r[0] for r in rows}):
         fr, ft = floors(k)
         n = wrong = flagged_wrong = false_flags = 0
-        silent = []
+        silent, alarms = [], []
         for r in (r for r in rows if r[0] == k):
             n += 1
             d = r[6]
@@ -166,11 +166,13 @@ def trust(set_name, rows, floors):
             wrong += big
             flagged_wrong += big and flag
             false_flags += flag and not big
+            if flag and not big:
+                alarms.append(d["pair"])
             if big and not flag:
                 silent.append(f"{d['pair']} R {r[1]:.3f}/{d['std_r']:.3f} T {r[2]:.3f}/"
                               f"{d['std_t']:.3f}")
         print(f"| {set_name} | {k} | {n} | {wrong} | {flagged_wrong} | {wrong - flagged_wrong} | "
-              f"{false_flags} | {'; '.join(silent) or '—'} |", flush=True)
+              f"{false_flags} {' '.join(alarms)} | {'; '.join(silent) or '—'} |", flush=True)
 
 
 def timing(folder: Path, pairs, repeats: int = 3, **kw):

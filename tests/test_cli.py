@@ -34,7 +34,7 @@ def check_schema(rep):
                 "estimated_errors", "image_error", "crosscheck", "timing_s", "outputs"):
         assert key in rep, key
     c = rep["correspondences"]
-    assert c["used"] <= c["sampled"] and set(c["rejected"]) == {
+    assert c["used"] + c["trimmed"] <= c["sampled"] and set(c["rejected"]) == {
         "out_of_image", "forward_backward", "silhouette", "robust_outlier"}
     m = rep["motion"]
     R = np.array(m["R"])
@@ -127,7 +127,7 @@ class TestRunEndToEnd:
         # estimate on n - k of n samples differs from the whole's by ~std sqrt(k / (n - k))
         full = json.loads(pair45[0].output)
         lin, c = full["motion"]["linear"], full["correspondences"]
-        k = abs(c["trimmed"] - json.loads(r.output)["correspondences"].get("trimmed", 0))
+        k = abs(c["trimmed"] - json.loads(r.output)["correspondences"]["trimmed"])
         bound = 3 * lin["rotation_std_deg"] * np.sqrt(max(k, 1) / c["used"])
         assert rotation_error_deg(np.array(m["R"]), np.array(lin["R"])) < bound
 

@@ -146,7 +146,7 @@ class TestRunRefusesNonOverlapping:
         o = OverlapOptions()
         assert ov["inlier_fraction"] >= o.min_inlier_fraction and ov["inlier_ratio"] >= o.min_inlier_ratio
         c = rep["correspondences"]         # the essential inliers, less those trim.py dropped
-        assert ov["essential_inliers"] == c["used"] + c.get("trimmed", 0)
+        assert ov["essential_inliers"] == c["used"] + c["trimmed"]
         m = ov["mirror"]
         assert m["direct_inliers"] > o.mirror_ratio * m["mirrored_inliers"] > 0
         assert m["direct_inliers"] == rep["correspondences"]["guidance"]["fundamental_inliers"]

@@ -226,10 +226,10 @@ def count_used(counts: dict, est: Estimate, kept: ConsistentSamples) -> Consiste
     """counts["used"] from the estimate; what it trimmed (trim.py) are robust outliers too
     (-> kept without them); on the homography paths, E's inliers the homography leaves out
     are "off_homography" (none for a degenerate verdict)."""
+    counts["trimmed"] = 0 if est.trimmed is None else int(est.trimmed.sum())
     if est.trimmed is not None:
         kept = replace(kept, essential=kept.essential & ~est.trimmed)
-        counts["rejected"]["robust_outlier"] += int(est.trimmed.sum())
-        counts["trimmed"] = int(est.trimmed.sum())
+        counts["rejected"]["robust_outlier"] += counts["trimmed"]
     counts["used"] = int(est.used.sum())
     conf = None if est.configuration is None else est.configuration.configuration
     if conf is not None and conf != "general":

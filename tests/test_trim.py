@@ -1,12 +1,10 @@
-"""trim.py: inliers far beyond the others' residuals are dropped and the fit redone, on the
-general path (Sampson residuals, one degree of freedom) and the planar path (transfer
-residuals, two); Gaussian samples lose about one in a thousand."""
+"""trim.py: essential-matrix inliers far beyond the others' Sampson residuals are dropped and
+the general path redone; Gaussian samples lose about one in a thousand."""
 
 import numpy as np
 from scipy import stats
 
-from test_homography_noise import _camera, _consistent, _evidence, _scene
-from twoview_cli.estimation import ConsistentSamples, IntrinsicsStd, estimate_general, estimate_homography
+from twoview_cli.estimation import ConsistentSamples, IntrinsicsStd, estimate_general
 from twoview_cli.metrics import rotation_error_deg
 from twoview_cli.run_options import RunOptions
 from twoview_cli.synthetic import make_scene
@@ -17,15 +15,13 @@ NO_STD = IntrinsicsStd(None, None, True)
 
 class TestCut:
     def test_cut_is_the_quantile_over_the_median(self):
-        for dof, cut in CUT.items():
-            assert np.isclose(cut, stats.chi2.ppf(0.999, dof) / stats.chi2.median(dof), rtol=1e-4)
+        assert np.isclose(CUT, stats.chi2.ppf(0.999, 1) / stats.chi2.median(1), rtol=1e-4)
 
     def test_gaussian_samples_lose_one_in_a_thousand(self):
         rng = np.random.default_rng(1)
-        for dof in CUT:
-            z2 = 7.0 * rng.chisquare(dof, 200_000)        # any scale above MIN_Z2: the median's
-            # 0.1 % of 200000 = 200 expected (binomial std 14): 120-280 holds at ~1e-8
-            assert 120 <= residual_outliers(z2, dof).sum() <= 280
+        z2 = 7.0 * rng.chisquare(1, 200_000)          # any scale above MIN_Z2: the median's
+        # 0.1 % of 200000 = 200 expected (binomial std 14): 120-280 holds at ~1e-8
+        assert 120 <= residual_outliers(z2).sum() <= 280
 
     def test_gross_errors_go_the_rest_stay(self):
         rng = np.random.default_rng(2)
@@ -33,18 +29,18 @@ class TestCut:
             z2 = rng.chisquare(1, 1000)
             k = int(share * 1000)
             z2[:k] = 400.0                                 # 20 std on 5 % or 20 % of them
-            out = residual_outliers(z2, 1)
+            out = residual_outliers(z2)
             assert out[:k].all() and out[k:].mean() < 0.005
 
     def test_nothing_dropped_without_a_scale_or_survivors(self):
-        assert not residual_outliers(np.zeros(50), 1).any()
+        assert not residual_outliers(np.zeros(50)).any()
         tiny = np.full(50, 1e-12)
         tiny[0] = 1e-6                                     # 1e6 x the median, yet 0.001 px
-        assert not residual_outliers(tiny, 1).any()
-        assert not residual_outliers(np.full(50, np.nan), 2).any()
+        assert not residual_outliers(tiny).any()
+        assert not residual_outliers(np.full(50, np.nan)).any()
         z2 = np.ones(MIN_KEPT + 2)
         z2[:3] = 1e6                                       # would leave MIN_KEPT - 1
-        assert not residual_outliers(z2, 1).any()
+        assert not residual_outliers(z2).any()
 
 
 def _general_samples(rng, n=200, sigma_px=0.1, f=800.0, bad=()):
@@ -85,23 +81,3 @@ class TestGeneralPath:
         est = estimate_general(kept, 200, cal, cal, RunOptions(sigma=0.1), 1e-3, None, NO_STD)
         assert rotation_error_deg(est.motion.R, s.R) < 1e-7
         assert np.abs(est.motion.T / np.linalg.norm(est.motion.T) - s.T / np.linalg.norm(s.T)).max() < 1e-9
-
-
-class TestPlanarPath:
-    def test_heavy_tail_dropped_and_the_plane_refitted(self):
-        rng = np.random.default_rng(5)
-        cal = _camera()
-        x1, x2, Hn = _scene("planar", 16, 10)
-        n = len(x1)
-        kept = _consistent(cal, x1, x2, rng, 0.1, np.broadcast_to(np.eye(2), (n, 2, 2)).copy())
-        bad = np.arange(3, n, 17)
-        kept.x2_px[bad] += [1.2, -0.9]
-        kept = ConsistentSamples(**{**kept.__dict__, "x2_n": cal.undistort(kept.x2_px)})
-        opts = RunOptions(grid=(16, 10))
-        est = estimate_homography(kept, n, cal, cal, opts, 1e-3, 800.0, _evidence(Hn, n))
-        raw = estimate_homography(kept, n, cal, cal, opts, 1e-3, 800.0, _evidence(Hn, n), trim=False)
-        # 160 Gaussian samples: one may fall beyond the 99.9 % as well (P ~ 0.15), two ~0.01
-        assert set(bad) <= set(np.flatnonzero(est.trimmed))
-        assert est.trimmed.sum() <= len(bad) + 2 and raw.trimmed is None and raw.used.sum() == n
-        assert not est.used[est.trimmed].any()
-        assert est.noise.sigma_px < 0.5 * raw.noise.sigma_px

@@ -33,7 +33,7 @@ from .motion.robust import refine_motion_robust, robust_weights
 from .noise import (NoiseModel, noise_model, residual_sigma, sampson_inflation, structure_noise,
                     transfer_inflation, transfer_structure_noise)
 from .run_options import RunOptions
-from .trim import sampson_outliers, transfer_outliers
+from .trim import sampson_outliers
 
 #: The refinement's losses (RunOptions.loss): squared Sampson distances, or Cauchy (robust.py).
 LOSSES = ("squared", "cauchy")
@@ -209,14 +209,13 @@ def homography_noise(kept: ConsistentSamples, m: np.ndarray, H: np.ndarray, resi
 def estimate_homography(kept: ConsistentSamples, n_samples: int, cal1: Calibration,
                         cal2: Calibration, options: RunOptions, alpha: float, focal_px: float,
                         evidence: ConfigurationEvidence,
-                        intrinsics: IntrinsicsStd = IntrinsicsStd(None, None, True),
-                        trim: bool = True) -> Estimate:
+                        intrinsics: IntrinsicsStd = IntrinsicsStd(None, None, True)) -> Estimate:
     """A planar scene or a pure rotation: the homography's inliers, its solver and covariance
     under the general path's noise model (homography_noise: per-point shapes, correlation
     inflation), plus the intrinsics' share when their std is known (the implicit function
     theorem at the transfer-error optimum).  The paper's linear estimate on E's inliers is
-    kept as ``linear``, not determined by this configuration.  With ``trim``, inliers whose
-    transfer residuals are far beyond the others' (trim.py) are dropped and the fit redone."""
+    kept as ``linear``, not determined by this configuration.  Nothing is trimmed here
+    (trim.py: measured worse on the planar path)."""
     m = evidence.homography_inliers
     x1, x2 = kept.x1_n[m], kept.x2_n[m]
     used = np.zeros(n_samples, bool)
@@ -230,11 +229,6 @@ def estimate_homography(kept: ConsistentSamples, n_samples: int, cal1: Calibrati
         motion, params, H = motion_from_rotation(pm), ROTATION_PARAMS, pm.R
         cov_of, calib_of = rotation_covariance, rotation_calibration_covariance
         errors_of = rotation_errors
-    drop = transfer_outliers(kept, m, H, cal1, cal2) if trim else np.zeros_like(m)
-    if drop.any():
-        inliers = replace(evidence, homography_inliers=m & ~drop)
-        return replace(estimate_homography(kept, n_samples, cal1, cal2, options, alpha, focal_px,
-                                           inliers, intrinsics, False), trimmed=drop)
     noise = homography_noise(kept, m, H, pm.residuals, used, cal1, cal2, options, params, focal_px)
     noise_errors = errors = errors_of(motion, cov_of(x1, x2, pm, cov1=noise.cov1_n, cov2=noise.cov2_n))
     calib = None

@@ -100,6 +100,22 @@ class TestGlobalMinimum:
         J, r = residual_jacobian(X1, X2, ref.R, ref.T)
         assert np.linalg.norm(J.T @ r) < 1e-6 * np.linalg.norm(J) * np.linalg.norm(r)
 
+    def test_noise_free_keeps_the_sign_of_t(self):
+        """Exact data: every start's cost is rounding, so a pencil start that reached E with
+        -T-hat (the same Sampson cost) could win; the sign is (2.23)'s after the choice.
+        Before that, 7 of these 60 random scenes came back with T-hat reversed."""
+        for seed in range(60):
+            rng = np.random.default_rng(seed)
+            s = make_scene(int(rng.integers(12, 200)), rng.normal(size=3), rng.uniform(2, 20),
+                           rng.normal(size=3), rounding=False, rng=rng)
+            lin = estimate_motion(s.x1_n, s.x2_n, alpha=1e-9)
+            if lin.T is None:
+                continue
+            ref = refine_motion(s.x1_n, s.x2_n, lin, alpha=1e-9)
+            t = s.T / np.linalg.norm(s.T)
+            assert np.abs(ref.T - t).max() < 1e-9 and np.abs(ref.R - s.R).max() < 1e-9, seed
+            assert "negative_depths" not in ref.flags, seed
+
     @pytest.mark.parametrize("seed", range(3))
     def test_pencil_starts_are_poses_and_hold_the_truth_without_noise(self, seed):
         s = make_scene(20, rounding=False, rng=np.random.default_rng(seed))

@@ -185,13 +185,16 @@ def pencil_starts(X1: np.ndarray, X2: np.ndarray) -> list[tuple[np.ndarray, np.n
 def refine_global(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray,
                   max_iter: int = 50, weights: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray, float]:
     """refine_rt (weights as there) from (R, T) and from each of pencil_starts; the lowest cost
-    wins (the given start on ties, within a relative 1e-9).  -> (R, T, cost)."""
+    wins (the given start on ties, within a relative 1e-9), and T-hat's sign is then (2.23)'s:
+    the Sampson cost is the same for -T-hat, so a start from another pencil member may end at
+    the right E with the wrong sign (on exact data, where every cost is rounding, 7 of 60 random
+    scenes did).  -> (R, T, cost)."""
     R, T, _, cost = refine_rt(X1, X2, R, T, max_iter, weights=weights)
     for R0, T0 in pencil_starts(X1, X2):
         R1, T1, _, c1 = refine_rt(X1, X2, R0, T0, max_iter, weights=weights)
         if c1 < cost * (1 - 1e-9):
             R, T, cost = R1, T1, c1
-    return R, T, cost
+    return R, T * translation_sign(T, X1, X2, R), cost
 
 
 def refine_motion(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult, alpha: float = 1e-9,

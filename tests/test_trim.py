@@ -44,8 +44,8 @@ class TestCut:
 
 
 def _general_samples(rng, n=200, sigma_px=0.1, f=800.0, bad=()):
-    """A Section-V scene seen at focal f with sigma_px noise; the samples `bad` moved 2 px
-    (20 std) in image 2, inside MAGSAC's 1 px only in part: a flow's heavy tail."""
+    """A Section-V scene seen at focal f with sigma_px noise, every sample an inlier; the
+    samples `bad` moved 2 px (20 std) in image 2: a flow's heavy tail."""
     s = make_scene(n, (0.3, 1.0, 0.2), 6.0, (1.0, 0.2, -0.3), rounding=False, rng=rng)
     x1 = s.x1_n + rng.normal(0, sigma_px / f, s.x1_n.shape)
     x2 = s.x2_n + rng.normal(0, sigma_px / f, s.x2_n.shape)

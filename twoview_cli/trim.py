@@ -4,14 +4,15 @@ noise: dropped after the general path's fit, and the fit redone without them (es
 MAGSAC's essential-matrix inliers lie within 1 px of a motion (RunOptions.ransac_threshold_px),
 while the flow's noise is 0.05-0.2 px (bench/README.md).  Between the two sit the flow's heavy
 tail: samples on an occluding edge, a highlight, a face seen too obliquely for the flow's
-patches.  Measured on the turntable renders (exact ground truth; bench/README.md,
+patches.  Measured against exact ground truth on the turntable renders (bench/README.md,
 "bench_objects.py trust"): most samples are better than their predicted noise, a few are off by
 1-2 px, and those few move the motion by several of its own std.  Each Sampson residual is
 whitened by its predicted variance under the structure-tensor shapes (sigma cancels); the
 scale is their median, which a minority of gross errors moves little; the cut is chi^2(1)'s
 99.9 % quantile at that scale, so Gaussian samples lose one in a thousand.  The homography
-paths are not trimmed: on their transfer residuals (2 dof) the same rule measured worse
-(turntable box, real chessboard pairs: the error bars shrank more than the errors).
+paths are not trimmed: on their transfer residuals (2 dof) the same rule measured worse on
+the turntable box (the error bars shrank more than the errors) and no better on real
+chessboard pairs.
 """
 
 import numpy as np

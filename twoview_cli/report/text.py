@@ -26,6 +26,8 @@ def _motion_lines(report: dict) -> list[str]:
     m, ie, c = report["motion"], report["image_error"], report["correspondences"]
     lines = []
     rej = ", ".join(f"{k.replace('_', '-')} {v}" for k, v in c["rejected"].items())
+    if c.get("trimmed"):
+        rej += f", of them {c['trimmed']} trimmed after the fit"
     lines.append(f"correspondences    {c['sampled']} sampled, {c['used']} used (rejected: {rej})")
     if report["configuration"] is not None:
         lines.append(f"configuration      {describe_evidence(report['configuration'])}")

@@ -113,6 +113,28 @@ class TestCheckErrors:
         assert np.median(sig) == pytest.approx(sigma, rel=0.1)
 
 
+    def test_correlated_noise_is_widened_as_it_moves_the_pose(self):
+        """Image 2's points share one offset per 48 px cell (0.25 px) on top of 0.03 px: the
+        residuals' correlation inflation (median ~2.8 here) widens the check's covariance to
+        what Monte Carlo gives, where sigma alone is 1.5-1.8x too small.  60 trials: the RMS
+        of a 3-dof error to ~5 %; the limits are 4 of those from the measured 0.91 / 1.52."""
+        rng = np.random.default_rng(8)
+        err, pred, infl = [], [], []
+        for _ in range(60):
+            m, cal = scene(300, 0.03, rng)
+            cell = (m.x2_px[:, 0] // 48).astype(int) * 1000 + (m.x2_px[:, 1] // 48).astype(int)
+            _, which = np.unique(cell, return_inverse=True)
+            m = replace(m, x2_px=m.x2_px + rng.normal(0, 0.25, (which.max() + 1, 2))[which])
+            p = colmap_relative_pose(m, cal, cal, 1.0)
+            e = check_errors(p, m, cal, cal)
+            err.append(np.radians(rotation_error_deg(p.R, R_TRUE)) ** 2)
+            pred.append(np.radians(e.covariance.rotation_std_deg) ** 2)
+            infl.append(e.correlation_inflation)
+        err, pred, infl = map(np.asarray, (err, pred, infl))
+        assert 0.7 < np.sqrt(err.mean() / pred.mean()) < 1.15
+        assert np.sqrt(err.mean() / (pred / infl).mean()) > 1.2
+
+
 def _cov(std_r_deg, std_t_deg, R=np.eye(3), T=np.array([1.0, 0, 0])):
     """An isotropic MotionCovariance of (omega, T-hat tangent) with these stds."""
     p = np.diag(np.radians([std_r_deg] * 3 + [std_t_deg] * 2)) ** 2

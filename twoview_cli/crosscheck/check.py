@@ -16,10 +16,12 @@ from .uncertainty import CheckErrors, check_errors
 
 #: COLMAP's RANSAC threshold in pixels of the copy the features were extracted at.
 THRESHOLD_PX = 1.0
-#: The check's own std is multiplied by this before the test: SIFT positions err more, and
-#: more coherently, than the first-order covariance of their residuals says (measured on
-#: fountain-P11 at spacings 1-5, bench/bench_crosscheck.py, bench/README.md).
-INFLATION = 4.0
+#: The check's own std is multiplied by this before the test: SIFT positions err more than the
+#: first-order covariance of their residuals says, even with its correlation inflation
+#: (uncertainty.py).  The smallest factor with no false alarm on fountain-P11's 40 pairs at
+#: spacings 1-5 (bench/bench_crosscheck.py, bench/README.md): 4 before the correlation
+#: inflation, 3 with it, chosen by that rule on those same pairs.
+INFLATION = 3.0
 #: Precomputed matches (the guidance's) are used when COLMAP keeps at least this many of them;
 #: fewer (wide pairs) and the check extracts its own SIFT at DEFAULT_SIDE (bench/README.md).
 MIN_SHARED_INLIERS = 150
@@ -51,7 +53,8 @@ def check_pose(grey1: np.ndarray, grey2: np.ndarray, cal1: Calibration, cal2: Ca
     ce = None if pose is None else check_errors(pose, matches, cal1, cal2)
     record = dict(tool="pycolmap", correspondences=matches.describe(), matches=len(matches.x1_px),
                   inliers=0 if pose is None else int(pose.inliers.sum()),
-                  sigma_px=None if ce is None else ce.sigma_px)
+                  sigma_px=None if ce is None else ce.sigma_px,
+                  correlation_inflation=None if ce is None else ce.correlation_inflation)
     return CheckPose(pose=pose, errors=ce, record=record)
 
 

@@ -40,6 +40,7 @@ class CrossCheck:
     check_translation_direction (3,): its cam2_from_cam1 (None without a pose); correspondences: which (Matches.describe());
     matches / inliers: how many matches it was given and COLMAP's inliers among them;
     sigma_px: the check's own noise std from its inliers' residuals (None without a pose);
+    correlation_inflation: their spatial correlation's variance factor, in its covariance;
     rotation_diff_deg / translation_diff_deg: the differences (None without a pose, or T when
     not compared); check_rotation_std_deg / check_translation_std_deg: the check's own
     estimated std (before inflation, the factor its std is multiplied by in the test);
@@ -70,6 +71,7 @@ class CrossCheck:
     limit_basis: str
     verdict: str
     disagrees: bool
+    correlation_inflation: float | None = None
 
     def warning(self) -> str:
         """The one line that says what disagreed, in the terms of what was compared."""

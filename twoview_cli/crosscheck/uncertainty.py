@@ -1,6 +1,7 @@
 """The cross-check's own error estimate: the first-order covariance of COLMAP's refined pose,
 computed with twoview's machinery (motion/refined_covariance.py, the Sampson refinement's
-sandwich) on COLMAP's SIFT inliers, with the image noise sigma taken from their residuals."""
+sandwich) on COLMAP's SIFT inliers, with the image noise sigma taken from their residuals and
+widened by their spatial correlation as twoview's own is (noise.scattered_inflation)."""
 
 from dataclasses import dataclass
 
@@ -12,18 +13,25 @@ from ..motion.covariance import MotionCovariance
 from ..motion.linalg import homogeneous, skew
 from ..motion.refine import sampson_residuals
 from ..motion.refined_covariance import refined_covariance
+from ..noise import scattered_inflation
 from .colmap_pose import ColmapPose
 from .matches import Matches
+
+
+#: The reach of the residuals' correlation: twoview's own (noise.py's lags of a 40-column grid).
+GRID_COLUMNS = 40
 
 
 @dataclass(frozen=True)
 class CheckErrors:
     """covariance: of COLMAP's (R, T-hat), image noise alone (MotionCovariance conventions);
     sigma_px: the isotropic noise std of the SIFT points from their Sampson residuals, pixels
-    (mean focal length); n: the inliers it is computed from."""
+    (mean focal length); correlation_inflation: the variance factor of those residuals'
+    spatial correlation, in the covariance; n: the inliers it is computed from."""
 
     covariance: MotionCovariance
     sigma_px: float
+    correlation_inflation: float
     n: int
 
 
@@ -41,7 +49,8 @@ def check_errors(pose: ColmapPose, matches: Matches, cal1: Calibration,
     Each camera's points are undistorted (twoview's model of the same calibration COLMAP
     used); r_i (N,) are their Sampson distances at COLMAP's (R, T-hat) in focal units, and
     ``sigma^2 = sum r_i^2 / (N - 5)`` (5 parameters fitted): the refined covariance with that
-    isotropic sigma, ``(J^T J)^-1 sigma^2`` to first order.  None with fewer than 6 inliers.
+    isotropic sigma, ``(J^T J)^-1 sigma^2`` to first order, times the residuals' correlation
+    inflation over twoview's reach (GRID_COLUMNS).  None with fewer than 6 inliers.
     """
     idx = np.flatnonzero(pose.inliers)
     if len(idx) < 6:
@@ -51,6 +60,9 @@ def check_errors(pose: ColmapPose, matches: Matches, cal1: Calibration,
     result = pose_as_result(pose.R, pose.T)
     r = sampson_residuals(homogeneous(x1_n), homogeneous(x2_n), result.E)
     sigma = float(np.sqrt(np.sum(r ** 2) / (len(idx) - 5)))
-    cov = refined_covariance(x1_n, x2_n, result, sigma=sigma)
+    inflation = scattered_inflation(r, matches.x1_px[idx], cal1.width / GRID_COLUMNS,
+                                    (cal1.width, cal1.height))
+    cov = refined_covariance(x1_n, x2_n, result, sigma=sigma * np.sqrt(inflation))
     f = 0.25 * (sum(cal1.focal_px) + sum(cal2.focal_px))
-    return CheckErrors(covariance=cov, sigma_px=sigma * f, n=len(idx))
+    return CheckErrors(covariance=cov, sigma_px=sigma * f, correlation_inflation=inflation,
+                       n=len(idx))

@@ -14,12 +14,13 @@ from ..motion.linalg import homogeneous, skew
 from ..motion.refine import sampson_residuals
 from ..motion.refined_covariance import refined_covariance
 from ..noise import scattered_inflation
+from ..run_options import RunOptions
 from .colmap_pose import ColmapPose
 from .matches import Matches
 
 
-#: The reach of the residuals' correlation: twoview's own (noise.py's lags of a 40-column grid).
-GRID_COLUMNS = 40
+#: The reach of the residuals' correlation: twoview's own, noise.py's lags on the default grid.
+GRID_COLUMNS = RunOptions.grid[0]
 
 
 @dataclass(frozen=True)

@@ -4,6 +4,7 @@ the general path redone; Gaussian samples lose about one in a thousand."""
 import numpy as np
 from scipy import stats
 
+from twoview_cli.calibration import Calibration
 from twoview_cli.estimation import ConsistentSamples, IntrinsicsStd, estimate_general
 from twoview_cli.metrics import rotation_error_deg
 from twoview_cli.run_options import RunOptions
@@ -58,7 +59,6 @@ def _general_samples(rng, n=200, sigma_px=0.1, f=800.0, bad=()):
 
 class TestGeneralPath:
     def test_heavy_tail_dropped_and_the_motion_refitted(self):
-        from twoview_cli.calibration import Calibration
         rng = np.random.default_rng(3)
         bad = range(0, 200, 20)
         s, kept = _general_samples(rng, bad=bad)
@@ -74,7 +74,6 @@ class TestGeneralPath:
         assert rotation_error_deg(est.motion.R, s.R) < rotation_error_deg(raw.motion.R, s.R)
 
     def test_noise_free_still_exact(self):
-        from twoview_cli.calibration import Calibration
         rng = np.random.default_rng(4)
         s, kept = _general_samples(rng, sigma_px=0.0)
         cal = Calibration(np.diag([800.0, 800.0, 1.0]), np.zeros(5), 2000, 2000)

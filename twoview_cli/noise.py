@@ -218,20 +218,6 @@ def sampson_variances(R: np.ndarray, T: np.ndarray, x1_n: np.ndarray, x2_n: np.n
             point_variances(coordinate_gradients(X1, X2, E), c1, c2))
 
 
-def transfer_variances(H: np.ndarray, x1_n: np.ndarray, x2_n: np.ndarray, c1: np.ndarray,
-                       c2: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(|r|^2 (N,), s (N,)): the symmetric transfer residuals r_i (4,) of ``X2 ~ H X1``
-    squared, and their unit-sigma variances tr(G_i S_i G_i^T), G_i the residuals' coordinate
-    gradients (homography.coordinate_gradients), S_i = blockdiag(c1_i, c2_i)."""
-    from .motion.homography import coordinate_gradients, transfer_residuals
-    X1, X2 = homogeneous(x1_n), homogeneous(x2_n)
-    G = coordinate_gradients(X1, X2, H)
-    S = np.zeros((len(X1), 4, 4))
-    S[:, :2, :2], S[:, 2:, 2:] = c1, c2
-    return (np.sum(transfer_residuals(X1, X2, H) ** 2, 1),
-            np.einsum("nij,njk,nik->n", G, S, G))
-
-
 def structure_noise(motion: MotionResult, x1_n: np.ndarray, x2_n: np.ndarray,
                     cov1_px: np.ndarray, cov2_px: np.ndarray, cal1: Calibration,
                     cal2: Calibration, sigma: float | str, inflation: float) -> NoiseModel:
@@ -259,14 +245,21 @@ def transfer_structure_noise(x1_n: np.ndarray, x2_n: np.ndarray, H: np.ndarray,
                              n_params: int) -> NoiseModel:
     """structure_noise for a homography fit (planar scene, pure rotation): for "auto", sigma^2
     fits the symmetric transfer residuals r_i (4,) of ``X2 ~ H X1`` to their predicted
-    variances s_i (transfer_variances), ``sigma^2 = sum |r_i|^2 / sum s_i * 2n / (2n - P)``
-    with P = n_params (each point's 4 residuals span its 2 constraints, 2n in all).
+    variances, ``sigma^2 = sum |r_i|^2 / sum tr(G_i S_i G_i^T) * 2n / (2n - P)`` with G_i the
+    residuals' coordinate gradients (homography.coordinate_gradients), S_i the unit shapes and
+    P = n_params (each point's 4 residuals span its 2 constraints, 2n in all).
     x1_n, x2_n (M, 2), H (3, 3) and the shapes (M, 2, 2): the homography's inliers."""
+    from .motion.homography import coordinate_gradients, transfer_residuals
     c1, c2 = calibrated_shapes(cov1_px, cal1), calibrated_shapes(cov2_px, cal2)
     if sigma != "auto":
         return _structure_model(float(sigma), "given", inflation, c1, c2)
-    r2, s = transfer_variances(H, x1_n, x2_n, c1, c2)
-    n = len(r2)
-    sigma_px = float(np.sqrt(np.sum(r2) / np.sum(s) * 2 * n / max(2 * n - n_params, 1)))
+    X1, X2 = homogeneous(x1_n), homogeneous(x2_n)
+    r = transfer_residuals(X1, X2, H)
+    G = coordinate_gradients(X1, X2, H)
+    S = np.zeros((len(r), 4, 4))
+    S[:, :2, :2], S[:, 2:, 2:] = c1, c2
+    s = np.einsum("nij,njk,nik->n", G, S, G)
+    n = len(r)
+    sigma_px = float(np.sqrt(np.sum(r ** 2) / np.sum(s) * 2 * n / max(2 * n - n_params, 1)))
     return _structure_model(sigma_px, "auto: transfer residuals of the homography against their "
                             "structure-tensor variances, 2n - P degrees of freedom", inflation, c1, c2)

@@ -44,17 +44,8 @@ def sampson_outliers(kept, motion, cal1, cal2) -> np.ndarray:
     Sampson residual under ``motion`` (its R, T) residual_outliers drops."""
     e = kept.essential
     r2, s = sampson_variances(motion.R, motion.T, kept.x1_n[e], kept.x2_n[e],
-                              *_shapes(kept, e, cal1, cal2))
-    return _over(e, residual_outliers(r2 / s))
-
-
-def _shapes(kept, m, cal1, cal2):
-    """The calibrated unit noise shapes (c1, c2) of kept's samples m."""
-    return calibrated_shapes(kept.cov1_px[m], cal1), calibrated_shapes(kept.cov2_px[m], cal2)
-
-
-def _over(mask: np.ndarray, out: np.ndarray) -> np.ndarray:
-    """out (M,) over the M samples of mask (K,) -> (K,) bool."""
-    full = np.zeros(len(mask), bool)
-    full[np.flatnonzero(mask)[out]] = True
-    return full
+                              calibrated_shapes(kept.cov1_px[e], cal1),
+                              calibrated_shapes(kept.cov2_px[e], cal2))
+    out = np.zeros(len(e), bool)
+    out[np.flatnonzero(e)[residual_outliers(r2 / s)]] = True
+    return out

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from .blocks import sampson_check, transfer_check, widened, widening_warning
 from .calibration.uncertainty import calibration_inputs
 from .calibration import Calibration
 from .errors import EstimationError, InputError
@@ -22,10 +23,10 @@ from .motion import ESTIMATORS, LinearSolution, MotionResult
 from .motion.covariance import MotionCovariance, motion_covariance
 from .motion.from_homography import (motion_from_planar, motion_from_rotation, planar_errors,
                                      rotation_errors)
-from .motion.planar import (planar_calibration_covariance, planar_covariance, planar_motion,
-                           transfer_sigma)
+from .motion.planar import (planar_calibration_covariance, planar_covariance, planar_linearization,
+                           planar_motion, transfer_sigma)
 from .motion.pure_rotation import (rotation_calibration_covariance, rotation_covariance,
-                                   rotation_motion)
+                                   rotation_linearization, rotation_motion)
 from .motion.refine import refine_motion
 from .motion.refined_covariance import (Linearization, calibration_covariance, linearize,
                                         refined_covariance)
@@ -165,7 +166,7 @@ def estimate_general(kept: ConsistentSamples, n_samples: int, cal1: Calibration,
     else:
         noise = noise_model(options.sigma, lambda: residual_sigma(motion, cal1, cal2), inflation,
                             cal1, cal2)
-    errors = linear_errors = calib = None
+    errors = linear_errors = calib = check = None
     solution = internals if isinstance(internals, LinearSolution) else None
     if solution is not None:                # Section III exists for Weng et al.'s solution only
         linear_errors = motion_covariance(x1, x2, solution, cov1=noise.cov1_n, cov2=noise.cov2_n)
@@ -174,17 +175,20 @@ def estimate_general(kept: ConsistentSamples, n_samples: int, cal1: Calibration,
             lin = linearize(x1, x2, motion, weights)
             errors = refined_covariance(x1, x2, motion, cov1=noise.cov1_n, cov2=noise.cov2_n,
                                         linearization=lin)
+            check = sampson_check(x1, x2, motion, lin, noise.cov1_n, noise.cov2_n,
+                                  kept.x1_px[kept.essential])
+            errors, linear_errors = widened(errors, check), widened(linear_errors, check)
             if intrinsics.known:
                 calib = calibration_share(kept, motion, cal1, cal2, intrinsics, lin)
     noise_errors = errors
     if calib is not None:
         errors = errors.plus(calib)
     return Estimate(motion=motion, errors=errors, noise_errors=noise_errors,
-                    calibration_errors=calib, noise=noise, used=used,
+                    calibration_errors=calib, noise=replace(noise, check=check), used=used,
                     rotation_method=estimator.rotation or options.rotation_method, linear=linear,
                     linear_errors=linear_errors if linear is not None else None,
                     linear_solution=solution, linear_determined=True, internals=internals,
-                    configuration=evidence, warnings=())
+                    configuration=evidence, warnings=widening_warning(check))
 
 
 def homography_noise(kept: ConsistentSamples, m: np.ndarray, H: np.ndarray, residuals: np.ndarray,
@@ -224,13 +228,17 @@ def estimate_homography(kept: ConsistentSamples, n_samples: int, cal1: Calibrati
         pm = planar_motion(x1, x2, evidence.H)
         motion, params, H = motion_from_planar(x1, x2, pm), PLANAR_PARAMS, pm.H
         cov_of, calib_of, errors_of = planar_covariance, planar_calibration_covariance, planar_errors
+        lin_of = planar_linearization
     else:
         pm = rotation_motion(x1, x2, evidence.H)
         motion, params, H = motion_from_rotation(pm), ROTATION_PARAMS, pm.R
         cov_of, calib_of = rotation_covariance, rotation_calibration_covariance
-        errors_of = rotation_errors
+        errors_of, lin_of = rotation_errors, rotation_linearization
     noise = homography_noise(kept, m, H, pm.residuals, used, cal1, cal2, options, params, focal_px)
-    noise_errors = errors = errors_of(motion, cov_of(x1, x2, pm, cov1=noise.cov1_n, cov2=noise.cov2_n))
+    noise_errors = errors_of(motion, cov_of(x1, x2, pm, cov1=noise.cov1_n, cov2=noise.cov2_n))
+    check = transfer_check(*lin_of(x1, x2, pm), pm.residuals, noise.cov1_n, noise.cov2_n,
+                           kept.x1_px[m], translation=motion.T is not None)
+    noise_errors = errors = widened(noise_errors, check)
     calib = None
     if intrinsics.known:
         calib = errors_of(motion, calib_of(x1, x2, pm,
@@ -239,11 +247,12 @@ def estimate_homography(kept: ConsistentSamples, n_samples: int, cal1: Calibrati
     e1, e2 = kept.x1_n[kept.essential], kept.x2_n[kept.essential]
     _, linear, internals = _linear(e1, e2, options, alpha)
     return Estimate(motion=motion, errors=errors, noise_errors=noise_errors,
-                    calibration_errors=calib, noise=noise, used=used, rotation_method="homography",
+                    calibration_errors=calib, noise=replace(noise, check=check), used=used,
+                    rotation_method="homography",
                     linear=linear, linear_errors=None,
                     linear_solution=internals if isinstance(internals, LinearSolution) else None,
                     linear_determined=False, internals=internals, configuration=evidence,
-                    warnings=((f"--loss {options.loss}: the homography is fitted on the squared "
+                    warnings=widening_warning(check) + ((f"--loss {options.loss}: the homography is fitted on the squared "
                                "transfer error; the loss applies to the Sampson refinement only",)
                               if options.loss != "squared" else ()))
 

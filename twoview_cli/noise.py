@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .blocks import BlockCheck
 from .calibration import Calibration
 from .errors import EstimationError
 from .motion import MotionResult
@@ -36,7 +37,10 @@ class NoiseModel:
     sigma_px: std of one image coordinate (pixels); source: where it came from; inflation: the
     variance factor for the residuals' spatial correlation (1 = independent); cov1_n, cov2_n
     (2, 2), or (N, 2, 2) per point: ``inflation * sigma^2`` (times each point's shape) in
-    calibrated units of each image; kind: "isotropic" or "structure" (per-point shapes).
+    calibrated units of each image; kind: "isotropic" or "structure" (per-point shapes);
+    check: the spatial-block check of the error bars it gave (blocks.py), None before the fit
+    or with too few samples; its widening multiplies the noise share of the covariances
+    (cov1_n, cov2_n stay the model's).
     """
 
     sigma_px: float
@@ -45,6 +49,7 @@ class NoiseModel:
     cov1_n: np.ndarray
     cov2_n: np.ndarray
     kind: str = "isotropic"
+    check: BlockCheck | None = None
 
 
 def estimate_sigma_px(motion: MotionResult, f1: float, f2: float) -> float:

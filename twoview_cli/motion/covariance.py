@@ -54,6 +54,11 @@ class MotionCovariance:
         return replace(self, **{f.name: getattr(self, f.name) + getattr(other, f.name)
                                 for f in fields(self) if f.name != "rotvec"})
 
+    def scaled(self, factor: float) -> "MotionCovariance":
+        """The covariance of the same error source with its variance times ``factor``."""
+        return replace(self, **{f.name: getattr(self, f.name) * factor
+                                for f in fields(self) if f.name != "rotvec"})
+
     @property
     def E_rel(self):
         """Estimated relative error of E: sqrt(trace Gamma_E) / ||E||, ||E|| = sqrt 2."""

@@ -72,15 +72,20 @@ def coordinate_gradients(X1: np.ndarray, X2: np.ndarray, H: np.ndarray) -> np.nd
     return G
 
 
+def residual_covariances(G: np.ndarray, c1: np.ndarray, c2: np.ndarray) -> np.ndarray:
+    """G_i blockdiag(Sigma1_i, Sigma2_i) G_i^T (N, 4, 4): each point's noise as the covariance
+    of its four transfer residuals.  G (N, 4, 4); c1, c2 (2, 2) or (N, 2, 2), focal units."""
+    S = np.zeros((len(G), 4, 4))
+    S[:, :2, :2] = c1
+    S[:, 2:, 2:] = c2
+    return G @ S @ G.transpose(0, 2, 1)
+
+
 def sandwich_covariance(J: np.ndarray, G: np.ndarray, c1: np.ndarray,
                         c2: np.ndarray) -> tuple[np.ndarray, float]:
     """Gamma_p (P, P) of the module docstring.  J (N, 4, P), G (N, 4, 4); c1, c2: noise of
     image 1 and 2, (2, 2) or (N, 2, 2), focal units.  Returns (Gamma_p, cond(J^T J))."""
-    n = len(J)
-    S = np.zeros((n, 4, 4))
-    S[:, :2, :2] = c1
-    S[:, 2:, 2:] = c2
-    M = G @ S @ G.transpose(0, 2, 1)                      # G_i Sigma_i G_i^T  (N, 4, 4)
+    M = residual_covariances(G, c1, c2)
     Jf = J.reshape(-1, J.shape[2])                        # (4N, P): sums over points by BLAS
     JtJ = Jf.T @ Jf
     mid = Jf.T @ (M @ J).reshape(-1, J.shape[2])

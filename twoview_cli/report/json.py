@@ -66,6 +66,7 @@ def build_report(result: PairResult) -> dict:
     f = 0.5 * (np.mean(result.calib1.focal_px) + np.mean(result.calib2.focal_px))
     err = {"sigma_px": result.noise.sigma_px, "sigma_source": result.noise.source,
            "noise_model": result.noise.kind, "correlation_inflation": result.noise.inflation,
+           "block_check": None if result.noise.check is None else result.noise.check.to_dict(),
         "shares": _shares(result),
            "E_rel": None, "T_rel": None, "R_rel": None, "rotation_angle_std_deg": None,
            "rotation_std_deg": None, "translation_direction_std_deg": None,

@@ -49,6 +49,12 @@ def _error_lines(report: dict) -> list[str]:
     m, e = report["motion"], report["estimated_errors"]
     lines = [f"sigma              {e['sigma_px']:.3f} px ({e['sigma_source']}); variance x "
              f"{e['correlation_inflation']:.2f} for the residuals' spatial correlation"]
+    if (b := e.get("block_check")) is not None:
+        t = ("" if b["translation_ratio"] is None
+             else f", T {b['translation_ratio']:.2f} (limit {b['translation_limit']:.2f})")
+        lines.append(f"block check        {b['blocks']} spatial blocks: std x {b['rotation_ratio']:.2f} R "
+                     f"(limit {b['rotation_limit']:.2f}){t} of the model's: "
+                     + ("within" if b["widening"] == 1.0 else f"bars widened x{b['widening'] ** 0.5:.2f}"))
     if e["R_rel"] is not None:
         lines.append(f"estimated error R  {e['R_rel']:.2e} relative, {e['rotation_std_deg']:.4f} deg"
                      f" (angle std {e['rotation_angle_std_deg']:.4f} deg)")

@@ -295,3 +295,63 @@ class TestModelCovariance:
         assert abs(np.mean(sigma) - 0.5) < 0.05
         assert 0.65 < np.trace(np.cov(np.array(w).T)) / np.trace(pred[:3, :3]) < 1.35
         assert 0.65 < np.trace(np.cov(np.array(dt).T)) / np.trace(pred[3:, 3:]) < 1.35
+
+
+def _synthetic_model(frames, points, seed=0):
+    import pycolmap
+    from twoview_cli.reconstruction.engine import quiet_colmap
+    o = pycolmap.SyntheticDatasetOptions()
+    o.num_rigs, o.num_cameras_per_rig, o.num_frames_per_rig, o.num_points3D = 1, 1, frames, points
+    o.camera_model_id = pycolmap.CameraModelId.PINHOLE
+    o.camera_params = [1000.0, 1000.0, 512.0, 384.0]
+    o.num_points2D_without_point3D = 0
+    pycolmap.set_random_seed(seed)
+    with quiet_colmap():
+        return pycolmap.synthesize_dataset(o)
+
+
+class TestScaleHinges:
+    """hinges.py on synthetic models (pycolmap.synthesize_dataset, every point seen by every
+    view), with observations deleted so that one view alone ties two groups of views."""
+
+    def _hinged(self):
+        rec = _synthetic_model(6, 300)
+        ids = sorted(rec.reg_image_ids())
+        small, hinge = set(ids[:2]), ids[2]                 # views 1, 2 | 3 | 4, 5, 6
+        for k, pid in enumerate(list(rec.point3D_ids())):
+            gone = set(ids[3:]) if k % 2 else small          # each point sees one side only
+            obs = [(e.image_id, e.point2D_idx) for e in rec.point3D(pid).track.elements]
+            for iid, idx in obs:
+                if iid in gone and rec.image(iid).points2D[idx].has_point3D():
+                    rec.delete_observation(iid, idx)
+        return rec, ids, small, hinge
+
+    def test_hinge_found_and_cut(self):
+        from twoview_cli.reconstruction.hinges import split_hinges
+        rec, ids, small, hinge = self._hinged()
+        models, notes = split_hinges(rec)
+        names = [{m.image(i).name for i in m.reg_image_ids()} for m in models]
+        name = {i: rec.image(i).name for i in ids}
+        assert names == [{name[i] for i in ids[2:]}, {name[i] for i in small}]
+        assert notes == [{"hinge": name[hinge],
+                          "parts": [sorted(name[i] for i in ids[2:]), sorted(name[i] for i in small)]}]
+        assert rec.num_reg_images() == 6                      # the input is left as it was
+
+    def test_rigid_model_untouched(self):
+        from twoview_cli.reconstruction.hinges import split_hinges
+        rec = _synthetic_model(5, 100)
+        models, notes = split_hinges(rec)
+        assert models == [rec] and notes == []
+
+    def test_covariance_after_a_view_is_dropped(self):
+        """estimate_ba_covariance refuses a model holding a frame without a pose (the
+        turntable box: 'Frame does not have a valid pose'); drop_weak_images drops them."""
+        from twoview_cli.reconstruction.covariance import model_covariance
+        from twoview_cli.reconstruction.engine import quiet_colmap
+        from twoview_cli.reconstruction.run import drop_weak_images
+        rec = _synthetic_model(5, 120)
+        first = sorted(rec.reg_image_ids())[0]
+        rec.deregister_frame(rec.image(first).frame_id)
+        with quiet_colmap():
+            cov = model_covariance(drop_weak_images(rec))
+        assert set(cov.cov) == set(rec.reg_image_ids()) and len(cov.cov) == 4

@@ -43,7 +43,9 @@ class FolderModel:
     """What a folder's reconstruction gave: status "ok" (one model), "split" (several: said
     plainly in ``error``) or "failed" (reason in ``error``, no files).  models: images
     registered in each model, largest first; unregistered: images in no model; pairs_used /
-    pairs_left_out {"a__b": reason}; tracks: counts of track lengths {length: n}."""
+    pairs_left_out {"a__b": reason}; tracks: counts of track lengths {length: n};
+    scale_hinges: where a model was cut because one image alone tied its parts' scales
+    (hinges.split_hinges: [{"hinge", "parts"}])."""
 
     folder: str
     status: str
@@ -64,6 +66,7 @@ class FolderModel:
     error: str | None = None
     ground_truth: dict | None = None
     pairs_vs_model: dict | None = None
+    scale_hinges: list = field(default_factory=list)
 
     def to_json(self) -> dict:
         d = asdict(self)
@@ -93,33 +96,41 @@ def load_pairs(summaries: Sequence, rejected: dict[str, str] | None = None
 
 def drop_weak_images(rec, min_points: int = MIN_IMAGE_POINTS):
     """Deregister (in place) every image of ``rec`` that sees fewer than min_points 3-D points,
-    until none is left.  -> rec."""
+    until none is left, then drop the images the model does not pose (``tear_down``:
+    estimate_ba_covariance fails on a frame without a pose).  -> rec."""
     while True:
         weak = [i for i in rec.reg_image_ids() if rec.image(i).num_points3D < min_points]
         if not weak:
+            rec.tear_down()
             return rec
         for i in weak:
             rec.deregister_frame(rec.image(i).frame_id)
 
 
-def distinct_models(models: Sequence) -> list:
-    """The models largest first, each without its weakly held images (drop_weak_images) and
-    with at least two images, without those that only repeat images of a larger one (the
-    incremental mapper's overlapping sub-models)."""
-    kept, seen = [], set()
-    models = [drop_weak_images(r) for r in models]
-    models = [r for r in models if r.num_reg_images() >= 2]
-    for rec in sorted(models, key=lambda r: -r.num_reg_images()):
+def distinct_models(models: Sequence) -> tuple[list, list[dict]]:
+    """The models largest first, each without its weakly held images (drop_weak_images), cut
+    at its scale hinges (hinges.py), with at least two images, and without those that only
+    repeat images of a larger one (the incremental mapper's overlapping sub-models).
+    -> (models, the hinges' notes)."""
+    from .hinges import split_hinges
+    kept, seen, notes = [], set(), []
+    parts = []
+    for rec in models:
+        cut, more = split_hinges(drop_weak_images(rec))
+        parts += [drop_weak_images(r) for r in cut]
+        notes += more
+    for rec in sorted((r for r in parts if r.num_reg_images() >= 2), key=lambda r: -r.num_reg_images()):
         names = {rec.image(i).name for i in rec.reg_image_ids()}
         if names and not names & seen:
             kept.append(rec)
             seen |= names
-    return kept
+    return kept, notes
 
 
 def build_models(names: Sequence[str], image_dir: Path, calib: Calibration,
                  pairs: Sequence[PairMatches], options: ReconstructOptions):
-    """-> (models largest first, Keypoints).  Raises EstimationError when no model comes out."""
+    """-> (models largest first, Keypoints, the scale hinges' notes).  Raises EstimationError
+    when no model comes out."""
     from .engine import quiet_colmap, run_mapper, write_database
     if not pairs:
         raise EstimationError("no pair of the folder can enter a model (every pair failed or "
@@ -129,7 +140,7 @@ def build_models(names: Sequence[str], image_dir: Path, calib: Calibration,
         write_database(Path(work) / "database.db", names, calib, kp, pairs)
         models = run_mapper(options.mapper, Path(work) / "database.db", image_dir, work,
                             options.seed, options.threads)
-    return distinct_models(models), kp
+    return (*distinct_models(models), kp)
 
 
 def covariances(models: Sequence, inflation: float = 1.0) -> list:
@@ -162,7 +173,8 @@ def reconstruct_folder(folder: str, image_dir: str | Path, names: Sequence[str],
     base = dict(folder=folder, out_dir=str(out_dir), images=len(names), mapper=options.mapper,
                 pairs_left_out=left, pairs_used=len(pairs))
     try:
-        models, kp = build_models(names, Path(image_dir), calib, pairs, options)
+        models, base["scale_hinges"], kp = build_models(names, Path(image_dir), calib, pairs,
+                                                        options)
         if not models:
             raise EstimationError(f"COLMAP's model holds no two images with {MIN_IMAGE_POINTS} "
                                   "3-D points each: the pairs' tracks do not tie the images "
@@ -188,8 +200,11 @@ def summarize_models(models, covs, names, kp, base: dict, ground_truth) -> Folde
     status, error = "ok", None
     if len(models) > 1:
         status = "split"
+        hinges = [h["hinge"] for h in base.get("scale_hinges", ()) if h["hinge"]]
+        why = (f"only {', '.join(hinges)} tied their scales (a hinge: cut)" if hinges
+               else "no pair links them")
         error = (f"the folder gave {len(models)} separate models ({' + '.join(map(str, sizes))} "
-                 "images): no pair links them; each is in its own scale and frame")
+                 f"images): {why}; each is in its own scale and frame")
     rec = models[0]
     gt = None if ground_truth is None else evaluate_model(rec, covs[0], ground_truth)
     return FolderModel(status=status, error=error, registered=len(got), models=sizes,

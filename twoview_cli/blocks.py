@@ -73,18 +73,18 @@ class BlockCheck:
 
 
 def spatial_blocks(points_px: np.ndarray, levels: int) -> np.ndarray:
-    """(N,) int labels in [0, 2**levels): each level splits every block at the median of x
-    (even levels) or y (odd levels) of its points (N, 2)."""
+    """(N,) int labels in [0, 2**levels): each level splits every block in two halves by the
+    rank of x (even levels) or y (odd levels) of its points (N, 2) (the lower half floor(c/2)
+    of a block's c points).  O(levels N log N)."""
     pts = np.asarray(points_px, float)
-    labels = np.zeros(len(pts), int)
+    n = len(pts)
+    labels = np.zeros(n, int)
     for level in range(levels):
-        coord = pts[:, level % 2]
-        upper = np.zeros(len(pts), bool)
-        for b in range(2 ** level):
-            m = labels == b
-            if m.any():
-                upper[m] = coord[m] > np.median(coord[m])
-        labels = 2 * labels + upper
+        order = np.lexsort((pts[:, level % 2], labels))          # by block, then coordinate
+        counts = np.bincount(labels, minlength=2 ** level)
+        rank = np.empty(n, int)
+        rank[order] = np.arange(n) - np.repeat(np.cumsum(counts) - counts, counts)
+        labels = 2 * labels + (rank >= counts[labels] // 2)
     return labels
 
 
@@ -95,12 +95,14 @@ def chi2_quantile(nu: float) -> float:
 
 
 def _block_sums(labels, blocks, J, r, S):
-    def summed(x):
-        out = np.zeros((blocks,) + x.shape[1:])
-        np.add.at(out, labels, x)
-        return out
+    """Per block: sum J_i^T J_i, sum J_i^T S_i J_i (B, P, P) and sum J_i^T r_i (B, P)."""
+    onehot = np.zeros((blocks, len(labels)))
+    onehot[labels, np.arange(len(labels))] = 1.0
     Jt = J.transpose(0, 2, 1)
-    return summed(Jt @ J), summed(Jt @ S @ J), summed(np.einsum("nkp,nk->np", J, r))
+    P = J.shape[2]
+    return ((onehot @ (Jt @ J).reshape(-1, P * P)).reshape(blocks, P, P),
+            (onehot @ (Jt @ S @ J).reshape(-1, P * P)).reshape(blocks, P, P),
+            onehot @ np.einsum("nkp,nk->np", J, r))
 
 
 def check_blocks(J: np.ndarray, r: np.ndarray, S: np.ndarray, points_px: np.ndarray,
@@ -126,17 +128,17 @@ def check_blocks(J: np.ndarray, r: np.ndarray, S: np.ndarray, points_px: np.ndar
     sigma = (-cross - cross.transpose(1, 0, 3, 2)
              + AM[:, None] @ A[None].transpose(0, 1, 3, 2))
     sigma[np.arange(B), np.arange(B)] += Mb
-    sigma = sigma.transpose(0, 2, 1, 3).reshape(B * P, B * P)   # the scores' joint covariance
-    s = sb.reshape(-1)
+    sigma = sigma.transpose(0, 2, 1, 3)          # the scores' joint covariance [b, i, c, j]
 
     def ratio_and_limit(sel):
         Q = Hinv[:, sel] @ Hinv[sel, :]                         # q = sum_b s_b^T Q s_b
-        KS = np.kron(np.eye(B), Q) @ sigma
+        KS = np.einsum("ik,bkcj->bicj", Q, sigma).reshape(B * P, B * P)
         mean, var = np.trace(KS), 2.0 * np.sum(KS * KS.T)
         if not mean > 0:
             return float("nan"), float("nan")
         nu = 2.0 * mean ** 2 / var
-        return float(np.sqrt(s @ np.kron(np.eye(B), Q) @ s / mean)), float(np.sqrt(chi2_quantile(nu) / nu))
+        q = float(np.sum((sb @ Q) * sb))
+        return float(np.sqrt(q / mean)), float(np.sqrt(chi2_quantile(nu) / nu))
 
     rot, rot_limit = ratio_and_limit(slice(0, 3))
     trans, trans_limit = ratio_and_limit(slice(3, 5)) if translation else (None, None)

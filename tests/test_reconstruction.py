@@ -355,3 +355,63 @@ class TestScaleHinges:
         with quiet_colmap():
             cov = model_covariance(drop_weak_images(rec))
         assert set(cov.cov) == set(rec.reg_image_ids()) and len(cov.cov) == 4
+
+
+class TestContradictions:
+    """evaluate.contradictions and run.checked_models: a model whose pose of one view is 2 deg
+    off what the pairs measured (each pair's std 0.05 deg: 40 std) is caught, and the global
+    mapper's model is replaced by the incremental one's when that one agrees."""
+
+    @staticmethod
+    def _pairs(rec, std_deg=0.05):
+        from twoview_cli.reconstruction.evaluate import model_poses
+        from twoview_cli.reconstruction.matches import PairMatches
+        poses = model_poses(rec)
+        names = sorted(poses)
+        cov = np.radians(std_deg) ** 2 / 3 * np.eye(3)
+        out = []
+        for a, b in zip(names, names[1:]):
+            (Ra, ta), (Rb, tb) = poses[a], poses[b]
+            R = Rb @ Ra.T
+            t = tb - R @ ta
+            out.append(PairMatches(image1=a, image2=b, x1_px=np.zeros((0, 2)), x2_px=np.zeros((0, 2)),
+                                   colours=np.zeros((0, 3), np.uint8), R=R, T=t / np.linalg.norm(t),
+                                   cov_omega=cov, cov_T=cov))
+        return out
+
+    @staticmethod
+    def _turned(rec, deg=2.0):
+        import pycolmap
+        from twoview_cli.synthetic import rotation_matrix
+        out = pycolmap.Reconstruction(rec)
+        iid = sorted(out.reg_image_ids())[2]
+        frame = out.frame(out.image(iid).frame_id)
+        pose = frame.rig_from_world
+        turn = pycolmap.Rigid3d(pycolmap.Rotation3d(rotation_matrix((0, 1, 0), deg)), np.zeros(3))
+        frame.rig_from_world = turn * pose
+        return out, out.image(iid).name
+
+    def test_turned_view_contradicts_its_pairs(self):
+        from pathlib import Path
+        from twoview_cli.reconstruction.evaluate import contradictions
+        rec = _synthetic_model(5, 100)
+        pairs = self._pairs(rec)
+        assert contradictions(rec, pairs) == []
+        bad, name = self._turned(rec)
+        found = contradictions(bad, pairs)
+        assert {c["pair"] for c in found} == {f"{Path(p.image1).stem}__{Path(p.image2).stem}"
+                                              for p in pairs if name in (p.image1, p.image2)}
+        assert all(30 < c["rotation_z"] < 50 for c in found)
+
+    def test_incremental_replaces_a_contradicted_global_model(self, monkeypatch):
+        from twoview_cli.reconstruction import run as runmod
+        rec = _synthetic_model(5, 100)
+        bad, _ = self._turned(rec)
+        built = {"global": bad, "incremental": rec}
+        monkeypatch.setattr(runmod, "build_models",
+                            lambda names, d, cal, pairs, o: ([built[o.mapper]], [], None))
+        base = {"mapper": "global"}
+        models, _ = runmod.checked_models([], None, None, self._pairs(rec),
+                                          runmod.ReconstructOptions(mapper="global"), base)
+        assert models == [rec] and base["mapper"] == "incremental"
+        assert base["contradicted_pairs"] == [] and "contradicted 2 pair(s)" in base["mapper_fallback"]

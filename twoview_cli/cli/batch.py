@@ -219,4 +219,11 @@ def model_line(m: dict) -> str:
         line += f"\nmodel       {m['folder']}: {m['error']}"
     if m["unregistered"]:
         line += f"\nmodel       {m['folder']}: not registered: {', '.join(m['unregistered'])}"
+    if m.get("mapper_fallback"):
+        line += f"\nmodel       {m['folder']}: {m['mapper_fallback']}"
+    if m.get("contradicted_pairs"):
+        from ..reconstruction.evaluate import CONTRADICTION_Z
+        bad = ", ".join(c["pair"] for c in m["contradicted_pairs"])
+        line += (f"\nmodel       {m['folder']}: warning: its poses contradict pair(s) {bad} by "
+                 f"more than {CONTRADICTION_Z:.0f} of their std (model.json contradicted_pairs)")
     return line

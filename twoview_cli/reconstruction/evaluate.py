@@ -4,6 +4,7 @@ error of every image pair, and each camera's error against its own covariance (2
 
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -147,3 +148,31 @@ def pair_consistency(rec, cov, pairs) -> dict | None:
         return None
     return {"pairs": len(d2), "within_2sigma": within_2sigma_3dof(d2),
             "median_mahalanobis": float(np.median(np.sqrt(d2)))}
+
+
+#: A pair contradicts a model when its rotation or translation direction is more than this
+#: many of its own std from the model's (measured on right models, fountain-P11, the masked
+#: fountain, the turntable box: at most 3.1 (R) and 4.4 (T-hat); bench/README.md).
+CONTRADICTION_Z = 10.0
+
+
+def contradictions(rec, pairs) -> list[dict]:
+    """The pairs whose own motion the model contradicts: the angle between the model's
+    relative rotation (translation direction) and the pair's over the pair's std,
+    sqrt(trace cov), above CONTRADICTION_Z.  -> [{"pair", "rotation_z", "translation_z"}]."""
+    poses, out = model_poses(rec), []
+    for p in pairs:
+        if p.image1 not in poses or p.image2 not in poses or p.cov_omega is None:
+            continue
+        (Ra, ta), (Rb, tb) = poses[p.image1], poses[p.image2]
+        R = Rb @ Ra.T
+        t = tb - R @ ta
+        zr = np.linalg.norm(rotation_log(R @ p.R.T)) / np.sqrt(np.trace(p.cov_omega))
+        zt = float("nan")
+        if p.cov_T is not None and np.linalg.norm(t) > 0:
+            ang = np.arctan2(np.linalg.norm(np.cross(p.T, t)), p.T @ t)
+            zt = ang / np.sqrt(np.trace(p.cov_T))
+        if zr > CONTRADICTION_Z or zt > CONTRADICTION_Z:
+            out.append({"pair": f"{Path(p.image1).stem}__{Path(p.image2).stem}",
+                        "rotation_z": float(zr), "translation_z": float(zt)})
+    return out

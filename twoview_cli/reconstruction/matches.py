@@ -27,7 +27,8 @@ class PairMatches:
     colours (M, 3) uint8 RGB of image 1 there; R (3, 3), T (3,) unit: ``x2 = R x1 + T``
     (cam2_from_cam1); cov_omega (3, 3) rad^2 of the right rotation perturbation
     ``R_est = R exp([w]_x)``, or None without an error estimate; inflation: the pair's
-    variance factor for the flow errors' spatial correlation (noise.correlation_inflation).
+    variance factor for the flow errors' spatial correlation (noise.correlation_inflation);
+    cov_T (3, 3): of T's direction, or None (no estimate, or a matches.npz from before it).
     """
 
     image1: str
@@ -39,6 +40,7 @@ class PairMatches:
     T: np.ndarray
     cov_omega: np.ndarray | None
     inflation: float = 1.0
+    cov_T: np.ndarray | None = None
 
     def to_bytes(self) -> bytes:
         """The .npz bytes (numpy's format; no pickled objects)."""
@@ -46,8 +48,9 @@ class PairMatches:
         arrays = {"x1_px": self.x1_px, "x2_px": self.x2_px, "colours": self.colours,
                   "R": self.R, "T": self.T, "names": np.array([self.image1, self.image2]),
                   "inflation": np.array(float(self.inflation))}
-        if self.cov_omega is not None:
-            arrays["cov_omega"] = self.cov_omega
+        for key in ("cov_omega", "cov_T"):
+            if getattr(self, key) is not None:
+                arrays[key] = getattr(self, key)
         np.savez(buf, **arrays)
         return buf.getvalue()
 
@@ -61,7 +64,8 @@ class PairMatches:
                            x2_px=z["x2_px"].astype(float), colours=z["colours"].astype(np.uint8),
                            R=z["R"].astype(float), T=z["T"].astype(float),
                            cov_omega=z["cov_omega"].astype(float) if "cov_omega" in z else None,
-                           inflation=float(z["inflation"]) if "inflation" in z else 1.0)
+                           inflation=float(z["inflation"]) if "inflation" in z else 1.0,
+                           cov_T=z["cov_T"].astype(float) if "cov_T" in z else None)
         except (OSError, ValueError, KeyError, IndexError) as e:
             raise InputError(f"{path}: not a readable {MATCHES_FILE} ({e})") from e
 
@@ -74,12 +78,14 @@ def matches_from_result(result: "PairResult") -> PairMatches:
     ok = np.isfinite(result.x2_px[used]).all(1)
     if m.points1 is not None and len(m.points1) == len(used):
         ok &= np.isfinite(m.points1).all(1) & (m.depths > 0).all(1)
-    cov = None if result.errors is None else np.asarray(result.errors.cov_omega, float)
+    e = result.errors
+    cov = None if e is None else np.asarray(e.cov_omega, float)
     return PairMatches(image1=Path(result.image1).name, image2=Path(result.image2).name,
                        x1_px=result.x1_px[used][ok], x2_px=result.x2_px[used][ok],
                        colours=np.asarray(result.colours)[ok], R=np.asarray(m.R, float),
                        T=np.asarray(m.T, float), cov_omega=cov,
-                       inflation=float(result.noise.inflation))
+                       inflation=float(result.noise.inflation),
+                       cov_T=None if e is None else np.asarray(e.cov_T, float))
 
 
 def write_matches(result: "PairResult", folder: Path) -> None:

@@ -45,7 +45,9 @@ class FolderModel:
     registered in each model, largest first; unregistered: images in no model; pairs_used /
     pairs_left_out {"a__b": reason}; tracks: counts of track lengths {length: n};
     scale_hinges: where a model was cut because one image alone tied its parts' scales
-    (hinges.split_hinges: [{"hinge", "parts"}])."""
+    (hinges.split_hinges: [{"hinge", "parts"}]); contradicted_pairs: the pairs the model's
+    poses contradict (evaluate.contradictions); mapper_fallback: why the incremental mapper
+    replaced the global one (checked_models), or None."""
 
     folder: str
     status: str
@@ -67,6 +69,8 @@ class FolderModel:
     ground_truth: dict | None = None
     pairs_vs_model: dict | None = None
     scale_hinges: list = field(default_factory=list)
+    contradicted_pairs: list = field(default_factory=list)
+    mapper_fallback: str | None = None
 
     def to_json(self) -> dict:
         d = asdict(self)
@@ -157,6 +161,29 @@ def covariances(models: Sequence, inflation: float = 1.0) -> list:
     return out
 
 
+def checked_models(names, image_dir: Path, calib: Calibration, pairs: Sequence[PairMatches],
+                   options: ReconstructOptions, base: dict):
+    """build_models, then the pairs the largest model contradicts (evaluate.contradictions);
+    when the global mapper's model contradicts any, the incremental mapper's is built from
+    the same pairs and kept if it contradicts fewer.  Records scale_hinges, mapper,
+    contradicted_pairs and mapper_fallback in ``base``.  -> (models, Keypoints)."""
+    from .evaluate import contradictions
+    models, base["scale_hinges"], kp = build_models(names, image_dir, calib, pairs, options)
+    bad = contradictions(models[0], pairs) if models else []
+    if bad and options.mapper == "global":
+        other, hinges, kp2 = build_models(names, image_dir, calib, pairs,
+                                          replace(options, mapper="incremental"))
+        again = contradictions(other[0], pairs) if other else bad
+        if len(again) < len(bad):
+            base["mapper_fallback"] = (f"the global mapper's model contradicted {len(bad)} "
+                                       f"pair(s) ({bad[0]['pair']}, ...): the incremental "
+                                       f"mapper's contradicts {len(again)}")
+            models, base["scale_hinges"], kp, bad = other, hinges, kp2, again
+            base["mapper"] = "incremental"
+    base["contradicted_pairs"] = bad
+    return models, kp
+
+
 def reconstruct_folder(folder: str, image_dir: str | Path, names: Sequence[str],
                        calib: Calibration, summaries: Sequence, out_dir: str | Path,
                        options: ReconstructOptions = ReconstructOptions(),
@@ -173,8 +200,7 @@ def reconstruct_folder(folder: str, image_dir: str | Path, names: Sequence[str],
     base = dict(folder=folder, out_dir=str(out_dir), images=len(names), mapper=options.mapper,
                 pairs_left_out=left, pairs_used=len(pairs))
     try:
-        models, base["scale_hinges"], kp = build_models(names, Path(image_dir), calib, pairs,
-                                                        options)
+        models, kp = checked_models(names, Path(image_dir), calib, pairs, options, base)
         if not models:
             raise EstimationError(f"COLMAP's model holds no two images with {MIN_IMAGE_POINTS} "
                                   "3-D points each: the pairs' tracks do not tie the images "

@@ -158,9 +158,19 @@ def sift_matches(grey1: np.ndarray, grey2: np.ndarray, max_side: int = 640,
     differ.  -> SiftMatches (with the features, for the mirror test)."""
     r1, A1 = _reduce_box(grey1, max_side)
     r2, A2 = _reduce_box(grey2, max_side)
-    f1, f2 = sift_features(r1, n_features), sift_features(r2, n_features)
+    f1, f2 = sift_pair(r1, r2, n_features)
     i, j = ratio_pairs(f1.desc, f2.desc, ratio)
     return SiftMatches(r1, r2, A1, A2, f1.pts[i], f2.pts[j], f1, f2)
+
+
+def sift_pair(r1: np.ndarray, r2: np.ndarray, n_features: int) -> tuple[SiftFeatures, SiftFeatures]:
+    """sift_features of r1 and r2, the second on a thread of its own (OpenCV releases the
+    GIL): on 2 cores 0.19 s against 0.27 s one after the other for two 640 px copies
+    (bench/README.md); the features are the same."""
+    from concurrent.futures import ThreadPoolExecutor
+    with ThreadPoolExecutor(1) as pool:
+        second = pool.submit(sift_features, r2, n_features)
+        return sift_features(r1, n_features), second.result()
 
 
 def sift_features(r: np.ndarray, n_features: int) -> SiftFeatures:
@@ -213,7 +223,7 @@ def ratio_matches(r1: np.ndarray, r2: np.ndarray, n_features: int, ratio: float,
     """SIFT (n_features per image) on r1, r2 (uint8 grey), brute-force L2 matching with Lowe's
     ratio test at ``ratio``; with ``mutual``, only pairs that are also r2's nearest neighbour
     in r1.  -> (p1, p2) (M, 2) float64 in r1's and r2's pixels (M = 0 without features)."""
-    f1, f2 = sift_features(r1, n_features), sift_features(r2, n_features)
+    f1, f2 = sift_pair(r1, r2, n_features)
     i, j = ratio_pairs(f1.desc, f2.desc, ratio, mutual)
     return f1.pts[i], f2.pts[j]
 

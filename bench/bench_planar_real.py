@@ -37,7 +37,7 @@ from twoview_cli.correspondences import find_correspondences
 from twoview_cli.errors import EstimationError
 from twoview_cli.estimation import IntrinsicsStd, decide_configuration, estimate_homography
 from twoview_cli.metrics import rotation_error_deg, translation_error_deg
-from twoview_cli.motion.planar import planar_motion
+from twoview_cli.motion.planar import planar_motion, undecided
 from twoview_cli.pipeline import mean_focal, reject_outliers
 from twoview_cli.run_options import RunOptions
 
@@ -184,7 +184,8 @@ def main():
                np.nan if c is None else c.translation_direction_std_deg, sgT, est.noise.inflation, est.noise.sigma_px,
                est.noise_errors.rotation_std_deg, est.noise_errors.translation_direction_std_deg,
                float(verdict == "planar"), float(pm.ambiguous),
-               np.nan if not pm.ambiguous else rotation_error_deg(pm.alternative_R, R))
+               np.nan if not pm.ambiguous else rotation_error_deg(pm.alternative_R, R),
+               float(undecided(pm)))
         rows.append(row)
         print(f"{i + 1:>3}-{j + 1:<3} | {verdict[:8]:>8} | {int(est.used.sum()):4d} | "
               f"{row[9]:5.3f} | {row[8]:5.2f} | {rotation_error_deg(R, np.eye(3)):5.1f} | "
@@ -217,6 +218,12 @@ def summarise(a):
     print(f"median inflation {np.median(a[:, 8]):.2f}, median sigma {np.median(a[:, 9]):.3f} px; "
           f"{int(np.sum(a[:, 13]))} flagged ambiguous, of which the alternative is within 1 deg "
           f"of the truth in {int(np.sum(a[:, 14] < 1))}")
+    p = a[a[:, 12] == 1]
+    for k, name in ((0, "R"), (4, "T-hat")):
+        wrong = p[:, k] > 3 * np.hypot(p[:, k + 1], p[:, k + 3])
+        print(f"called planar: {name} error > 3 sigma (ground truth's in quadrature) {int(wrong.sum())}, "
+              f"of them undecided (degenerate) {int(np.sum(wrong & (p[:, 15] == 1)))}; undecided "
+              f"and not wrong {int(np.sum(~wrong & (p[:, 15] == 1)))}")
 
 
 if __name__ == "__main__":

@@ -216,3 +216,38 @@ class TestRotationMotion:
         m = rotation_motion(sc.x1, sc.x2, sc.R)
         with pytest.raises(InputError):
             rotation_covariance(sc.x1, sc.x2, m)
+
+
+class TestUndecidedDecomposition:
+    """planar.undecided: the plane's two decompositions, each facing both cameras, cannot be
+    told apart from two views, and the result is degenerate (pipeline.is_degenerate)."""
+
+    @staticmethod
+    def _facings(H, x1):
+        """Each decomposition with points in front: (R, min facing of its plane to both
+        cameras), from OpenCV's decomposition, independently of planar.py's ranking."""
+        H = H / np.linalg.svd(H, compute_uv=False)[1]
+        _, Rs, ts, ns = cv2.decomposeHomographyMat(H, np.eye(3))
+        X1 = homogeneous(x1)
+        front = [np.sum((X1 @ n.ravel() > 0) & (X1 @ (R + np.outer(t, n))[2] > 0))
+                 for R, t, n in zip(Rs, ts, ns)]
+        return [(R, min(n.ravel()[2], (R @ n.ravel())[2])) for R, n, k in zip(Rs, ns, front)
+                if k >= 0.99 * max(front)]
+
+    def test_flag_follows_the_other_plane(self):
+        from twoview_cli.motion.from_homography import motion_from_planar
+        seen = set()
+        for seed in range(40):
+            rng = np.random.default_rng(seed)
+            s = make_pixel_scene(rng, "planar", n=200, sigma_px=0.0, max_rotation_deg=20.0)
+            H = s.R + np.outer(s.T, s.normal) / 10.0
+            pm = planar_motion(s.x1, s.x2, H)
+            if not pm.ambiguous:
+                continue
+            other = [f for R, f in self._facings(H, s.x1) if rotation_error_deg(R, pm.R) > 1e-6]
+            assert len(other) == 1
+            flag = planar_mod.undecided(pm)
+            assert flag == (other[0] >= planar_mod.UNDECIDED_FACING)
+            assert ("planar_undecided" in motion_from_planar(s.x1, s.x2, pm).flags) == flag
+            seen.add(flag)
+        assert seen == {True, False}                 # both cases occur among the 40 scenes

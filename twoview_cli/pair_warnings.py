@@ -23,7 +23,11 @@ def warnings_for(motion: MotionResult, degenerate: bool, est: Estimate,
         out.append(f"pure rotation if f ~ {ev.focal_for_rotation_px:.0f} px; the calibration says "
                    f"{ev.focal_px:.0f} px: the homography is no rotation under the calibration, "
                    "whose focal length is likely wrong (the rotation reported uses the calibration)")
-    if "planar_ambiguous" in motion.flags:
+    if "planar_undecided" in motion.flags:
+        out.append("two decompositions of the plane's homography fit equally well and both "
+                   "planes face both cameras: two views cannot tell which is the motion (the "
+                   "report gives both)")
+    elif "planar_ambiguous" in motion.flags:
         out.append("two decompositions of the plane's homography fit equally well: R and T-hat "
                    "may be the other one (the report gives both)")
     weak = conditioning is not None and conditioning.weak

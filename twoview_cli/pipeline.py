@@ -3,8 +3,8 @@ shared by ``twoview run`` and ``twoview batch``.  Silent: no printing, progress 
 
 Stages, one function each: load the images, find correspondences, reject outliers (MAGSAC on
 the calibrated samples), estimate the motion (and refine it), build the noise model, estimate
-the errors, cross-check with COLMAP on SIFT matches of its own (crosscheck/).  Units: ``_px``
-pixels of the input images, ``_n`` calibrated (K^-1, undistorted).
+the errors, cross-check with COLMAP on SIFT matches (crosscheck/).  Units: ``_px`` pixels of
+the input images, ``_n`` calibrated (K^-1, undistorted).
 """
 
 import time
@@ -187,13 +187,13 @@ def mean_focal(cal1: Calibration, cal2: Calibration) -> float:
 
 
 def is_degenerate(est: Estimate, cond: Conditioning | None) -> bool:
-    """The estimate is degenerate or weakly supported: a degenerate covariance, A^T A rank
-    deficient on the general path, the ``degenerate`` or ``near_planar`` configuration, a
-    focal length the rotation's homography contradicts, or weak evidence (conditioning)."""
-    ev = est.configuration
+    """Degenerate or weakly supported: a degenerate covariance, A^T A rank deficient (general
+    path), a plane's decompositions undecided, the ``degenerate`` / ``near_planar``
+    configuration, a focal the rotation's homography contradicts, weak evidence (conditioning)."""
+    ev, flags = est.configuration, est.motion.flags
     conf = None if ev is None else ev.configuration
     return bool(any(c is not None and c.degenerate for c in (est.errors, est.linear_errors))
-                or "rank_deficient" in est.motion.flags and est.linear_determined
+                or "rank_deficient" in flags and est.linear_determined or "planar_undecided" in flags
                 or conf in ("degenerate", "near_planar")
                 or ev is not None and ev.focal_mismatch and conf == "pure_rotation"
                 or cond is not None and cond.weak)

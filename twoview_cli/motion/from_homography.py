@@ -6,7 +6,7 @@ import numpy as np
 
 from .covariance import MotionCovariance, inverse_right_jacobian
 from .linalg import homogeneous, skew, vec
-from .planar import HomographyCovariance, PlanarMotion
+from .planar import HomographyCovariance, PlanarMotion, undecided
 from .pure_rotation import RotationMotion
 from .quaternion import fit_rotation
 from .refined_covariance import covariance_from_parameters
@@ -28,6 +28,7 @@ def motion_from_planar(x1_n: np.ndarray, x2_n: np.ndarray, pm: PlanarMotion) -> 
     p1, p2 = corrected_points(X1, X2, pm.R, pm.T, pm.depths)
     flags = ("negative_depths",) if np.any(~(pm.depths > 0)) else ()
     flags += ("planar_ambiguous",) if pm.ambiguous else ()
+    flags += ("planar_undecided",) if undecided(pm) else ()
     return MotionResult(algorithm="homography-planar", R=pm.R, T=pm.T, E=skew(pm.T) @ pm.R,
                         translation_vanishes=False, depths=pm.depths, points1=p1, points2=p2,
                         residuals=_distances(pm.residuals), image_error=pm.image_error,

@@ -121,6 +121,24 @@ class HomographyCovariance:
         return float(np.degrees(np.sqrt(np.trace(self.cov_normal))))
 
 
+#: The other decomposition's plane facing both cameras at least this squarely (the cosine of
+#: its normal's angle to each optical axis: 37 deg) leaves the choice undecided (undecided).
+UNDECIDED_FACING = 0.8
+
+
+def undecided(pm: "PlanarMotion") -> bool:
+    """Two decompositions fit equally well (``ambiguous``) and the other's plane also faces
+    both cameras squarely, so the rule that picked this one (the plane facing camera 1 most
+    squarely) has nothing to go on.  Measured on 44 real chessboard pairs (bench/README.md,
+    bench_planar_real.py): the rule picked wrongly on 2 of the 28 called planar, 3.6 and 11.9
+    deg off, both with the other plane facing both cameras at 0.89 or more; of the right
+    picks 1 has such an alternative."""
+    if not pm.ambiguous:
+        return False
+    n = pm.alternative_normal
+    return bool(min(n[2], (pm.alternative_R @ n)[2]) >= UNDECIDED_FACING)
+
+
 def _depths(X1, H, m):
     s = X1 @ m
     return np.column_stack([(X1 @ H[2]) / s, 1.0 / s])

@@ -6,7 +6,8 @@ Usage: python bench/bench_objects.py [CONFIGS] [SETS] [DATA_DIR] [peers|nopeers]
   CONFIGS: comma-separated indices into CONFIGS (default all); SETS: comma-separated names
   (fountain, fountain-masked, turntable-box, turntable-cylinder; default all).
   CONFIGS "timing": best of 3 seconds per correspondence sub-stage on two pairs per set.
-  CONFIGS "trust": the default with the cross-check on, issue 18's count per set and spacing:
+  CONFIGS "trust": the default with the cross-check on, issue 18's count per set and spacing
+  ("trust:max_side=192": with integer RunOptions fields changed, the crippled-flow fault test):
   results whose R or T-hat error exceeds 3 x hypot(its std, the ground truth's own error:
   0 for the renders, bench_gt_floor.py's per spacing for fountain) and whether anything
   flags them (refused with exit 3, `degenerate`, or the cross-check disagrees).
@@ -199,8 +200,10 @@ def main(configs=None, sets=None, data=None, peers="peers"):
                 names = sorted(load_ground_truth(folder / "cameras.json"))
                 timing(folder, [(names[0], names[1]), (names[3], names[5])])
         return
-    if configs == "trust":
+    if configs is not None and configs.split(":")[0] == "trust":
         from bench_crosscheck import GT_FLOOR_BY_SPACING_DEG
+        extra = dict(kv.split("=") for kv in configs.split(":")[1:])   # trust:max_side=192
+        opts = RunOptions(**{k: int(v) for k, v in extra.items()})
         print("| set | spacing | pairs | wrong (> 3 std) | of them flagged | **unflagged** | "
               "flagged, not wrong | unflagged pairs: error / std R, T-hat (deg) |")
         print("|---|---|---|---|---|---|---|---|")
@@ -208,7 +211,7 @@ def main(configs=None, sets=None, data=None, peers="peers"):
             for n, folder in build_sets(set_names, Path(tmp)).items():
                 floors = ((lambda k: (0.0, 0.0)) if n.startswith("turntable")
                           else GT_FLOOR_BY_SPACING_DEG.__getitem__)
-                trust(n, run_set(folder, SPACINGS[n], RunOptions()), floors)
+                trust(n, run_set(folder, SPACINGS[n], opts), floors)
         return
     chosen = list(CONFIGS) if configs in (None, "all") else [list(CONFIGS)[int(i)]
                                                               for i in configs.split(",")]

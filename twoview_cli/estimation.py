@@ -252,9 +252,10 @@ def estimate_homography(kept: ConsistentSamples, n_samples: int, cal1: Calibrati
                     linear=linear, linear_errors=None,
                     linear_solution=internals if isinstance(internals, LinearSolution) else None,
                     linear_determined=False, internals=internals, configuration=evidence,
-                    warnings=widening_warning(check) + ((f"--loss {options.loss}: the homography is fitted on the squared "
-                               "transfer error; the loss applies to the Sampson refinement only",)
-                              if options.loss != "squared" else ()))
+                    warnings=widening_warning(check) + (
+                        (f"--loss {options.loss}: the homography is fitted on the squared "
+                         "transfer error; the loss applies to the Sampson refinement only",)
+                        if options.loss != "squared" else ()))
 
 
 def estimate(kept: ConsistentSamples, n_samples: int, cal1: Calibration, cal2: Calibration,

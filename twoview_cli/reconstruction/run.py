@@ -117,8 +117,7 @@ def distinct_models(models: Sequence) -> tuple[list, list[dict]]:
     repeat images of a larger one (the incremental mapper's overlapping sub-models).
     -> (models, the hinges' notes)."""
     from .hinges import split_hinges
-    kept, seen, notes = [], set(), []
-    parts = []
+    kept, seen, notes, parts = [], set(), [], []
     for rec in models:
         cut, more = split_hinges(drop_weak_images(rec))
         parts += [drop_weak_images(r) for r in cut]
@@ -133,7 +132,7 @@ def distinct_models(models: Sequence) -> tuple[list, list[dict]]:
 
 def build_models(names: Sequence[str], image_dir: Path, calib: Calibration,
                  pairs: Sequence[PairMatches], options: ReconstructOptions):
-    """-> (models largest first, Keypoints, the scale hinges' notes).  Raises EstimationError
+    """-> (models largest first, the scale hinges' notes, Keypoints).  Raises EstimationError
     when no model comes out."""
     from .engine import quiet_colmap, run_mapper, write_database
     if not pairs:
@@ -171,8 +170,11 @@ def checked_models(names, image_dir: Path, calib: Calibration, pairs: Sequence[P
     models, base["scale_hinges"], kp = build_models(names, image_dir, calib, pairs, options)
     bad = contradictions(models[0], pairs) if models else []
     if bad and options.mapper == "global":
-        other, hinges, kp2 = build_models(names, image_dir, calib, pairs,
-                                          replace(options, mapper="incremental"))
+        try:
+            other, hinges, kp2 = build_models(names, image_dir, calib, pairs,
+                                              replace(options, mapper="incremental"))
+        except EstimationError:                # no incremental model: the global one stands
+            other = []
         again = contradictions(other[0], pairs) if other else bad
         if len(again) < len(bad):
             base["mapper_fallback"] = (f"the global mapper's model contradicted {len(bad)} "

@@ -124,3 +124,12 @@ class TestPlanarFit:
         # 60 trials: the mean's std ~0.05; 4-5 of them
         assert 0.77 < a[:, 0].mean() < 1.23 and 0.77 < a[:, 1].mean() < 1.23
         assert np.sum(a[:, 2] > 1) <= 6
+
+
+def test_no_check_where_the_model_predicts_no_scatter():
+    """Zero noise in the model (S = 0): no ratio exists, so no check (report.json's strict
+    JSON has no NaN to write)."""
+    rng = np.random.default_rng(5)
+    J = rng.normal(size=(200, 1, 5))
+    assert check_blocks(J, rng.normal(size=(200, 1)), np.zeros((200, 1, 1)),
+                        rng.uniform(0, 100, (200, 2)), translation=True) is None

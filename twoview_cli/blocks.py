@@ -112,8 +112,8 @@ def check_blocks(J: np.ndarray, r: np.ndarray, S: np.ndarray, points_px: np.ndar
     covariance under the noise model; the parameters start with the rotation perturbation
     (3) and, with ``translation``, the translation direction's tangent (2), whose traces are
     the reported variances (cov_omega and cov_T are those blocks rotated); points_px (N, 2):
-    the samples in image 1.  None with fewer than 8 * MIN_PER_BLOCK samples.  O(N P^2 +
-    (B P)^3)."""
+    the samples in image 1.  None with fewer than 8 * MIN_PER_BLOCK samples, or when the model
+    predicts no scatter.  O(N P^2 + (B P)^3)."""
     J, r, S = (np.asarray(a, float) for a in (J, r, S))
     n, _, P = J.shape
     levels = next((lv for lv in range(LEVELS, 2, -1) if n >= MIN_PER_BLOCK * 2 ** lv), None)
@@ -142,6 +142,8 @@ def check_blocks(J: np.ndarray, r: np.ndarray, S: np.ndarray, points_px: np.ndar
 
     rot, rot_limit = ratio_and_limit(slice(0, 3))
     trans, trans_limit = ratio_and_limit(slice(3, 5)) if translation else (None, None)
+    if not np.isfinite([rot, rot_limit] + ([trans, trans_limit] if translation else [])).all():
+        return None                           # the model predicts no scatter (noise-free data)
     over = [x ** 2 for x, lim in ((rot, rot_limit), (trans, trans_limit))
             if x is not None and np.isfinite(x) and x > lim]
     return BlockCheck(blocks=B, rotation_ratio=rot, translation_ratio=trans,

@@ -59,6 +59,12 @@ def motion_table(report: dict) -> str:
                          f"{ie['pixels']:.3f} px", f"pixel width {ie['pixel_width_focal_units']:.6f}"))
     rows.append(_row("image noise sigma", f"{e['sigma_px']:.3f} px",
                      f"variance x {e['correlation_inflation']:.2f}", e["sigma_source"]))
+    if (b := e.get("block_check")) is not None:
+        t = "" if b["translation_ratio"] is None else f", T {b['translation_ratio']:.2f}"
+        rows.append(_row(f"block check ({b['blocks']} spatial blocks)",
+                         f"std x R {b['rotation_ratio']:.2f}{t} of the model's",
+                         "within" if b["widening"] == 1.0 else f"bars widened x{b['widening'] ** 0.5:.2f}",
+                         f"limit R {b['rotation_limit']:.2f}"))
     for k, v in (e["shares"] or {}).items():
         if v is not None:
             rows.append(_row(f"share: {k.replace('_', ' ')}", "", _deg(v["rotation_std_deg"]),

@@ -165,8 +165,11 @@ def sift_matches(grey1: np.ndarray, grey2: np.ndarray, max_side: int = 640,
 
 def sift_pair(r1: np.ndarray, r2: np.ndarray, n_features: int) -> tuple[SiftFeatures, SiftFeatures]:
     """sift_features of r1 and r2, the second on a thread of its own (OpenCV releases the
-    GIL): on 2 cores 0.19 s against 0.27 s one after the other for two 640 px copies
-    (bench/README.md); the features are the same."""
+    GIL) when OpenCV may use more than one (not in a batch worker given one thread): 0.21 s
+    against 0.27 s one after the other for two 640 px copies on 2 cores; the same features."""
+    import cv2
+    if cv2.getNumThreads() <= 1:
+        return sift_features(r1, n_features), sift_features(r2, n_features)
     from concurrent.futures import ThreadPoolExecutor
     with ThreadPoolExecutor(1) as pool:
         second = pool.submit(sift_features, r2, n_features)

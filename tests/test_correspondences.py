@@ -155,3 +155,19 @@ class TestTexturedPoints:
             x0, y0 = int(round(cx + 0.5 - 10)), int(round(cy + 0.5 - 10))
             assert x0 <= x < x0 + 20 and y0 <= y < y0 + 20
             assert lam[y, x] == lam[y0:y0 + 20, x0:x0 + 20].max()
+
+
+def test_sift_pair_on_two_threads_gives_the_same_features(texture):
+    """guidance.sift_pair runs the second image's SIFT on a thread where OpenCV may use more
+    than one (the suite's workers get one: set two here): the features are those of one
+    image after the other, bit for bit."""
+    from twoview_cli.correspondences.guidance import sift_features, sift_pair
+    g1, g2 = texture, np.ascontiguousarray(texture[::-1])
+    before = cv2.getNumThreads()
+    cv2.setNumThreads(2)
+    try:
+        pair = sift_pair(g1, g2, 1000)
+    finally:
+        cv2.setNumThreads(before)
+    for a, b in zip(pair, (sift_features(g1, 1000), sift_features(g2, 1000))):
+        assert len(a.pts) > 100 and np.array_equal(a.pts, b.pts) and np.array_equal(a.desc, b.desc)

@@ -41,7 +41,7 @@ from .motion.linalg import homogeneous, skew
 from .motion.refine import sampson_residuals
 from .motion.refined_covariance import point_variances
 
-#: Levels of median splits: 2**LEVELS blocks.
+#: Levels of splits (spatial_blocks): 2**LEVELS blocks.
 LEVELS = 4
 #: Samples a block needs: with fewer than this times 2**LEVELS samples, one level less
 #: (down to 8 blocks; fewer samples than that and there is no check).
@@ -145,7 +145,7 @@ def check_blocks(J: np.ndarray, r: np.ndarray, S: np.ndarray, points_px: np.ndar
     if not np.isfinite([rot, rot_limit] + ([trans, trans_limit] if translation else [])).all():
         return None                           # the model predicts no scatter (noise-free data)
     over = [x ** 2 for x, lim in ((rot, rot_limit), (trans, trans_limit))
-            if x is not None and np.isfinite(x) and x > lim]
+            if x is not None and x > lim]
     return BlockCheck(blocks=B, rotation_ratio=rot, translation_ratio=trans,
                       rotation_limit=rot_limit, translation_limit=trans_limit,
                       widening=float(max(over, default=1.0)))

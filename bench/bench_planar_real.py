@@ -215,6 +215,8 @@ def summarise(a):
     coverage(a[a[:, 12] == 1], "pairs the verdict calls planar")
     coverage(a[(a[:, 12] == 1) & ~(a[:, 14] < 1)],
              "pairs called planar, less those where the other decomposition is the truth")
+    coverage(a[(a[:, 12] == 1) & (a[:, 15] == 0)],
+             "pairs called planar and not flagged (undecided: degenerate, exit 3)")
     print(f"median inflation {np.median(a[:, 8]):.2f}, median sigma {np.median(a[:, 9]):.3f} px; "
           f"{int(np.sum(a[:, 13]))} flagged ambiguous, of which the alternative is within 1 deg "
           f"of the truth in {int(np.sum(a[:, 14] < 1))}")

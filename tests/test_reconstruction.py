@@ -415,3 +415,18 @@ class TestContradictions:
                                           runmod.ReconstructOptions(mapper="global"), base)
         assert models == [rec] and base["mapper"] == "incremental"
         assert base["contradicted_pairs"] == [] and "contradicted 2 pair(s)" in base["mapper_fallback"]
+
+
+def test_summary_line_says_what_the_check_found():
+    from twoview_cli.cli.batch import model_line
+    from twoview_cli.reconstruction.run import FolderModel
+    m = FolderModel(folder="seq", status="ok", out_dir="/o", images=5, registered=5, models=(5,),
+                    points=100, mean_reprojection_px=0.1,
+                    contradicted_pairs=[{"pair": "a__b", "rotation_z": 12.0, "translation_z": 1.0}],
+                    mapper_fallback="the global mapper's model contradicted 2 pair(s)").to_json()
+    line = model_line(m)
+    assert "contradicted 2 pair(s)" in line
+    assert "warning: its poses contradict pair(s) a__b by more than 10 of their std" in line
+    clean = model_line(FolderModel(folder="seq", status="ok", out_dir="/o", images=5, registered=5,
+                                   models=(5,), points=100, mean_reprojection_px=0.1).to_json())
+    assert "contradict" not in clean and len(clean.splitlines()) == 1

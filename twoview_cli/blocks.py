@@ -37,8 +37,6 @@ import numpy as np
 
 from .motion.covariance import MotionCovariance
 from .motion.homography import residual_covariances
-from .motion.linalg import homogeneous, skew
-from .motion.refine import sampson_residuals
 from .motion.refined_covariance import point_variances
 
 #: Levels of splits (spatial_blocks): 2**LEVELS blocks.
@@ -151,16 +149,17 @@ def check_blocks(J: np.ndarray, r: np.ndarray, S: np.ndarray, points_px: np.ndar
                       widening=float(max(over, default=1.0)))
 
 
-def sampson_check(x1_n: np.ndarray, x2_n: np.ndarray, motion, linearization, cov1: np.ndarray,
-                  cov2: np.ndarray, points_px: np.ndarray) -> BlockCheck | None:
-    """check_blocks of the Sampson refinement at ``motion`` (refined_covariance.linearize's
-    ``linearization``) under the noise cov1, cov2 (focal units, (2, 2) or (N, 2, 2)); a
-    weighted fit's weights w enter as sqrt(w) on J and r and w on the variances."""
-    r = sampson_residuals(homogeneous(x1_n), homogeneous(x2_n), skew(motion.T) @ motion.R)
-    w = np.ones(len(r)) if linearization.weights is None else linearization.weights
-    v = w * point_variances(linearization.g, cov1, cov2)
+def sampson_check(linearization, cov1: np.ndarray, cov2: np.ndarray,
+                  points_px: np.ndarray) -> BlockCheck | None:
+    """check_blocks of the Sampson refinement at its optimum (refined_covariance.linearize's
+    ``linearization``: J, the residuals r, the weights) under the noise cov1, cov2 (focal
+    units, (2, 2) or (N, 2, 2)); a weighted fit's weights w enter as sqrt(w) on J and r and w
+    on the variances."""
+    lin = linearization
+    w = np.ones(len(lin.r)) if lin.weights is None else lin.weights
+    v = w * point_variances(lin.g, cov1, cov2)
     sw = np.sqrt(w)
-    return check_blocks((linearization.J * sw[:, None])[:, None, :], (r * sw)[:, None],
+    return check_blocks((lin.J * sw[:, None])[:, None, :], (lin.r * sw)[:, None],
                         v[:, None, None], points_px, translation=True)
 
 

@@ -175,8 +175,7 @@ def estimate_general(kept: ConsistentSamples, n_samples: int, cal1: Calibration,
             lin = linearize(x1, x2, motion, weights)
             errors = refined_covariance(x1, x2, motion, cov1=noise.cov1_n, cov2=noise.cov2_n,
                                         linearization=lin)
-            check = sampson_check(x1, x2, motion, lin, noise.cov1_n, noise.cov2_n,
-                                  kept.x1_px[kept.essential])
+            check = sampson_check(lin, noise.cov1_n, noise.cov2_n, kept.x1_px[kept.essential])
             errors, linear_errors = widened(errors, check), widened(linear_errors, check)
             if intrinsics.known:
                 calib = calibration_share(kept, motion, cal1, cal2, intrinsics, lin)

@@ -251,19 +251,16 @@ def transfer_structure_noise(x1_n: np.ndarray, x2_n: np.ndarray, H: np.ndarray,
     """structure_noise for a homography fit (planar scene, pure rotation): for "auto", sigma^2
     fits the symmetric transfer residuals r_i (4,) of ``X2 ~ H X1`` to their predicted
     variances, ``sigma^2 = sum |r_i|^2 / sum tr(G_i S_i G_i^T) * 2n / (2n - P)`` with G_i the
-    residuals' coordinate gradients (homography.coordinate_gradients), S_i the unit shapes and
+    residuals' coordinate gradients, S_i the unit shapes (homography.residual_covariances) and
     P = n_params (each point's 4 residuals span its 2 constraints, 2n in all).
     x1_n, x2_n (M, 2), H (3, 3) and the shapes (M, 2, 2): the homography's inliers."""
-    from .motion.homography import coordinate_gradients, transfer_residuals
+    from .motion.homography import coordinate_gradients, residual_covariances, transfer_residuals
     c1, c2 = calibrated_shapes(cov1_px, cal1), calibrated_shapes(cov2_px, cal2)
     if sigma != "auto":
         return _structure_model(float(sigma), "given", inflation, c1, c2)
     X1, X2 = homogeneous(x1_n), homogeneous(x2_n)
     r = transfer_residuals(X1, X2, H)
-    G = coordinate_gradients(X1, X2, H)
-    S = np.zeros((len(r), 4, 4))
-    S[:, :2, :2], S[:, 2:, 2:] = c1, c2
-    s = np.einsum("nij,njk,nik->n", G, S, G)
+    s = np.trace(residual_covariances(coordinate_gradients(X1, X2, H), c1, c2), axis1=1, axis2=2)
     n = len(r)
     sigma_px = float(np.sqrt(np.sum(r ** 2) / np.sum(s) * 2 * n / max(2 * n - n_params, 1)))
     return _structure_model(sigma_px, "auto: transfer residuals of the homography against their "

@@ -42,10 +42,12 @@ UNBOUNDED = 1e6 * np.eye(5)
 @dataclass(frozen=True)
 class Linearization:
     """The refined optimum's first-order model, shared by the noise and calibration
-    covariances: J (N, 5) = dr/dp, g (N, 4) = dr/d(u, v, u', v'), weights (N,) or None, and
-    Hinv = (J^T W J)^-1 (None when singular in practice)."""
+    covariances: J (N, 5) = dr/dp, r (N,) the Sampson distances there, g (N, 4) =
+    dr/d(u, v, u', v'), weights (N,) or None, and Hinv = (J^T W J)^-1 (None when singular in
+    practice)."""
 
     J: np.ndarray
+    r: np.ndarray
     g: np.ndarray
     weights: np.ndarray | None
     Hinv: np.ndarray | None
@@ -57,10 +59,10 @@ def linearize(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult,
     if result.T is None:
         raise InputError("the translation vanishes: the refined covariance needs T-hat")
     X1, X2 = homogeneous(np.asarray(x1_n, float)), homogeneous(np.asarray(x2_n, float))
-    J, _ = residual_jacobian(X1, X2, result.R, result.T)
+    J, r = residual_jacobian(X1, X2, result.R, result.T)
     g = coordinate_gradients(X1, X2, skew(result.T) @ result.R)
     w = None if weights is None else np.asarray(weights, float)
-    return Linearization(J=J, g=g, weights=w, Hinv=_normal_inverse(J, w))
+    return Linearization(J=J, r=r, g=g, weights=w, Hinv=_normal_inverse(J, w))
 
 
 def refined_covariance(x1_n: np.ndarray, x2_n: np.ndarray, result: MotionResult,

@@ -31,7 +31,7 @@ The blocks are equal-count cells of recursive median splits of the samples' imag
 positions (x, then y, ...), so an object filling a tenth of the frame still gets B blocks.
 """
 
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -64,10 +64,7 @@ class BlockCheck:
     widening: float
 
     def to_dict(self) -> dict:
-        return {"blocks": self.blocks, "rotation_ratio": self.rotation_ratio,
-                "translation_ratio": self.translation_ratio,
-                "rotation_limit": self.rotation_limit,
-                "translation_limit": self.translation_limit, "widening": self.widening}
+        return asdict(self)
 
 
 def spatial_blocks(points_px: np.ndarray, levels: int) -> np.ndarray:

@@ -261,6 +261,7 @@ class TestCalib:
     def test_board_not_found(self, tmp_path):
         r = CliRunner().invoke(cli, ["calib", *map(str, CHESS[:4]), "--board", "5x5", "-o", str(tmp_path / "c.yaml")])
         assert r.exit_code == 2 and "at least 3" in r.output
+        assert "found in 0 image(s) of the first 2" in r.output      # the last two cannot make three
         assert not (tmp_path / "c.yaml").exists()
 
 

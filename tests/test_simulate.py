@@ -192,7 +192,7 @@ def documented_columns(exp):
 
 class TestSimulateCommand:
     def test_all_writes_every_experiment(self, tmp_path):
-        res = CliRunner().invoke(cli, ["simulate", "all", "--trials", "2", "-j", "2", "-q", "--out",
+        res = CliRunner().invoke(cli, ["simulate", "all", "--trials", "2", "-q", "--out",
                                        str(tmp_path), "--set", "n_directions=3"])
         assert res.exit_code == 0, res.output
         for name, exp in simulate.EXPERIMENTS.items():

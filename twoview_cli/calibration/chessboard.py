@@ -131,11 +131,13 @@ def calibrate_chessboard(paths: Sequence[str | Path], board: tuple = (6, 9), squ
     obj[:, :2] = np.mgrid[0:board[0], 0:board[1]].T.reshape(-1, 2) * square
     objpts, imgpts, used, skipped, size = [], [], [], [], None
     crit = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 30, 1e-3)
-    for p, grey, colour, size in board_views(paths, max_pixels):
+    for k, (p, grey, colour, size) in enumerate(board_views(paths, max_pixels)):
         ok, corners = cv2.findChessboardCorners(grey, board, cv2.CALIB_CB_ADAPTIVE_THRESH
                                                 + cv2.CALIB_CB_NORMALIZE_IMAGE)
         if not ok:
             skipped.append(str(p))
+            if len(used) + len(paths) - (k + 1) < 3:
+                break                   # the views left cannot make three: no need to search them
             continue
         corners = cv2.cornerSubPix(grey, corners, (11, 11), (-1, -1), crit)
         objpts.append(obj)
@@ -145,7 +147,9 @@ def calibrate_chessboard(paths: Sequence[str | Path], board: tuple = (6, 9), squ
             vis = cv2.drawChessboardCorners(colour[:, :, ::-1].copy(), board, corners, ok)
             _write_corners(debug_dir, p, vis)
     if len(used) < 3:
-        raise InputError(f"the {board[0]}x{board[1]} board was found in {len(used)} image(s); "
+        tried = len(used) + len(skipped)
+        of = "" if tried == len(paths) else f" of the first {tried} (too few left to make three)"
+        raise InputError(f"the {board[0]}x{board[1]} board was found in {len(used)} image(s){of}; "
                          "at least 3 are needed (check --board)")
     extra = {"board_width": int(board[0]), "board_height": int(board[1]),
              "square_size": float(square)}

@@ -48,12 +48,12 @@ def transfer_jacobian(X1: np.ndarray, X2: np.ndarray, H: np.ndarray,
     Hinv = np.linalg.inv(H)
     y, z = X1 @ H.T, X2 @ Hinv.T
     f, b = y[:, :2] / y[:, 2:], z[:, :2] / z[:, 2:]
-    J = np.empty((len(X1), 4, len(dH)))
-    for k, D in enumerate(dH):
-        dy = X1 @ D.T
-        dz = -(z @ D.T) @ Hinv.T                 # d(H^-1 X') = -H^-1 dH H^-1 X'
-        J[:, :2, k] = (dy[:, :2] - f * dy[:, 2:]) / y[:, 2:]
-        J[:, 2:, k] = (dz[:, :2] - b * dz[:, 2:]) / z[:, 2:]
+    n, P = len(X1), len(dH)
+    dy = (X1 @ dH.reshape(3 * P, 3).T).reshape(n, P, 3)                  # dH_k X
+    dz = -(z @ (Hinv @ dH).reshape(3 * P, 3).T).reshape(n, P, 3)        # d(H^-1 X') = -H^-1 dH H^-1 X'
+    J = np.empty((n, 4, P))
+    J[:, :2] = ((dy[:, :, :2] - f[:, None] * dy[:, :, 2:]) / y[:, None, 2:]).transpose(0, 2, 1)
+    J[:, 2:] = ((dz[:, :, :2] - b[:, None] * dz[:, :, 2:]) / z[:, None, 2:]).transpose(0, 2, 1)
     return J
 
 

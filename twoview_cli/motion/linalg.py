@@ -99,7 +99,7 @@ def rotation_exp(w: np.ndarray) -> np.ndarray:
     if th < 1e-12:
         return np.eye(3) + skew(w)
     K = skew(w / th)
-    return np.eye(3) + np.sin(th) * K + (1.0 - np.cos(th)) * (K @ K)
+    return np.eye(3) + math.sin(th) * K + (1.0 - math.cos(th)) * (K @ K)
 
 
 def rotation_log(R: np.ndarray) -> np.ndarray:

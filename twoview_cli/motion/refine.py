@@ -43,7 +43,7 @@ def tangent_basis(T: np.ndarray) -> np.ndarray:
 def _num_den(X1, X2, E):
     """E X_i, E^T X'_i (N, 3), and the Sampson numerator and squared denominator (N,)."""
     Ex1, Etx2 = X1 @ E.T, X2 @ E
-    num = np.sum(X2 * Ex1, axis=1)
+    num = np.einsum("ij,ij->i", X2, Ex1)
     den = Ex1[:, 0] ** 2 + Ex1[:, 1] ** 2 + Etx2[:, 0] ** 2 + Etx2[:, 1] ** 2
     return Ex1, Etx2, num, den
 
@@ -69,20 +69,18 @@ def essential_jacobian(R: np.ndarray, T: np.ndarray,
 
 
 def residual_jacobian(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray,
-                      B: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                      B: np.ndarray | None = None, parts: tuple | None = None) -> tuple[np.ndarray, np.ndarray]:
     """J (N, 5) = dr/dp of the Sampson distances at (R, T), and r (N,); B as in
-    essential_jacobian.
+    essential_jacobian; parts: _num_den at (R, T) when the caller has it.
 
-    All five parameters at once: the numerator's derivative ``X2^T dE_k X1`` is the outer
-    products X2 (x) X1 (N, 9) against vec(dE_k), and the denominator needs the first two rows
-    of dE_k X1 and of dE_k^T X2: two (N, 3) x (3, 10) products instead of a loop over k."""
-    E = skew(T) @ R
-    Ex1, Etx2, num, den = _num_den(X1, X2, E)
+    All five parameters at once: dE_k X1 for the five k is one (N, 3) x (3, 15) product, the
+    numerator's derivative ``X2^T dE_k X1`` its rows against X2, and the denominator needs the
+    first two rows of dE_k X1 and of dE_k^T X2 (one more (N, 3) x (3, 10) product)."""
+    Ex1, Etx2, num, den = _num_den(X1, X2, skew(T) @ R) if parts is None else parts
     dE, _ = essential_jacobian(R, T, B)                                # (5, 3, 3)
     n = len(X1)
-    outer = (X2[:, :, None] * X1[:, None, :]).reshape(n, 9)            # [i, j] -> X2_i X1_j
-    dnum = outer @ dE.reshape(5, 9).T                                  # (N, 5)
-    A = (X1 @ dE[:, :2, :].reshape(10, 3).T).reshape(n, 5, 2)          # rows 0, 1 of dE_k X1
+    A = (X1 @ dE.reshape(15, 3).T).reshape(n, 5, 3)                    # dE_k X1
+    dnum = np.einsum("nkj,nj->nk", A, X2)                              # (N, 5)
     C = (X2 @ dE[:, :, :2].transpose(1, 0, 2).reshape(3, 10)).reshape(n, 5, 2)   # of dE_k^T X2
     dden = 2 * (Ex1[:, None, 0] * A[:, :, 0] + Ex1[:, None, 1] * A[:, :, 1]
                 + Etx2[:, None, 0] * C[:, :, 0] + Etx2[:, None, 1] * C[:, :, 1])
@@ -133,7 +131,8 @@ def refine_rt(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray, max_
             except np.linalg.LinAlgError:
                 return R, T, it, cost
             R2, T2 = _retract(R, T, p, B)
-            r2 = sampson_residuals(X1, X2, skew(T2) @ R2)
+            parts = _num_den(X1, X2, skew(T2) @ R2)
+            r2 = parts[2] / np.sqrt(parts[3])
             if sw is not None:
                 r2 = r2 * sw
             c2 = r2 @ r2
@@ -148,7 +147,7 @@ def refine_rt(X1: np.ndarray, X2: np.ndarray, R: np.ndarray, T: np.ndarray, max_
         if done:
             break
         B = tangent_basis(T)
-        J, r = residual_jacobian(X1, X2, R, T, B)
+        J, r = residual_jacobian(X1, X2, R, T, B, parts)
         if sw is not None:
             J, r = J * sw[:, None], r * sw
     return R, T, it, cost

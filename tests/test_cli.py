@@ -61,6 +61,27 @@ class TestRunEndToEnd:
         assert translation_error_deg(np.array(rep["motion"]["translation_direction"]), T) < 0.5
         assert not rep["estimated_errors"]["degenerate"]
 
+    def test_thresholds_are_pixels_of_the_flow(self, pair45, tmp_path):
+        """The bundled pair upsampled 2x (3072 x 2048, JPEG 95; the flow still at 1536 px): its
+        pixel thresholds are 2 full-size pixels, so the forward-backward check rejects about as
+        many samples as on the pair itself (measured 330 against 341 of 1200; the copies differ
+        by resampling and JPEG).  Thresholds of 1 full-size pixel, 0.5 px of the flow, rejected
+        421 there: the test allows 3 % of the samples (36)."""
+        import cv2
+        for name in ("0004.jpg", "0005.jpg"):
+            im = cv2.imread(str(SAMPLES / name))
+            cv2.imwrite(str(tmp_path / name), cv2.resize(im, (3072, 2048), interpolation=cv2.INTER_CUBIC),
+                        [cv2.IMWRITE_JPEG_QUALITY, 95])
+        r = run(["run", tmp_path / "0004.jpg", tmp_path / "0005.jpg", "--calib", CALIB, "--out",
+                 tmp_path / "out", "--json", "--no-crosscheck"])
+        assert r.exit_code == 0, r.output
+        big, native = json.loads(r.output), json.loads(pair45[0].output)
+        assert big["options_used"]["thresholds_px"] == {"forward_backward": 2.0, "ransac": 2.0,
+                                                        "alpha": 2.0, "min_parallax": 2.0}
+        assert native["options_used"]["thresholds_px"]["forward_backward"] == 1.0
+        fb = [rep["correspondences"]["rejected"]["forward_backward"] for rep in (big, native)]
+        assert abs(fb[0] - fb[1]) <= 0.03 * native["correspondences"]["sampled"], fb
+
     def test_two_cameras_of_different_sizes(self, tmp_path):
         """--calib2 for a second camera whose image has another size: image 2 is resampled
         for the flow and its points mapped back to its own pixels and calibration."""

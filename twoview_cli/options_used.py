@@ -24,7 +24,8 @@ class OptionsUsed:
     guidance_fallback True in the latter case), algorithm, path ("general" or "homography"),
     refine, loss (None unless refined), rotation_method (of the reported R),
     linear_rotation_method (of the Section II estimate), noise ("structure" or "isotropic"),
-    correlated_noise, correlation_inflation, calibration_share."""
+    correlated_noise, correlation_inflation, calibration_share; thresholds_px: the pixel
+    thresholds in the image's full-size pixels (RunOptions.at_flow_scale)."""
 
     flow: str
     preset: str | None
@@ -40,13 +41,15 @@ class OptionsUsed:
     correlated_noise: bool
     correlation_inflation: float
     calibration_share: bool
+    thresholds_px: dict
 
     def to_dict(self) -> dict:
         return asdict(self)
 
 
 def options_used(options: RunOptions, est: Any, guidance: Any) -> OptionsUsed:
-    """The options as they took effect: est an estimation.Estimate, guidance the
+    """The options as they took effect: options with their thresholds in full-size pixels
+    (RunOptions.at_flow_scale), est an estimation.Estimate, guidance the
     correspondences.Guidance (None: none computed).  -> OptionsUsed."""
     general = bool(est.linear_determined)
     refined = general and est.linear is not None
@@ -64,7 +67,9 @@ def options_used(options: RunOptions, est: Any, guidance: Any) -> OptionsUsed:
         noise="structure" if noise.cov1_n.ndim == 3 else "isotropic",
         correlated_noise=bool(options.correlated_noise and (general or noise.inflation != 1.0)),
         correlation_inflation=float(noise.inflation),
-        calibration_share=est.calibration_errors is not None)
+        calibration_share=est.calibration_errors is not None,
+        thresholds_px={"forward_backward": options.fb_threshold_px, "ransac": options.ransac_threshold_px,
+                       "alpha": options.alpha_px, "min_parallax": options.min_parallax_px})
 
 
 def option_warnings(options: RunOptions, used: OptionsUsed, guidance: Any) -> list[str]:

@@ -23,8 +23,7 @@ from .errors import EstimationError, ImageSizeError
 from .conditioning import Conditioning, assess
 from .configuration import ConfigurationEvidence
 from .estimation import ConsistentSamples, Estimate, IntrinsicsStd, estimate
-from .flow_resolution import (FlowPair, check_grid, colours_at, overlay_image, pair_correspondences,
-                              read_pair)
+from .flow_resolution import FlowPair, check_grid, colours_at, overlay_image, pair_correspondences, read_pair
 from .motion import LinearSolution, MotionResult
 from .motion.covariance import MotionCovariance
 from .noise import NoiseModel
@@ -256,24 +255,25 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
         pair, cal1, cal2 = load_pair(image1, image2, calib1, calib2, options.max_pixels,
                                      options.max_side)
         check_grid(options.grid, *pair.size1)
+        px = options.at_flow_scale(pair.scale)           # its thresholds in full-size pixels
     with stage("flow"):
-        corr = correspond(pair, options, points1_px)
+        corr = correspond(pair, px, points1_px)
         check_not_mirrored(None if corr.guidance is None else corr.guidance.mirror)
     with stage("rejection"):
-        kept, counts = reject_outliers(corr, cal1, cal2, options)
+        kept, counts = reject_outliers(corr, cal1, cal2, px)
         overlap = overlap_evidence(len(corr.x1_px), corr.keep, kept.essential, corr.guidance)
         check_overlap(overlap)
 
     f_mean = mean_focal(cal1, cal2)
     with stage("motion"):
-        est = estimate(kept, len(corr.x1_px), cal1, cal2, options, options.alpha_px / f_mean,
-                       options.ransac_threshold_px / f_mean, f_mean,
+        est = estimate(kept, len(corr.x1_px), cal1, cal2, px, px.alpha_px / f_mean,
+                       px.ransac_threshold_px / f_mean, f_mean,
                        intrinsics_std(cal1, cal2, calib2 is None, options))
     motion, errors = est.motion, est.errors
     kept = count_used(counts, est, kept)
     cond = assess(est, overlap.inlier_fraction) if est.linear_determined else None
     degenerate = is_degenerate(est, cond)
-    used_options = options_used(options, est, corr.guidance)
+    used_options = options_used(px, est, corr.guidance)
     warnings = warnings_for(motion, degenerate, est, cond) + option_warnings(
         options, used_options, corr.guidance)
 

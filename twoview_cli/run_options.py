@@ -1,6 +1,6 @@
 """RunOptions: every option of one pair's run, recorded in its report."""
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 
 
 @dataclass(frozen=True)
@@ -16,6 +16,13 @@ class RunOptions:
     max_h_inlier_ratio, min_parallax_px: the scene's verdict (configuration.py); calib_std:
     intrinsics' std for calibrations without them; colmap, remove_outliers, normals, html: exports
     (html: report.html, report/html.py).
+
+    The pixel thresholds (fb_threshold_px, ransac_threshold_px, alpha_px, min_parallax_px) are
+    pixels of the flow's resolution (--max-side), where the correspondences are measured: the
+    same as the image's own pixels up to max_side, and at_flow_scale gives them in full-size
+    pixels for larger images (a threshold of 1 full-size pixel of a 6000 px photograph, 0.26
+    px of its 1536 px flow, kept the samples with the smallest errors and left error bars that
+    closure found too small: bench/README.md, "Pixel thresholds at the flow's resolution").
     """
 
     flow: str = "dis"
@@ -47,6 +54,15 @@ class RunOptions:
     normals: bool = False
     html: bool = True                  # report.html beside report.json (report/html.py)
     max_pixels: int = 100_000_000      # images declaring more pixels are refused unread
+
+    def at_flow_scale(self, scale: float) -> "RunOptions":
+        """These options with the pixel thresholds in full-size pixels of an image the flow
+        runs at ``scale`` times (flow_resolution.flow_scale: 1 up to max_side)."""
+        if scale == 1.0:
+            return self
+        return replace(self, fb_threshold_px=self.fb_threshold_px / scale,
+                       ransac_threshold_px=self.ransac_threshold_px / scale,
+                       alpha_px=self.alpha_px / scale, min_parallax_px=self.min_parallax_px / scale)
 
     def to_dict(self) -> dict:
         """The options as recorded in reports and batch completion markers (JSON types)."""

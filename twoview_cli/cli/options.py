@@ -186,7 +186,8 @@ def _correspondence_options():
                      help="Forward-backward check: sparse LK back at the samples, or a second "
                           "dense flow field."),
         click.option("--fb-threshold", type=px, default=1.0, show_default=True,
-                     help="Forward-backward consistency threshold (px, 0 < x <= 1000)."),
+                     help="Forward-backward consistency threshold (px of the flow's resolution, --max-side; "
+                          "0 < x <= 1000)."),
     ]
 
 
@@ -195,7 +196,8 @@ def _estimation_options():
     px = FiniteFloat(min=0, max=1000, min_open=True)
     return [
         click.option("--ransac-threshold", type=px, default=1.0, show_default=True,
-                     help="MAGSAC++ and cross-check inlier threshold (px, 0 < x <= 1000)."),
+                     help="MAGSAC++ inlier threshold (essential matrix, homography; px of the flow's "
+                          "resolution, --max-side; 0 < x <= 1000)."),
         click.option("--algorithm", type=click.Choice(["weng", "tsai-huang", "lt"]), default="weng",
                      show_default=True, help="Motion algorithm (error estimates: weng only)."),
         click.option("--rotation-method", type=click.Choice(["w", "e"]), default="w", show_default=True,
@@ -217,7 +219,7 @@ def _estimation_options():
         click.option("--sigma", type=SigmaParam(), default="auto", show_default=True,
                      help="Image noise std in pixels (0 < x <= 1000), or auto (from the residuals)."),
         click.option("--alpha", "alpha_px", type=FiniteFloat(min=0, max=1000), default=1.0,
-                     show_default=True, help="Threshold of the T ~ 0 test, in pixels (0 to 1000)."),
+                     show_default=True, help="Threshold of the T ~ 0 test, in px of the flow's resolution (0 to 1000)."),
         click.option("--correlated-noise/--independent-noise", default=True, show_default=True,
                      help="Widen the noise covariance by the measured spatial correlation of the "
                           "residuals over the grid (reported as correlation_inflation)."),
@@ -242,7 +244,8 @@ def _configuration_options():
                      help="H inliers / E inliers above which the scene is planar or a pure rotation."),
         click.option("--min-parallax", "min_parallax_px", type=FiniteFloat(0), default=1.0,
                      show_default=True,
-                     help="Median homography parallax (px) below which it is a pure rotation."),
+                     help="Median homography parallax (px of the flow's resolution) below which it is "
+                          "a pure rotation."),
     ]
 
 

@@ -284,17 +284,16 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
             if cross.disagrees:
                 warnings.append(cross.warning())
 
-    used = est.used
-    reason = sample_reasons(corr, kept, used)
+    reason = sample_reasons(corr, kept, est.used)
     overlay, scale = overlay_image(pair, OVERLAY_SIDE)
     return PairResult(
         image1=str(image1), image2=str(image2), calib1=cal1, calib2=cal2, options=options,
-        x1_px=corr.x1_px, x2_px=corr.x2_px, used=used, reason=reason, counts=counts, motion=motion,
+        x1_px=corr.x1_px, x2_px=corr.x2_px, used=est.used, reason=reason, counts=counts, motion=motion,
         errors=errors, noise_errors=est.noise_errors, calibration_errors=est.calibration_errors,
         noise=est.noise, degenerate=degenerate,
         rotation_method=est.rotation_method, configuration=est.configuration,
         overlap=overlap, conditioning=cond, options_used=used_options,
         linear=est.linear, linear_errors=est.linear_errors, linear_determined=est.linear_determined,
         linear_solution=est.linear_solution, internals=est.internals, crosscheck=cross,
-        colours=colours_at(pair, corr.x1_px[used]), overlay=overlay, overlay_scale=scale,
+        colours=colours_at(pair, corr.x1_px[est.used]), overlay=overlay, overlay_scale=scale,
         timing_s=stage.timing_s, warnings=tuple(warnings))

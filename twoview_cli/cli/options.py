@@ -244,8 +244,7 @@ def _configuration_options():
                      help="H inliers / E inliers above which the scene is planar or a pure rotation."),
         click.option("--min-parallax", "min_parallax_px", type=FiniteFloat(0), default=1.0,
                      show_default=True,
-                     help="Median homography parallax (px of the flow's resolution) below which it is "
-                          "a pure rotation."),
+                     help="Median homography parallax (flow px) below which it is a pure rotation."),
     ]
 
 

@@ -45,10 +45,20 @@ class TestOverlapRule:
         n = 1000
         # enough of the samples, but few of the kept ones fit: noise-like
         assert not overlaps(evidence(n, n, int(0.5 * n)), o)
-        # nearly all kept ones fit, but few samples were kept: mirror-like
-        assert not overlaps(evidence(n, int(0.04 * n), int(0.04 * n)), o)
+        # nearly all kept ones fit, but few samples were kept, and fewer than min_weak_inliers
+        assert not overlaps(evidence(n, o.min_weak_inliers - 1, o.min_weak_inliers - 1), o)
         assert overlaps(evidence(n, int(0.1 * n), int(0.09 * n)), o)
+        assert not evidence(n, int(0.1 * n), int(0.09 * n)).weak
         assert not overlaps(evidence(n, 0, 0), o)
+
+    def test_weak_but_there_is_not_refused(self):
+        """Under 5 % of the samples on one motion but min_weak_inliers of them, at 0.8 of the
+        kept (the masked fountain 4 views apart): a pose, flagged weak; the same count at a
+        noise-like ratio (0.6) is refused."""
+        o = OverlapOptions()
+        weak = evidence(1000, 36, 29)
+        assert overlaps(weak, o) and weak.weak and weak.inlier_fraction < o.min_inlier_fraction
+        assert not overlaps(evidence(1000, 50, 30), o)
 
     def test_refusal_gives_the_evidence(self):
         with pytest.raises(EstimationError, match="may not overlap") as err:

@@ -52,10 +52,18 @@ class OverlapOptions:
     homography and more than mirror_ratio times the direct matches' fundamental-matrix
     inliers.  Measured (bench/README.md, the mirror columns): overlapping pairs <= 60 mirrored
     inliers and <= 1.6 times their direct ones (chessboards, whose mirror image is a
-    chessboard); mirrored pairs >= 252 and >= 5.0; noise and unrelated scenes <= 16."""
+    chessboard); mirrored pairs >= 252 and >= 5.0; noise and unrelated scenes <= 16.
+
+    min_weak_inliers: a pair below min_inlier_fraction whose inliers are still at least this
+    many, and min_inlier_ratio of the kept samples, is not refused: its evidence is weak but
+    there (a small object seen from far apart: the masked fountain 4 views apart, 29 samples at
+    0.83 of the kept), so its pose is computed and flagged degenerate (``weak``, conditioning.py).
+    Noise and unrelated scenes never reach the ratio, whatever their count (<= 0.64 and <=
+    0.62 above)."""
 
     min_inlier_fraction: float = 0.05
     min_inlier_ratio: float = 0.70
+    min_weak_inliers: int = 20
     min_mirrored_inliers: int = 50
     mirror_ratio: float = 3.0
 
@@ -64,9 +72,10 @@ class OverlapOptions:
             v = getattr(self, name)
             if not 0.0 <= v < 1.0:
                 raise InputError(f"{name} must be in [0, 1), got {v}")
-        if not (self.min_mirrored_inliers >= 5 and self.mirror_ratio >= 1.0):
-            raise InputError(f"min_mirrored_inliers must be >= 5 and mirror_ratio >= 1, got "
-                             f"{self.min_mirrored_inliers} and {self.mirror_ratio}")
+        if not (self.min_mirrored_inliers >= 5 and self.mirror_ratio >= 1.0 and self.min_weak_inliers >= 8):
+            raise InputError(f"min_mirrored_inliers must be >= 5, mirror_ratio >= 1 and "
+                             f"min_weak_inliers >= 8, got {self.min_mirrored_inliers}, "
+                             f"{self.mirror_ratio} and {self.min_weak_inliers}")
 
 
 @dataclass(frozen=True)
@@ -92,6 +101,11 @@ class OverlapEvidence:
     def inlier_fraction(self) -> float:
         """E inliers over all samples."""
         return self.essential_inliers / self.sampled if self.sampled else 0.0
+
+    @property
+    def weak(self) -> bool:
+        """Below OverlapOptions' min_inlier_fraction: a pair that passed on its count of inliers."""
+        return self.inlier_fraction < OverlapOptions().min_inlier_fraction
 
     @property
     def inlier_ratio(self) -> float:
@@ -153,10 +167,11 @@ def check_not_mirrored(mirror: MirrorEvidence | None,
 
 
 def overlaps(evidence: OverlapEvidence, options: OverlapOptions = OverlapOptions()) -> bool:
-    """True unless a fraction falls below its threshold or image 2 looks mirrored (module
-    docstring)."""
-    return bool(evidence.inlier_fraction >= options.min_inlier_fraction
-                and evidence.kept and evidence.inlier_ratio >= options.min_inlier_ratio
+    """True unless the inliers are too few a fraction of the samples (and fewer than
+    min_weak_inliers), or of the kept ones, or image 2 looks mirrored (module docstring)."""
+    enough = (evidence.inlier_fraction >= options.min_inlier_fraction
+              or evidence.essential_inliers >= options.min_weak_inliers)
+    return bool(enough and evidence.kept and evidence.inlier_ratio >= options.min_inlier_ratio
                 and not is_mirrored(evidence.mirror, options))
 
 
@@ -167,5 +182,5 @@ def check_overlap(evidence: OverlapEvidence, options: OverlapOptions = OverlapOp
     if not overlaps(evidence, options):
         raise EstimationError(
             f"the images may not overlap: {evidence.describe()} (an overlapping pair has at "
-            f"least {options.min_inlier_fraction:.0%} of the samples and {options.min_inlier_ratio:.0%} "
-            "of the kept ones on one motion)")
+            f"least {options.min_inlier_fraction:.0%} of the samples, or {options.min_weak_inliers}, "
+            f"and {options.min_inlier_ratio:.0%} of the kept ones on one motion)")

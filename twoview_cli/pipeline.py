@@ -55,7 +55,8 @@ class PairResult:
     Section II internals when the algorithm is Weng et al.'s; internals: the estimator's own
     (LTSolution for L-T).  rotation_method: how R was obtained, as reported.
     overlap: the evidence that the images overlap (overlap.py); conditioning: the general
-    path's weak-evidence signals (conditioning.py; None on the homography paths), whose
+    path's weak-evidence signals (conditioning.py; None on the homography paths unless the
+    overlap is weak), whose
     reasons set ``degenerate``.  options_used: the options as they took effect (options_used.py).
     colours (M, 3) uint8 RGB of image 1 at the M used samples; overlay (h, w, 3) uint8 RGB:
     image 1 at most OVERLAY_SIDE px, ``overlay_scale`` its size over the image's.
@@ -271,7 +272,7 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
                        intrinsics_std(cal1, cal2, calib2 is None, options))
     motion, errors = est.motion, est.errors
     kept = count_used(counts, est, kept)
-    cond = assess(est, overlap.inlier_fraction) if est.linear_determined else None
+    cond = assess(est, overlap.inlier_fraction) if est.linear_determined or overlap.weak else None
     degenerate = is_degenerate(est, cond)
     used_options = options_used(px, est, corr.guidance)
     warnings = warnings_for(motion, degenerate, est, cond) + option_warnings(

@@ -21,6 +21,10 @@ TRIM = 3.0
 #: COLMAP's RANSAC stops after this many trials once its confidence (0.9999, times its
 #: dyn_num_trials_multiplier 3) is reached; COLMAP's default 1000 costs ~0.1 s per pair.
 MIN_TRIALS = 100
+#: ... and after at most this many (COLMAP's default, 100 000, took 10 s on a weak pair, the masked
+#: fountain 0006-0010: 17 of 95 matches inliers, so the confidence is never reached).  At 30 %
+#: inliers 10 000 trials find an all-inlier sample with probability 1 - 3e-11; at 18 %, 85 %.
+MAX_TRIALS = 10_000
 
 
 @dataclass(frozen=True)
@@ -82,6 +86,7 @@ def colmap_relative_pose(matches: Matches, cal1: Calibration, cal2: Calibration,
     opts.random_seed = int(seed)
     opts.num_threads = 1            # one pair per worker: batch parallelises over pairs
     opts.min_num_trials = MIN_TRIALS
+    opts.max_num_trials = MAX_TRIALS
     found = pycolmap.estimate_relative_pose(cam1, a, cam2, b, opts)
     if found is None:
         return None

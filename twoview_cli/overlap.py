@@ -58,8 +58,8 @@ class OverlapOptions:
     many, and min_inlier_ratio of the kept samples, is not refused: its evidence is weak but
     there (a small object seen from far apart: the masked fountain 4 views apart, 29 samples at
     0.83 of the kept), so its pose is computed and flagged degenerate (``weak``, conditioning.py).
-    Noise and unrelated scenes never reach the ratio, whatever their count (<= 0.64 and <=
-    0.62 above)."""
+    Noise and unrelated scenes never reach the ratio, whatever their count (noise <= 0.64,
+    above; unrelated <= 0.62, bench/README.md)."""
 
     min_inlier_fraction: float = 0.05
     min_inlier_ratio: float = 0.70

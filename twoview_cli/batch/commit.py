@@ -27,9 +27,11 @@ if TYPE_CHECKING:
     from ..calibration import Calibration
 
 MARKER = ".twoview-complete.json"
-#: Schema of the completion marker (the version that added the PairSummary and the
-#: calibration hash; markers of other versions are redone by --resume).
-MARKER_SCHEMA = "twoview.batch-pair/2"
+#: Schema of the completion marker (2 added the PairSummary and the calibration hash; 3: the
+#: pixel thresholds became pixels of the flow's resolution, run_options.RunOptions, so a pair of
+#: a larger image made before means other thresholds under the same options); markers of other
+#: versions are redone by --resume.
+MARKER_SCHEMA = "twoview.batch-pair/3"
 
 T = TypeVar("T")
 

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..closure import chi2_3_quantile
 from ..ground_truth import GroundTruth
-from ..metrics import rotation_error_deg
+from ..metrics import rotation_angle, rotation_error_deg, translation_error_deg
 from ..motion.linalg import rotation_log
 
 #: Poses {image name: (R (3, 3), t (3,))}, world to camera ``x_cam = R x_world + t``.
@@ -167,11 +167,10 @@ def contradictions(rec, pairs) -> list[dict]:
         (Ra, ta), (Rb, tb) = poses[p.image1], poses[p.image2]
         R = Rb @ Ra.T
         t = tb - R @ ta
-        zr = np.linalg.norm(rotation_log(R @ p.R.T)) / np.sqrt(np.trace(p.cov_omega))
+        zr = rotation_angle(R @ p.R.T) / np.sqrt(np.trace(p.cov_omega))
         zt = float("nan")
         if p.cov_T is not None and np.linalg.norm(t) > 0:
-            ang = np.arctan2(np.linalg.norm(np.cross(p.T, t)), p.T @ t)
-            zt = ang / np.sqrt(np.trace(p.cov_T))
+            zt = np.radians(translation_error_deg(p.T, t)) / np.sqrt(np.trace(p.cov_T))
         if zr > CONTRADICTION_Z or zt > CONTRADICTION_Z:
             out.append({"pair": f"{Path(p.image1).stem}__{Path(p.image2).stem}",
                         "rotation_z": float(zr), "translation_z": float(zt)})

@@ -146,7 +146,7 @@ def truth(p1, p2, cal):
 def measure(p1, p2, cal1, cal2, options):
     """-> dict of the evidence of one pair (the pipeline's stages, module docstring)."""
     pair, c1, c2 = load_pair(p1, p2, cal1, cal2, options.max_pixels, options.max_side)
-    o = options
+    o = options.at_flow_scale(pair.scale)          # its thresholds in full-size pixels, as run_pair
     corr = pair_correspondences(pair, o.fb_threshold_px, grid=o.grid, method=o.flow,
                                 preset=o.preset, guidance=o.guidance, sampling=o.sampling,
                                 fb_check=o.fb_check, seed=o.seed)

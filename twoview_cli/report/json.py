@@ -2,6 +2,7 @@
 versions."""
 
 import json
+from functools import cache
 from importlib import metadata
 
 import numpy as np
@@ -13,8 +14,8 @@ from ..pipeline import PairResult
 SCHEMA = "twoview.report/1"
 
 
-def versions() -> dict[str, str | None]:
-    """Versions of twoview and its libraries, read from package metadata (no heavy imports)."""
+@cache
+def _versions() -> dict[str, str | None]:
     out = {}
     for name, dist in (("twoview", "twoview"), ("numpy", "numpy"), ("scipy", "scipy"),
                        ("opencv", "opencv-contrib-python-headless"), ("pycolmap", "pycolmap"),
@@ -24,6 +25,12 @@ def versions() -> dict[str, str | None]:
         except metadata.PackageNotFoundError:
             out[name] = None
     return out
+
+
+def versions() -> dict[str, str | None]:
+    """Versions of twoview and its libraries, read from package metadata (no heavy imports)
+    once per process (~20 ms: a batch worker writes a report per pair)."""
+    return dict(_versions())
 
 
 def _list(a):

@@ -134,6 +134,22 @@ class TestCorruptImage:
         assert s["stats"]["reconstruction"][0]["status"] == "failed"
 
 
+class TestTwoImages:
+    def test_refused_plainly_before_the_mapper(self, tmp_path):
+        """Two views give no model on either of COLMAP's mappers (GLOMAP keeps tracks through
+        three or more images): the folder's model fails with the reason, the pair's own
+        outputs stay, and no reconstruction folder is written."""
+        d = tmp_path / "two"
+        d.mkdir()
+        for n in ("0004.jpg", "0005.jpg"):
+            shutil.copy(SAMPLES / n, d / n)
+        res = run(["batch", d, "--calib", CALIB, "-o", tmp_path / "out", "--reconstruct", *FAST])
+        assert res.exit_code == 4, res.output
+        assert "model       two: failed: a model needs at least 3 images, the folder has 2" in res.output
+        assert not folder_model(tmp_path / "out", "two").exists()
+        assert (tmp_path / "out" / "two" / "0004__0005" / "report.json").exists()
+
+
 def _pair(a, b, x1, x2):
     n = len(x1)
     return PairMatches(image1=a, image2=b, x1_px=np.asarray(x1, float), x2_px=np.asarray(x2, float),

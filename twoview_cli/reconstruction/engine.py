@@ -28,10 +28,12 @@ MAPPERS = ("incremental", "global")
 
 @contextmanager
 def quiet_colmap() -> Iterator[None]:
-    """COLMAP's log (glog, stderr) limited to errors inside the block: the library is silent."""
+    """COLMAP's log (glog, stderr) off inside the block but for fatal messages: the library is
+    silent, and a mapper that fails (GLOMAP logs "Global mapping failed" at ERROR level) ends
+    in an empty result or an exception, which twoview reports in a line of its own."""
     import pycolmap
     level = pycolmap.logging.minloglevel
-    pycolmap.logging.minloglevel = 2
+    pycolmap.logging.minloglevel = 3
     try:
         yield
     finally:

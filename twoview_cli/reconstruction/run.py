@@ -20,6 +20,10 @@ MODEL_DIR = "reconstruction"
 #: A registered image that sees fewer 3-D points than this is not held by the model (its pose
 #: came from the rotation and translation averaging alone): it is taken out.
 MIN_IMAGE_POINTS = 20
+#: Fewest images of a folder's model: from two views neither of COLMAP's mappers builds one
+#: (GLOMAP keeps only tracks through three or more images; the incremental mapper discards
+#: its initial pair, measured on the bundled 0004-0005 with its start relaxed to 2 degrees).
+MIN_IMAGES = 3
 
 
 @dataclass(frozen=True)
@@ -135,6 +139,9 @@ def build_models(names: Sequence[str], image_dir: Path, calib: Calibration,
     """-> (models largest first, the scale hinges' notes, Keypoints).  Raises EstimationError
     when no model comes out."""
     from .engine import quiet_colmap, run_mapper, write_database
+    if len(names) < MIN_IMAGES:
+        raise EstimationError(f"a model needs at least {MIN_IMAGES} images, the folder has "
+                              f"{len(names)} (the pair's own outputs are its two-view model)")
     if not pairs:
         raise EstimationError("no pair of the folder can enter a model (every pair failed or "
                               "was left out)")

@@ -138,14 +138,15 @@ class TestTwoImages:
     def test_refused_plainly_before_the_mapper(self, tmp_path):
         """Two views give no model on either of COLMAP's mappers (GLOMAP keeps tracks through
         three or more images): the folder's model fails with the reason, the pair's own
-        outputs stay, and no reconstruction folder is written."""
+        outputs stay, and no reconstruction folder is written.  (Likewise a folder of three
+        whose usable pairs hold two images.)"""
         d = tmp_path / "two"
         d.mkdir()
         for n in ("0004.jpg", "0005.jpg"):
             shutil.copy(SAMPLES / n, d / n)
         res = run(["batch", d, "--calib", CALIB, "-o", tmp_path / "out", "--reconstruct", *FAST])
         assert res.exit_code == 4, res.output
-        assert "model       two: failed: a model needs at least 3 images, the folder has 2" in res.output
+        assert "model       two: failed: a model needs at least 3 images, the pairs that can enter hold 2" in res.output
         assert not folder_model(tmp_path / "out", "two").exists()
         assert (tmp_path / "out" / "two" / "0004__0005" / "report.json").exists()
 

@@ -139,12 +139,13 @@ def build_models(names: Sequence[str], image_dir: Path, calib: Calibration,
     """-> (models largest first, the scale hinges' notes, Keypoints).  Raises EstimationError
     when no model comes out."""
     from .engine import quiet_colmap, run_mapper, write_database
-    if len(names) < MIN_IMAGES:
-        raise EstimationError(f"a model needs at least {MIN_IMAGES} images, the folder has "
-                              f"{len(names)} (the pair's own outputs are its two-view model)")
     if not pairs:
         raise EstimationError("no pair of the folder can enter a model (every pair failed or "
                               "was left out)")
+    seen = {n for p in pairs for n in (p.image1, p.image2)}
+    if len(seen) < MIN_IMAGES:
+        raise EstimationError(f"a model needs at least {MIN_IMAGES} images, the pairs that can "
+                              f"enter hold {len(seen)} (a pair's own outputs are its two-view model)")
     kp = build_keypoints(pairs, options.merge_px)
     with tempfile.TemporaryDirectory(prefix="twoview-model-") as work, quiet_colmap():
         write_database(Path(work) / "database.db", names, calib, kp, pairs)

@@ -10,6 +10,25 @@ from .errors import InputError
 
 #: {image name: (K (3, 3), R (3, 3), t (3,))}, world-to-camera ``x_cam = R x_world + t``.
 GroundTruth = dict[str, tuple[np.ndarray, np.ndarray, np.ndarray]]
+#: Largest |R R^T - I| of a ground-truth rotation: fountain-P11's, written to 7 digits, reach
+#: 1e-6.
+ROTATION_TOL = 1e-4
+
+
+def _camera(c: dict) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(K, R, t) of one cameras.json entry; ValueError unless K and R are 3 x 3, t has 3
+    entries, all finite, and R is a rotation (ROTATION_TOL, determinant +1)."""
+    K, R, t = (np.array(c[k], float) for k in ("K", "R", "t"))
+    if K.shape != (3, 3) or R.shape != (3, 3) or t.shape != (3,):
+        raise ValueError(f"{c['image']}: K and R must be 3 x 3 and t of 3 numbers, got shapes "
+                         f"{K.shape}, {R.shape}, {t.shape}")
+    if not all(np.isfinite(a).all() for a in (K, R, t)):
+        raise ValueError(f"{c['image']}: K, R or t is not finite")
+    off = float(np.abs(R @ R.T - np.eye(3)).max())
+    if off > ROTATION_TOL or np.linalg.det(R) <= 0:
+        raise ValueError(f"{c['image']}: R is not a rotation (|R R^T - I| = {off:.2g}, "
+                         f"det {np.linalg.det(R):.3g})")
+    return K, R, t
 
 
 def load_ground_truth(path: str | Path, registered_only: bool = False) -> GroundTruth:
@@ -19,9 +38,11 @@ def load_ground_truth(path: str | Path, registered_only: bool = False) -> Ground
     an unreadable or malformed file."""
     try:
         data = json.loads(Path(path).read_text())
-        return {c["image"]: (np.array(c["K"], float), np.array(c["R"], float), np.array(c["t"], float))
-                for c in data["cameras"] if not (registered_only and c.get("registered") is False)}
-    except (OSError, ValueError, KeyError, TypeError) as e:
+        return {c["image"]: _camera(c) for c in data["cameras"]
+                if not (registered_only and c.get("registered") is False)}
+    except KeyError as e:
+        raise InputError(f"{path}: not a readable cameras.json (no {e} entry)") from e
+    except (OSError, ValueError, TypeError) as e:
         raise InputError(f"{path}: not a readable cameras.json ({e})") from e
 
 

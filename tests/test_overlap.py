@@ -166,14 +166,14 @@ class TestRunRefusesNonOverlapping:
         assert rep["estimated_errors"]["degenerate"] is False
 
 
-def _est(zR_deg=(0.01, 0.01), std=(0.01, 0.01), flags=()):
+def _est(zR_deg=(0.01, 0.01), std=(0.01, 0.01), flags=(), focal=None):
     """A stand-in estimation.Estimate: linear and refined motions zR_deg[0] apart in rotation
-    (about z) with std; the same T."""
+    (about z) with std; the same T; focal: its focal_check.FocalEvidence."""
     from twoview_cli.synthetic import rotation_matrix
     mk = lambda R, fl=(): SimpleNamespace(R=R, T=np.array([1.0, 0, 0]), flags=fl)
     cov = SimpleNamespace(rotation_std_deg=std[0], translation_direction_std_deg=std[1])
     return SimpleNamespace(linear=mk(np.eye(3)), motion=mk(rotation_matrix((0, 0, 1), zR_deg[0]), flags),
-                           linear_errors=cov, errors=cov)
+                           linear_errors=cov, errors=cov, focal=focal)
 
 
 class TestConditioning:
@@ -186,6 +186,14 @@ class TestConditioning:
         c = assess(_est(zR_deg=(1.2 * z * np.hypot(0.01, 0.01), 0)), inlier_fraction=0.5)
         assert c.weak and "differ" in c.reasons[0]
         assert not assess(_est(zR_deg=(0.8 * z * np.hypot(0.01, 0.01), 0)), 0.5).weak
+
+    def test_a_contradicted_focal_length(self):
+        from twoview_cli.focal_check import FocalEvidence
+        z = ConditioningOptions().max_focal_z
+        c = assess(_est(focal=FocalEvidence(scale=1.25, z=1.1 * z, focal_px=1100.0)), 0.5)
+        assert c.weak and "focal length 1.25 times" in c.reasons[0] and "1375 px" in c.reasons[0]
+        assert not assess(_est(focal=FocalEvidence(scale=1.25, z=0.9 * z, focal_px=1100.0)), 0.5).weak
+        assert c.to_dict()["focal"] == {"scale": 1.25, "z": 1.1 * z, "focal_px": 1100.0}
 
     def test_points_behind_and_few_inliers(self):
         assert assess(_est(flags=("negative_depths",)), 0.5).reasons == ("points lie behind a camera",)

@@ -10,24 +10,33 @@ Three signals, measured on real pairs (bench/bench_overlap.py, bench/README.md):
   the motion (a plane, flow that follows a wrong surface): ``linear_disagreement``;
 * points behind a camera (the ``negative_depths`` flag of the motion);
 * the essential inliers' share of the samples (overlap.OverlapEvidence.inlier_fraction):
-  little of the image on one motion.
+  little of the image on one motion;
+* the focal length the pair fits best against the calibration's (focal_check.py): a wrong
+  calibration gives a confident wrong motion that nothing else flags.
 """
 
 from dataclasses import asdict, dataclass
 
 import numpy as np
 
+from .focal_check import FocalEvidence
 from .metrics import rotation_error_deg, translation_error_deg
+
+
+#: The focal test's z (focal_check) above which the calibration is contradicted.
+FOCAL_Z = 10.0
 
 
 @dataclass(frozen=True)
 class ConditioningOptions:
     """max_disagreement_z: the linear/refined difference over its sigma (R or T) above which
     the estimate is degenerate; min_inlier_fraction: essential inliers over the samples below
-    which it is (bench/README.md: the conditioning table)."""
+    which it is (bench/README.md: the conditioning table); max_focal_z: the focal test's z
+    above which it is (FOCAL_Z)."""
 
     max_disagreement_z: float = 8.0
     min_inlier_fraction: float = 0.065
+    max_focal_z: float = FOCAL_Z
 
 
 def linear_disagreement(est) -> tuple[float, float]:
@@ -48,14 +57,15 @@ def linear_disagreement(est) -> tuple[float, float]:
 @dataclass(frozen=True)
 class Conditioning:
     """The evidence and its reasons: z_R, z_T (linear_disagreement), negative_depths,
-    inlier_fraction; reasons: one short phrase per signal beyond its threshold (empty: not
-    weak)."""
+    inlier_fraction, focal (focal_check.FocalEvidence, None off the refined general path);
+    reasons: one short phrase per signal beyond its threshold (empty: not weak)."""
 
     z_R: float
     z_T: float
     negative_depths: bool
     inlier_fraction: float
     reasons: tuple[str, ...]
+    focal: FocalEvidence | None = None
 
     @property
     def weak(self) -> bool:
@@ -84,8 +94,13 @@ def assess(est, inlier_fraction: float,
         reasons.append("points lie behind a camera")
     if inlier_fraction < options.min_inlier_fraction:
         reasons.append(f"only {inlier_fraction:.0%} of the samples fit one motion")
+    f = est.focal
+    if f is not None and f.z > options.max_focal_z:
+        reasons.append(f"the pair fits a focal length {f.scale:.3g} times the calibration's "
+                       f"({f.scale * f.focal_px:.0f} px against {f.focal_px:.0f} px, {f.z:.0f} "
+                       "sigma): check the calibration")
     return Conditioning(z_R=zr, z_T=zt, negative_depths=neg, inlier_fraction=float(inlier_fraction),
-                        reasons=tuple(reasons))
+                        reasons=tuple(reasons), focal=f)
 
 
 def general_weakness(general, options: ConditioningOptions = ConditioningOptions()) -> str:

@@ -14,9 +14,10 @@ from typing import Any
 import numpy as np
 
 from .blocks import sampson_check, transfer_check, widened, widening_warning
-from .calibration.uncertainty import calibration_inputs
+from .calibration.uncertainty import IntrinsicsStd, calibration_inputs
 from .calibration import Calibration
 from .errors import EstimationError, InputError
+from .focal_check import FocalEvidence, focal_evidence, mean_focal_px
 from .conditioning import general_weakness, undetermined
 from .configuration import ConfigurationEvidence, ConfigurationOptions, classify
 from .motion import ESTIMATORS, LinearSolution, MotionResult
@@ -31,8 +32,8 @@ from .motion.refine import refine_motion
 from .motion.refined_covariance import (Linearization, calibration_covariance, linearize,
                                         refined_covariance)
 from .motion.robust import refine_motion_robust, robust_weights
-from .noise import (NoiseModel, noise_model, residual_sigma, sampson_inflation, structure_noise,
-                    transfer_inflation, transfer_structure_noise)
+from .noise import (NoiseModel, noise_model, residual_sigma, sample_inflation, sampson_inflation,
+                    structure_noise, transfer_inflation, transfer_structure_noise)
 from .run_options import RunOptions
 from .trim import sampson_outliers
 
@@ -59,21 +60,6 @@ class ConsistentSamples:
 
 
 @dataclass(frozen=True)
-class IntrinsicsStd:
-    """Standard deviations of the intrinsics (calibration/uncertainty.py) of camera 1 and 2
-    (None: unknown); shared: both images were taken with the one calibrated camera, so one
-    set of intrinsics moves both."""
-
-    std1: np.ndarray | None
-    std2: np.ndarray | None
-    shared: bool
-
-    @property
-    def known(self) -> bool:
-        return self.std1 is not None and (self.shared or self.std2 is not None)
-
-
-@dataclass(frozen=True)
 class Estimate:
     """What the estimation stage gives the pair's result (see PairResult)."""
 
@@ -92,6 +78,7 @@ class Estimate:
     configuration: ConfigurationEvidence | None
     warnings: tuple[str, ...] = ()
     trimmed: np.ndarray | None = None      # (K,) bool over kept: dropped by trim.py, refitted
+    focal: FocalEvidence | None = None     # the refined general path's focal test (focal_check)
 
 
 def decide_configuration(kept: ConsistentSamples, threshold_n: float, focal_px: float,
@@ -182,12 +169,13 @@ def estimate_general(kept: ConsistentSamples, n_samples: int, cal1: Calibration,
     noise_errors = errors
     if calib is not None:
         errors = errors.plus(calib)
+    focal = None if linear is None else _focal(kept, used, motion, cal1, cal2, options, intrinsics)
     return Estimate(motion=motion, errors=errors, noise_errors=noise_errors,
                     calibration_errors=calib, noise=replace(noise, check=check), used=used,
                     rotation_method=estimator.rotation or options.rotation_method, linear=linear,
                     linear_errors=linear_errors if linear is not None else None,
                     linear_solution=solution, linear_determined=True, internals=internals,
-                    configuration=evidence, warnings=widening_warning(check))
+                    configuration=evidence, warnings=widening_warning(check), focal=focal)
 
 
 def homography_noise(kept: ConsistentSamples, m: np.ndarray, H: np.ndarray, residuals: np.ndarray,
@@ -207,6 +195,18 @@ def homography_noise(kept: ConsistentSamples, m: np.ndarray, H: np.ndarray, resi
     return noise_model(options.sigma, lambda: (transfer_sigma(residuals, n_params) * focal_px,
                        "auto: symmetric transfer residuals of the homography"), inflation,
                        cal1, cal2)
+
+
+def _focal(kept: ConsistentSamples, used, motion, cal1, cal2, options: RunOptions,
+           intrinsics: IntrinsicsStd) -> FocalEvidence | None:
+    """focal_check on the used samples of the refined motion, with their correlation inflation
+    (noise.sample_inflation, as the noise model's)."""
+    e = kept.essential
+    def inflation(r):
+        return (sample_inflation(r, used, options.grid, kept.x1_px[e], (cal1.width, cal1.height))
+                if options.correlated_noise else 1.0)
+    return focal_evidence(kept.x1_n[e], kept.x2_n[e], motion.R, motion.T, mean_focal_px(cal1, cal2),
+                          inflation, intrinsics.focal_rel_std(cal1, cal2))
 
 
 def estimate_homography(kept: ConsistentSamples, n_samples: int, cal1: Calibration,

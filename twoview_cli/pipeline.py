@@ -23,6 +23,7 @@ from .errors import EstimationError, ImageSizeError
 from .conditioning import Conditioning, assess
 from .configuration import ConfigurationEvidence
 from .estimation import ConsistentSamples, Estimate, IntrinsicsStd, estimate
+from .focal_check import mean_focal_px as mean_focal     # pixel thresholds -> focal units
 from .flow_resolution import FlowPair, check_grid, colours_at, overlay_image, pair_correspondences, read_pair
 from .motion import LinearSolution, MotionResult
 from .motion.covariance import MotionCovariance
@@ -179,11 +180,6 @@ def intrinsics_std(cal1: Calibration, cal2: Calibration, shared: bool,
     def std(cal):
         return cal.std if cal.std is not None else given
     return IntrinsicsStd(std1=std(cal1), std2=std(cal2), shared=shared)
-
-
-def mean_focal(cal1: Calibration, cal2: Calibration) -> float:
-    """Mean focal length of both cameras in pixels (converts pixel thresholds to focal units)."""
-    return 0.25 * (sum(cal1.focal_px) + sum(cal2.focal_px))
 
 
 def is_degenerate(est: Estimate, cond: Conditioning | None) -> bool:

@@ -7,6 +7,7 @@ calibrated coordinates move with k by ``dx_n/dk``, and the refined motion by
 """
 
 import copy
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -15,6 +16,26 @@ from .model import Calibration
 #: Names of the intrinsics, in OpenCV's order.
 INTRINSIC_NAMES = ("fx", "fy", "cx", "cy", "k1", "k2", "p1", "p2", "k3", "k4", "k5", "k6",
                    "s1", "s2", "s3", "s4", "tau_x", "tau_y")
+
+
+@dataclass(frozen=True)
+class IntrinsicsStd:
+    """Standard deviations of the intrinsics of camera 1 and 2 (None: unknown); shared: both
+    images were taken with the one calibrated camera, so one set of intrinsics moves both."""
+
+    std1: np.ndarray | None
+    std2: np.ndarray | None
+    shared: bool
+
+    @property
+    def known(self) -> bool:
+        return self.std1 is not None and (self.shared or self.std2 is not None)
+
+    def focal_rel_std(self, cal1: Calibration, cal2: Calibration) -> float:
+        """The relative std of the focal length (fx, fy), the larger camera's; 0 unknown."""
+        rel = [float(np.mean(np.asarray(std, float)[:2] / np.asarray(cal.focal_px, float)))
+               for std, cal in ((self.std1, cal1), (self.std2, cal2)) if std is not None]
+        return max(rel, default=0.0)
 
 
 def intrinsics(cal: Calibration) -> np.ndarray:

@@ -29,13 +29,13 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 DATA = ROOT.parent / "shared" / "data"
 
-from twoview_cli.calibration import Calibration, read_calibration
+from twoview_cli.calibration import Calibration, mean_focal_px, read_calibration
 from twoview_cli.conditioning import assess, linear_disagreement
 from twoview_cli.flow_resolution import pair_correspondences
 from twoview_cli.errors import EstimationError
 from twoview_cli.estimation import estimate
 from twoview_cli.overlap import is_mirrored, overlap_evidence, overlaps
-from twoview_cli.pipeline import intrinsics_std, load_pair, mean_focal, reject_outliers
+from twoview_cli.pipeline import intrinsics_std, load_pair, reject_outliers
 from twoview_cli.run_options import RunOptions
 
 FOUNTAIN = DATA / "fountain-P11" / "images"
@@ -164,7 +164,7 @@ def measure(p1, p2, cal1, cal2, options):
                mirrored=is_mirrored(ev.mirror))
     if kept is None:
         return row
-    f = mean_focal(c1, c2)
+    f = mean_focal_px(c1, c2)
     est = estimate(kept, len(corr.x1_px), c1, c2, o, o.alpha_px / f, o.ransac_threshold_px / f,
                    f, intrinsics_std(c1, c2, cal2 is None, o))
     gt = truth(p1, p2, cal1)

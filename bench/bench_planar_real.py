@@ -32,13 +32,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from twoview_cli.calibration import Calibration
+from twoview_cli.calibration import Calibration, mean_focal_px
 from twoview_cli.correspondences import find_correspondences
 from twoview_cli.errors import EstimationError
 from twoview_cli.estimation import IntrinsicsStd, decide_configuration, estimate_homography
 from twoview_cli.metrics import rotation_error_deg, translation_error_deg
 from twoview_cli.motion.planar import planar_motion, undecided
-from twoview_cli.pipeline import mean_focal, reject_outliers
+from twoview_cli.pipeline import reject_outliers
 from twoview_cli.run_options import RunOptions
 
 BOARD = (9, 6)           # inner corners per row, per column (cv2's pattern size)
@@ -124,7 +124,7 @@ def estimate_pair(g1, g2, m1, m2, cal, std, options):
                                 fb_check=options.fb_check, seed=options.seed)
     corr = replace(corr, keep=corr.keep & inside(m1, corr.x1_px) & inside(m2, corr.x2_px))
     kept, _ = reject_outliers(corr, cal, cal, options)
-    f = mean_focal(cal, cal)
+    f = mean_focal_px(cal, cal)
     ev = decide_configuration(kept, options.ransac_threshold_px / f, f, options)
     if ev.H is None:
         raise EstimationError("no homography")

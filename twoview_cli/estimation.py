@@ -15,9 +15,9 @@ import numpy as np
 
 from .blocks import sampson_check, transfer_check, widened, widening_warning
 from .calibration.uncertainty import IntrinsicsStd, calibration_inputs
-from .calibration import Calibration
+from .calibration import Calibration, mean_focal_px
 from .errors import EstimationError, InputError
-from .focal_check import FocalEvidence, focal_evidence, mean_focal_px
+from .focal_check import FocalEvidence, focal_evidence
 from .conditioning import general_weakness, undetermined
 from .configuration import ConfigurationEvidence, ConfigurationOptions, classify
 from .motion import ESTIMATORS, LinearSolution, MotionResult

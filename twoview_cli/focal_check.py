@@ -18,16 +18,12 @@ it implies; where the calibration states the focal's own std (c, relative), the 
 
 import math
 from collections.abc import Callable
-from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING
+from dataclasses import dataclass
 
 import numpy as np
 
 from .motion.linalg import homogeneous, skew
 from .motion.refine import refine_rt, sampson_residuals
-
-if TYPE_CHECKING:
-    from .calibration import Calibration
 
 #: The focal scales searched (log-uniform by golden sections), and the search's precision.
 SCALE_RANGE = (0.5, 2.0)
@@ -46,9 +42,6 @@ class FocalEvidence:
     scale: float
     z: float
     focal_px: float
-
-    def to_dict(self) -> dict:
-        return {k: float(v) for k, v in asdict(self).items()}
 
 
 def _cost(x1_n, x2_n, s, R, T, focal_px):
@@ -74,12 +67,12 @@ def focal_evidence(x1_n: np.ndarray, x2_n: np.ndarray, R: np.ndarray, T: np.ndar
     if n < 20 or T is None:
         return None
     c1, _, _, r1 = _cost(x1_n, x2_n, 1.0, R, T, focal_px)
-    s, cmin, rmin = _parabola(x1_n, x2_n, 1.0, c1, r1, STEP, R, T, focal_px)
+    s = _parabola(x1_n, x2_n, 1.0, c1, STEP, R, T, focal_px)
     if abs(s - 1.0) >= NEAR:                       # the parabola through 1 +- STEP is far off
         s = _search(x1_n, x2_n, R, T, focal_px)
     for _ in range(NEWTON_STEPS):                  # secant Newton steps, FINE_STEP apart
-        c, R, T, r = _cost(x1_n, x2_n, s, R, T, focal_px)
-        s, last = _parabola(x1_n, x2_n, s, c, r, FINE_STEP * s, R, T, focal_px)[0], s
+        c, R, T, _ = _cost(x1_n, x2_n, s, R, T, focal_px)
+        s, last = _parabola(x1_n, x2_n, s, c, FINE_STEP * s, R, T, focal_px), s
         if not math.isfinite(s) or abs(s - last) < 1e-10:
             break
     s = s if math.isfinite(s) else last
@@ -94,15 +87,13 @@ def focal_evidence(x1_n: np.ndarray, x2_n: np.ndarray, R: np.ndarray, T: np.ndar
     return FocalEvidence(scale=float(s), z=float(z), focal_px=float(focal_px))
 
 
-def _parabola(x1_n, x2_n, s0, c0, r0, h, R, T, focal_px) -> tuple[float, float, np.ndarray]:
-    """(s, C(s), residuals at s0) at the minimum of the parabola through C(s0 - h), C(s0) = c0,
-    C(s0 + h) (a secant Newton step; s = inf where it has none)."""
+def _parabola(x1_n, x2_n, s0, c0, h, R, T, focal_px) -> float:
+    """The s at the minimum of the parabola through C(s0 - h), C(s0) = c0, C(s0 + h) (a secant
+    Newton step; inf where it has none)."""
     cp = _cost(x1_n, x2_n, s0 + h, R, T, focal_px)[0]
     cm = _cost(x1_n, x2_n, s0 - h, R, T, focal_px)[0]
     curv, slope = (cp - 2 * c0 + cm) / h ** 2, (cp - cm) / (2 * h)
-    if curv <= 0:
-        return math.inf, c0, r0
-    return s0 - slope / curv, c0 - slope ** 2 / (2 * curv), r0
+    return s0 - slope / curv if curv > 0 else math.inf
 
 
 def _search(x1_n, x2_n, R, T, focal_px) -> float:
@@ -123,9 +114,3 @@ def _search(x1_n, x2_n, R, T, focal_px) -> float:
             b = lo + g * (hi - lo)
             B = _cost(x1_n, x2_n, math.exp(b), B[1], B[2], focal_px)
     return math.exp(a if A[0] < B[0] else b)
-
-
-def mean_focal_px(cal1: "Calibration", cal2: "Calibration") -> float:
-    """The mean of both cameras' fx and fy, pixels."""
-    return 0.25 * (sum(cal1.focal_px) + sum(cal2.focal_px))
-

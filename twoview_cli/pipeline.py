@@ -16,14 +16,13 @@ from typing import Any
 
 import numpy as np
 
-from .calibration import Calibration
+from .calibration import Calibration, mean_focal_px
 from .correspondences import Correspondences, essential_inliers
 from .crosscheck import CrossCheck, cross_check, matches_from_guidance
 from .errors import EstimationError, ImageSizeError
 from .conditioning import Conditioning, assess
 from .configuration import ConfigurationEvidence
 from .estimation import ConsistentSamples, Estimate, IntrinsicsStd, estimate
-from .focal_check import mean_focal_px as mean_focal     # pixel thresholds -> focal units
 from .flow_resolution import FlowPair, check_grid, colours_at, overlay_image, pair_correspondences, read_pair
 from .motion import LinearSolution, MotionResult
 from .motion.covariance import MotionCovariance
@@ -142,7 +141,7 @@ def reject_outliers(corr: Correspondences, cal1: Calibration, cal2: Calibration,
     idx = np.flatnonzero(corr.keep)
     x1_n = cal1.undistort(corr.x1_px[idx])
     x2_n = cal2.undistort(corr.x2_px[idx])
-    essential = essential_inliers(x1_n, x2_n, options.ransac_threshold_px / mean_focal(cal1, cal2),
+    essential = essential_inliers(x1_n, x2_n, options.ransac_threshold_px / mean_focal_px(cal1, cal2),
                             options.seed)
     counts = {"sampled": int(len(corr.x1_px)),
               "rejected": {**corr.rejected, "robust_outlier": int(len(idx) - essential.sum())},
@@ -261,7 +260,7 @@ def run_pair(image1: str | Path, image2: str | Path, calib1: Calibration,
         overlap = overlap_evidence(len(corr.x1_px), corr.keep, kept.essential, corr.guidance)
         check_overlap(overlap)
 
-    f_mean = mean_focal(cal1, cal2)
+    f_mean = mean_focal_px(cal1, cal2)
     with stage("motion"):
         est = estimate(kept, len(corr.x1_px), cal1, cal2, px, px.alpha_px / f_mean,
                        px.ransac_threshold_px / f_mean, f_mean,

@@ -9,7 +9,7 @@ import importlib
 
 #: Where each name lives: imported on first use, so that ``twoview --help`` (which needs only
 #: images.py's constants) does not import numpy (PEP 562).
-_HOMES = {"Calibration": "model", "distortion_text": "model", "KEYS": "files",
+_HOMES = {"Calibration": "model", "distortion_text": "model", "mean_focal_px": "model", "KEYS": "files",
           "calibration_from_values": "files", "read_calibration": "files",
           "write_calibration": "files", "ChessboardCalibration": "chessboard",
           "calibrate_chessboard": "chessboard", "DEFAULT_MAX_PIXELS": "images",

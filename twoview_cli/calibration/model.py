@@ -251,3 +251,8 @@ class Calibration:
             d["intrinsics_std"] = self.std.tolist()
         d.update(self.extra)
         return d
+
+
+def mean_focal_px(cal1: Calibration, cal2: Calibration) -> float:
+    """The mean of both cameras' fx and fy, pixels (converts pixel thresholds to focal units)."""
+    return 0.25 * (sum(cal1.focal_px) + sum(cal2.focal_px))

@@ -92,6 +92,22 @@ class TestClassifyBoundary:
                         options=high).configuration == "pure_rotation"
 
 
+    def test_a_rotation_under_another_focal_needs_an_off_axis_rotation(self):
+        """A fronto-parallel plane, a sideways translation and a roll of 2 deg (0.99 deg off the
+        optical axis): H is a rotation under a focal 2.4x the calibration's (parallax 0.98 px
+        there, 5.2 px under the calibration), but so little rotation off the axis does not
+        determine a focal: a plane, not a rotation (the rendered room of bench/README.md)."""
+        rng = np.random.default_rng(5)
+        sc = make_pixel_scene(rng, "planar", n=300, sigma_px=0.3, normal=(0, 0, 1),
+                              R=rotation_matrix((0.05, 0.02, 1.0), 2.0), T=(0.8, 0.05, 0.0))
+        e = essential_inliers(sc.x1_obs, sc.x2_obs, THRESHOLD_N, seed=0)
+        ev = classify(sc.x1_obs, sc.x2_obs, e, THRESHOLD_N, F_PX)
+        o = ev.options
+        assert ev.homography_parallax_px > o.min_parallax_px > ev.rotation_parallax_px
+        assert 1 < ev.focal_for_rotation_px / F_PX < o.max_focal_factor
+        assert ev.configuration == "planar" and not ev.focal_mismatch
+
+
 class TestClassifyEvidence:
     def test_evidence_is_consistent_and_serialisable(self):
         sc = make_pixel_scene(np.random.default_rng(108), "planar", n=200, sigma_px=0.5)

@@ -15,6 +15,7 @@ from twoview_cli.calibration import Calibration, read_calibration
 from twoview_cli.correspondences import find_correspondences
 from twoview_cli.crosscheck import Matches, cross_check, matches_from_guidance, sift_matches
 from twoview_cli.crosscheck.colmap_pose import colmap_relative_pose
+from twoview_cli.crosscheck.homography_pose import PLANE, homography_check
 from twoview_cli.crosscheck.matches import _to_full
 from twoview_cli.crosscheck.rule import CHI2_LIMIT, FALSE_ALARM, compare
 from twoview_cli.crosscheck.uncertainty import check_errors, pose_as_result
@@ -46,6 +47,20 @@ def scene(n, sigma_px, rng):
     cal = Calibration(K=K, dist=DIST, width=640, height=480)
     m = Matches(project(P, np.eye(3), np.zeros(3)), project(P, R_TRUE, T_TRUE), "synthetic", 640, 0)
     return m, cal
+
+
+def plane_scene(n, sigma_px, rng, rotation=False):
+    """As scene, the points on the plane 0.2 x + 0.1 y + z = 6 (or T = 0: a pure rotation)."""
+    u = np.column_stack([rng.uniform(-0.35, 0.35, n), rng.uniform(-0.28, 0.28, n)])
+    z = 6.0 / (0.2 * u[:, 0] + 0.1 * u[:, 1] + 1.0)
+    P = np.column_stack([u * z[:, None], z])
+    t = np.zeros(3) if rotation else T_TRUE
+
+    def project(X, R, t):
+        x, _ = cv2.projectPoints(X, cv2.Rodrigues(R)[0], t, K, DIST)
+        return x.reshape(-1, 2) + rng.normal(0, sigma_px, (len(X), 2)) * (sigma_px > 0)
+    cal = Calibration(K=K, dist=DIST, width=640, height=480)
+    return Matches(project(P, np.eye(3), np.zeros(3)), project(P, R_TRUE, t), "synthetic", 640, 0), cal
 
 
 class TestMatches:
@@ -133,6 +148,55 @@ class TestCheckErrors:
         err, pred, infl = map(np.asarray, (err, pred, infl))
         assert 0.7 < np.sqrt(err.mean() / pred.mean()) < 1.15
         assert np.sqrt(err.mean() / (pred / infl).mean()) > 1.2
+
+
+class TestHomographyCheck:
+    def test_noise_free_plane_and_rotation_with_distortion(self):
+        m, cal = plane_scene(200, 0.0, np.random.default_rng(11))
+        p, e = homography_check(m, cal, cal, 1.0, rotation=False)
+        assert p.inliers.all() and e.n == 200
+        assert rotation_error_deg(p.R, R_TRUE) < 1e-6 and translation_error_deg(p.T, T_TRUE) < 1e-5
+        m, cal = plane_scene(200, 0.0, np.random.default_rng(12), rotation=True)
+        p, _ = homography_check(m, cal, cal, 1.0, rotation=True)
+        assert p.T is None and rotation_error_deg(p.R, R_TRUE) < 1e-6
+
+    def test_plane_covariance_against_monte_carlo(self):
+        # 80 trials: the RMS of a 3-dof (2-dof) error to ~4.6 % (5.6 %); limits > 4 of those.
+        # Threshold 3 px: the transfer distance carries both images' noise (0.35 px per
+        # coordinate here), and at 1 px RANSAC's cut selects (measured 1.13 over 200 trials)
+        rng = np.random.default_rng(13)
+        rot, tra, pred_r, pred_t = [], [], [], []
+        for _ in range(80):
+            m, cal = plane_scene(300, 0.25, rng)
+            p, e = homography_check(m, cal, cal, 3.0, rotation=False)
+            rot.append(np.radians(rotation_error_deg(p.R, R_TRUE)) ** 2)
+            tra.append(np.radians(translation_error_deg(p.T, T_TRUE)) ** 2)
+            pred_r.append(np.radians(e.covariance.rotation_std_deg) ** 2)
+            pred_t.append(np.radians(e.covariance.translation_direction_std_deg) ** 2)
+        assert 0.8 < np.sqrt(np.mean(rot) / np.mean(pred_r)) < 1.25
+        assert 0.78 < np.sqrt(np.mean(tra) / np.mean(pred_t)) < 1.25
+
+    def test_too_few_matches(self):
+        m, cal = plane_scene(5, 0.0, np.random.default_rng(14))
+        assert homography_check(m, cal, cal, 1.0, rotation=False) == (None, None)
+
+    def test_a_rendered_plane_is_checked_by_its_homography(self, tmp_path):
+        """run_pair on a plane textured with the bundled 0004 (planar_scenes.render_plane_pair):
+        the planar path, and the check's own homography agrees, translation compared (5 dof)."""
+        from planar_scenes import render_plane_pair
+        cal = read_calibration(CALIB)
+        tex = cv2.imread(str(SAMPLES / "0004.jpg"), cv2.IMREAD_COLOR)
+        cal = cal.scaled_to(tex.shape[1], tex.shape[0])
+        R = rotation_exp(np.radians([0.5, 3.0, 0.3]))
+        T = np.array([0.25, 0.03, 0.05])
+        im1, im2 = render_plane_pair(tex, cal.K, R, T, (0.1, -0.2, 1.0), 3.0, 2.0, 90)
+        for i, im in enumerate((im1, im2)):
+            cv2.imwrite(str(tmp_path / f"{i}.png"), im)
+        r = pipeline.run_pair(tmp_path / "0.png", tmp_path / "1.png", cal, options=RunOptions())
+        x = r.crosscheck
+        assert r.configuration.configuration == "planar" and x.geometry == PLANE
+        assert x.dof == 5 and x.verdict == "agrees" and x.inliers > 100
+        assert rotation_error_deg(cv2.Rodrigues(np.array(x.check_rotation_vector_rad))[0], R) < 0.3
 
 
 def _cov(std_r_deg, std_t_deg, R=np.eye(3), T=np.array([1.0, 0, 0])):

@@ -280,14 +280,18 @@ def homography_kind(x1_n: np.ndarray, H: np.ndarray, parallax_px: float, focal_p
     under the calibration: "pure_rotation" when that parallax, or the parallax under the
     focal that makes H a rotation, is below min_parallax_px, else "planar"; and whether the
     calibration's focal is wrong: off by more than max_focal_error from that focal, under
-    which the parallax is smaller, with a rotation of at least min_focal_rotation_deg off the
-    optical axis (about the axis itself the focal is not determined).
+    which the parallax is smaller.  The focal that makes H a rotation counts only with a
+    rotation of at least min_focal_rotation_deg off the optical axis: about the axis itself the
+    focal is not determined, and a sideways translation before a fronto-parallel plane is a
+    rotation under some shorter focal (a rendered room, 1.3 deg off axis, f 0.53x: called a
+    rotation, 1.5 deg wrong; bench/README.md).
     -> (kind, focal_for_rotation's (focal_px, parallax_px, spread), focal_mismatch)."""
     rot = focal_for_rotation(x1_n, H, focal_px)
-    plausible = 1.0 / options.max_focal_factor <= rot[0] / focal_px <= options.max_focal_factor
-    rotation = parallax_px < options.min_parallax_px or plausible and rot[1] < options.min_parallax_px
-    mismatch = bool(rotation and plausible and rot[1] < parallax_px
-                    and off_axis_rotation_deg(H, rot[0] / focal_px) >= options.min_focal_rotation_deg
+    plausible = (1.0 / options.max_focal_factor <= rot[0] / focal_px <= options.max_focal_factor
+                 and off_axis_rotation_deg(H, rot[0] / focal_px) >= options.min_focal_rotation_deg)
+    by_focal = plausible and rot[1] < options.min_parallax_px
+    rotation = parallax_px < options.min_parallax_px or by_focal
+    mismatch = bool(by_focal and rot[1] < parallax_px
                     and abs(rot[0] / focal_px - 1.0) > options.max_focal_error)
     return ("pure_rotation" if rotation else "planar"), rot, mismatch
 

@@ -19,6 +19,7 @@ import numpy as np
 from .calibration import Calibration, mean_focal_px
 from .correspondences import Correspondences, essential_inliers
 from .crosscheck import CrossCheck, cross_check, matches_from_guidance
+from .crosscheck.homography_pose import ESSENTIAL, GEOMETRY_OF, PLANE
 from .errors import EstimationError, ImageSizeError
 from .conditioning import Conditioning, assess
 from .configuration import ConfigurationEvidence
@@ -200,12 +201,15 @@ def independent_check(pair: FlowPair, cal1: Calibration, cal2: Calibration,
     them at CHECK_SIDE px or more and they are enough (no second SIFT), else its own.  Its
     difference is tested against the image noise's share of our covariance: the calibration's
     share moves both estimates alike.  Its own SIFT runs on the pair at the flow resolution
-    (pair.grey1, pair.grey2), its matches in full-size pixels (cal1, cal2 are full size)."""
+    (pair.grey1, pair.grey2), its matches in full-size pixels (cal1, cal2 are full size).
+    A homography's motion meets the check's own homography (a plane's T-hat compared too)."""
     noise_errors = est.errors if est.noise_errors is None else est.noise_errors
     shared = matches_from_guidance(corr.guidance, min(CHECK_SIDE, max(pair.size1)),
                                    max(pair.size1))
+    geometry = GEOMETRY_OF.get(est.motion.algorithm, ESSENTIAL)
     return cross_check(pair.grey1, pair.grey2, cal1, cal2, est.motion, noise_errors,
-                       compare_translation=est.linear_determined, matches=shared, seed=seed)
+                       compare_translation=est.linear_determined or geometry == PLANE,
+                       matches=shared, seed=seed, geometry=geometry)
 
 
 def correspond(pair: FlowPair, options: RunOptions, points1_px: np.ndarray | None) -> Correspondences:

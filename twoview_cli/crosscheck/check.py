@@ -1,6 +1,7 @@
 """The cross-check as one step: the independent correspondences (matches.py, or matches the
-pipeline already has), COLMAP's pose on them (colmap_pose.py), its own covariance
-(uncertainty.py) and the verdict (rule.py)."""
+pipeline already has), COLMAP's pose on them (colmap_pose.py; homography_pose.py where
+twoview's motion comes from a homography), its own covariance (uncertainty.py) and the
+verdict (rule.py)."""
 
 from dataclasses import dataclass
 
@@ -10,6 +11,7 @@ from ..calibration import Calibration
 from ..motion import MotionResult
 from ..motion.covariance import MotionCovariance
 from .colmap_pose import ColmapPose, colmap_relative_pose
+from .homography_pose import ESSENTIAL, ROTATION, homography_check
 from .matches import DEFAULT_FEATURES, DEFAULT_SIDE, Matches, sift_matches
 from .rule import CrossCheck, compare
 from .uncertainty import CheckErrors, check_errors
@@ -40,18 +42,25 @@ class CheckPose:
 
 def check_pose(grey1: np.ndarray, grey2: np.ndarray, cal1: Calibration, cal2: Calibration,
                matches: Matches | None = None, side: int | None = DEFAULT_SIDE,
-               features: int = DEFAULT_FEATURES, seed: int = 0) -> CheckPose:
+               features: int = DEFAULT_FEATURES, seed: int = 0,
+               geometry: str = ESSENTIAL) -> CheckPose:
     """The independent estimate: COLMAP on ``matches`` (precomputed, full-size pixels; None:
     sift_matches at ``side`` px with ``features`` features), RANSAC threshold THRESHOLD_PX
     pixels of the extraction copy, and its covariance.  grey1 (h1, w1), grey2 (h2, w2) uint8: the
-    images, full size or reduced (the matches are in the full-size pixels of cal1, cal2)."""
+    images, full size or reduced (the matches are in the full-size pixels of cal1, cal2).
+    geometry: ESSENTIAL (COLMAP's relative pose), PLANE or ROTATION (its homography,
+    homography_pose.py)."""
     if matches is None:
         matches = sift_matches(grey1, grey2, side, features,
                                full_shapes=((cal1.height, cal1.width), (cal2.height, cal2.width)))
     threshold = THRESHOLD_PX * max(cal1.width, cal1.height) / max(1, matches.side_px)
-    pose = colmap_relative_pose(matches, cal1, cal2, threshold, seed)
-    ce = None if pose is None else check_errors(pose, matches, cal1, cal2)
-    record = dict(tool="pycolmap", correspondences=matches.describe(), matches=len(matches.x1_px),
+    if geometry == ESSENTIAL:
+        pose = colmap_relative_pose(matches, cal1, cal2, threshold, seed)
+        ce = None if pose is None else check_errors(pose, matches, cal1, cal2)
+    else:
+        pose, ce = homography_check(matches, cal1, cal2, threshold, geometry == ROTATION, seed)
+    record = dict(tool="pycolmap", geometry=geometry, correspondences=matches.describe(),
+                  matches=len(matches.x1_px),
                   inliers=0 if pose is None else int(pose.inliers.sum()),
                   sigma_px=None if ce is None else ce.sigma_px,
                   correlation_inflation=None if ce is None else ce.correlation_inflation)
@@ -72,7 +81,8 @@ def cross_check(grey1: np.ndarray, grey2: np.ndarray, cal1: Calibration, cal2: C
                 motion: MotionResult, errors: MotionCovariance | None, compare_translation: bool,
                 matches: Matches | None = None, side: int | None = DEFAULT_SIDE,
                 features: int = DEFAULT_FEATURES, seed: int = 0,
-                min_shared_inliers: int = MIN_SHARED_INLIERS) -> CrossCheck:
+                min_shared_inliers: int = MIN_SHARED_INLIERS,
+                geometry: str = ESSENTIAL) -> CrossCheck:
     """twoview's ``motion`` against COLMAP's relative pose on correspondences that do not come
     from the flow (check_pose, then verdict).  -> CrossCheck.
 
@@ -80,13 +90,14 @@ def cross_check(grey1: np.ndarray, grey2: np.ndarray, cal1: Calibration, cal2: C
     to both estimates, so it is left out of their difference), None without an error
     estimate; compare_translation: as rule.compare.  matches: precomputed Matches (full-size
     pixels), used when COLMAP keeps at least min_shared_inliers of them; else (or None) SIFT
-    at ``side`` px with ``features`` features.
+    at ``side`` px with ``features`` features.  geometry: as check_pose (PLANE or ROTATION
+    where twoview's motion comes from a homography).
     """
     check = None
     if matches is not None:
-        check = check_pose(grey1, grey2, cal1, cal2, matches, seed=seed)
+        check = check_pose(grey1, grey2, cal1, cal2, matches, seed=seed, geometry=geometry)
         if check.record["inliers"] < min_shared_inliers:
             check = None
     if check is None:
-        check = check_pose(grey1, grey2, cal1, cal2, None, side, features, seed)
+        check = check_pose(grey1, grey2, cal1, cal2, None, side, features, seed, geometry)
     return verdict(check, motion, errors, compare_translation)

@@ -48,7 +48,9 @@ class CrossCheck:
     disagrees (see the module); chi2, chi2_limit, dof: the joint test (None without
     covariances); limit_basis: the rule in words; verdict: "agrees", "disagrees", "no_pose"
     (COLMAP found none on the matches) or "not_finite" (a NaN or infinite difference or
-    covariance: nothing vouches for the estimate); disagrees: any verdict but "agrees".
+    covariance: nothing vouches for the estimate); disagrees: any verdict but "agrees";
+    geometry: what the check's pose comes from ("essential": COLMAP's relative pose;
+    "plane_homography" / "rotation_homography": its homography, crosscheck/homography_pose.py).
     """
 
     tool: str
@@ -72,16 +74,19 @@ class CrossCheck:
     verdict: str
     disagrees: bool
     correlation_inflation: float | None = None
+    geometry: str = "essential"
 
     def warning(self) -> str:
         """The one line that says what disagreed, in the terms of what was compared."""
         if self.verdict == "no_pose":
-            return (f"the cross-check found no relative pose on {self.correspondences}: nothing "
+            what = "relative pose" if self.geometry == "essential" else self.geometry.replace("_", " ")
+            return (f"the cross-check found no {what} on {self.correspondences}: nothing "
                     "independent confirms this motion")
         t = "n/a" if self.translation_diff_deg is None else f"{self.translation_diff_deg:.3f} deg"
         what = ("its difference or covariance is not finite" if self.verdict == "not_finite"
                 else f"it differs by more than {self.limit_basis}")
-        return (f"the independent cross-check ({self.tool} on {self.correspondences}) disagrees: "
+        via = "" if self.geometry == "essential" else f", {self.geometry.replace('_', ' ')}"
+        return (f"the independent cross-check ({self.tool} on {self.correspondences}{via}) disagrees: "
                 f"{what}: rotation {self.rotation_diff_deg:.3f} deg, translation {t}")
 
     def to_dict(self) -> dict:
@@ -121,7 +126,7 @@ def compare(motion: MotionResult, errors: MotionCovariance | None, Rc: np.ndarra
     """The verdict on twoview's ``motion`` (its image-noise covariance ``errors``, None without
     an error estimate) against the check's (Rc (3, 3), Tc (3,) unit; None: no pose) with its
     covariance ``check_cov``.  compare_translation: False where the check's T-hat means nothing
-    (planar scene, pure rotation) or ours vanishes: R alone, 3 dof.  record: the CrossCheck
+    (a pure rotation) or ours vanishes: R alone, 3 dof.  record: the CrossCheck
     fields that describe the check (tool, correspondences, matches, inliers, sigma_px).
     inflation: the check's std is multiplied by it in the test (its covariance by its square);
     floor_deg: added in quadrature to every std (FLOOR_DEG)."""

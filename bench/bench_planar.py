@@ -10,7 +10,8 @@ rotation), then both get Gaussian noise and JPEG compression.  The pairs go thro
 on the used samples and planar_motion / rotation_motion on the homography's inliers.
 
 Usage: python bench/bench_planar.py [--no-fountain]   Prints one row per pair (default
-RunOptions: sigma auto, structure noise, correlation inflation).
+RunOptions: sigma auto, structure noise, correlation inflation), then a summary per kind of
+chessboard render (bench_chessboard_renders).
 """
 
 import sys
@@ -94,42 +95,59 @@ def _board_and_room(tex, K, R, T, n, rng):
     return out
 
 
-def bench_chessboard_renders(tmp, seed=0, room=False):
+def _chessboard_pair(tex, K, R, T, n, rng, seed, render):
+    if render == "room":
+        return _board_and_room(tex, K, R, T, n / np.linalg.norm(n), rng)
+    return render_plane_pair(tex, K, R, T, n, 1.0, 2.0, 90, seed=seed,
+                             supersample=4 if render == "area" else 1)
+
+
+def bench_chessboard_renders(tmp, seed=0, render="bicubic"):
     """Each of the 25 bundled chessboard views (calib/chessboard/, 640 x 512) as the texture of
     a plane 1 unit away, seen again after a random stereo-like motion (0.5-3 deg, baseline
     0.05-0.15 mostly sideways, normal tilted ~0.3): the closest stand-in for planar stereo
-    pairs.  room=True: only the board is on that plane, the rest on a background plane at 3.
-    Prints a summary: verdicts, median and worst rotation error, within 3 std."""
+    pairs.  render: "bicubic" (image 2 one bicubic resampling of image 1, render_plane_pair),
+    "area" (both views rendered at 4x and averaged over each pixel, as a sensor integrates),
+    "room" (only the board on that plane, the rest on a background plane at 3).  run_pair with
+    the default options, cross-check on.  Prints a summary: verdicts, errors, the share within
+    2 std, and issue 18's count: wrong = R or T-hat error above 3 std, flagged = degenerate or
+    the cross-check disagrees."""
     from twoview_cli.calibration import Calibration
     c = read_calibration(ROOT / "calib/chessboard.yaml")
     cal = Calibration(c.K, np.zeros(5), c.width, c.height)     # rendered without distortion
     rng = np.random.default_rng(seed)
-    verdicts, errs, within3, within2, lin = [], [], 0, 0, []
-    for path in sorted((ROOT / "calib/chessboard").glob("*.jpg")):
+    verdicts, errs, zr, zt, lin, silent, alarms = [], [], [], [], [], [], []
+    for i, path in enumerate(sorted((ROOT / "calib/chessboard").glob("*.jpg"))):
         tex = cv2.imread(str(path), cv2.IMREAD_COLOR)
         R = rotation_matrix(rng.normal(size=3), rng.uniform(0.5, 3.0))
         T = np.array([rng.uniform(0.05, 0.15), *rng.normal(scale=0.02, size=2)])
         n = np.array([*rng.normal(scale=0.3, size=2), 1.0])
-        if room:
-            im1, im2 = _board_and_room(tex, cal.K, R, T, n / np.linalg.norm(n), rng)
-        else:
-            im1, im2 = render_plane_pair(tex, cal.K, R, T, n, 1.0, 2.0, 90, seed=len(errs))
+        im1, im2 = _chessboard_pair(tex, cal.K, R, T, n, rng, i, render)
         cv2.imwrite(str(Path(tmp) / "c1.png"), im1)
         cv2.imwrite(str(Path(tmp) / "c2.png"), im2)
-        r = run_pair(Path(tmp) / "c1.png", Path(tmp) / "c2.png", cal,
-                     options=RunOptions(crosscheck=False))
+        r = run_pair(Path(tmp) / "c1.png", Path(tmp) / "c2.png", cal, options=RunOptions())
         ev, mot, cov, linear = solve(r)
         verdicts.append(ev.configuration)
         lin.append(rotation_error_deg(linear.R, R))
         errs.append(rotation_error_deg(mot.R, R))
-        within3 += errs[-1] <= 3 * cov.rotation_std_deg
-        within2 += errs[-1] <= 2 * cov.rotation_std_deg
-    print(f"\nchessboard textures{' + room' if room else ''}, {len(errs)} pairs: verdicts "
+        zr.append(errs[-1] / cov.rotation_std_deg)
+        zt.append(translation_error_deg(mot.T, T) / cov.translation_direction_std_deg
+                  if mot.T is not None else np.nan)
+        wrong = zr[-1] > 3 or zt[-1] > 3
+        flagged = bool(r.degenerate) or bool(r.crosscheck is not None and r.crosscheck.disagrees)
+        if wrong and not flagged:
+            silent.append(f"{i} ({zr[-1]:.1f}, {zt[-1]:.1f})")
+        if flagged and not wrong:
+            alarms.append(str(i))
+    zr, zt = np.array(zr), np.array(zt)
+    print(f"\nchessboard textures, {render} render, {len(errs)} pairs: verdicts "
           f"{ {v: verdicts.count(v) for v in sorted(set(verdicts))} }; rotation error median "
-          f"{np.median(errs):.4f} deg, max {np.max(errs):.4f} deg, > 1 deg: "
-          f"{int(np.sum(np.array(errs) > 1))}; within 2 / 3 std: {within2} / {within3}; the general path "
-          f"(the paper's linear estimate on E's inliers): median {np.median(lin):.3f} deg, "
-          f"> 1 deg: {int(np.sum(np.array(lin) > 1))}")
+          f"{np.median(errs):.4f} deg, max {np.max(errs):.4f} deg; within 2 std R "
+          f"{np.mean(zr <= 2):.0%}, T-hat {np.mean(zt[np.isfinite(zt)] <= 2):.0%} (median "
+          f"error / std {np.median(zr):.2f}, {np.nanmedian(zt):.2f}); wrong beyond 3 std and "
+          f"unflagged: {len(silent)} {' '.join(silent)}; flagged, not wrong: {len(alarms)} "
+          f"{' '.join(alarms)}; the paper's linear estimate on E's inliers: median "
+          f"{np.median(lin):.3f} deg")
 
 
 def bench_fountain():
@@ -154,7 +172,7 @@ def bench_fountain():
 if __name__ == "__main__":
     with tempfile.TemporaryDirectory() as tmp:
         bench_renders(tmp)
-        bench_chessboard_renders(tmp)
-        bench_chessboard_renders(tmp, room=True)
+        for render in ("bicubic", "area", "room"):
+            bench_chessboard_renders(tmp, render=render)
     if "--no-fountain" not in sys.argv:
         bench_fountain()

@@ -89,17 +89,28 @@ def make_pixel_scene(rng, kind, n=400, sigma_px=0.5, off_plane=0.0, outliers=0.0
     return PixelScene(x1, x2, o1, o2, R, T, normal, on, P)
 
 
-def render_plane_pair(texture, K, R, T, normal, d, noise, quality, seed=0):
+def render_plane_pair(texture, K, R, T, normal, d, noise, quality, seed=0, supersample=1):
     """Two views (uint8 BGR) of the plane ``normal . X1 = d`` textured with ``texture`` (the
     view of camera 1): image 2 = warpPerspective by K (R + T n^T / d) K^-1; then Gaussian
-    noise of ``noise`` grey levels and JPEG ``quality`` on both."""
+    noise of ``noise`` grey levels and JPEG ``quality`` on both.  supersample > 1: both views
+    rendered at that many times the size (the texture enlarged bicubically, image 2 warped
+    bilinearly there) and averaged down over each pixel's area, as a sensor integrates; 1:
+    image 2 is one bicubic resampling of the texture and image 1 the texture itself."""
     n = np.asarray(normal, float) / np.linalg.norm(normal)
     H = K @ (R + np.outer(T, n) / d) @ np.linalg.inv(K)
     h, w = texture.shape[:2]
-    img2 = cv2.warpPerspective(texture, H, (w, h), flags=cv2.INTER_CUBIC)
+    if supersample > 1:
+        f = int(supersample)
+        S = np.array([[f, 0, (f - 1) / 2], [0, f, (f - 1) / 2], [0, 0, 1.0]])   # pixel centres
+        big = cv2.resize(texture, (w * f, h * f), interpolation=cv2.INTER_CUBIC)
+        big2 = cv2.warpPerspective(big, S @ H @ np.linalg.inv(S), (w * f, h * f),
+                                   flags=cv2.INTER_LINEAR)
+        views = [cv2.resize(b, (w, h), interpolation=cv2.INTER_AREA) for b in (big, big2)]
+    else:
+        views = [texture, cv2.warpPerspective(texture, H, (w, h), flags=cv2.INTER_CUBIC)]
     rng = np.random.default_rng(seed)
     out = []
-    for img in (texture, img2):
+    for img in views:
         noisy = np.clip(img + rng.normal(0, noise, img.shape), 0, 255).astype(np.uint8)
         out.append(cv2.imdecode(cv2.imencode(".jpg", noisy, [cv2.IMWRITE_JPEG_QUALITY, quality])[1],
                                 cv2.IMREAD_COLOR))

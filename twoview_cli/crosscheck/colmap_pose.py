@@ -29,13 +29,14 @@ MAX_TRIALS = 10_000
 
 @dataclass(frozen=True)
 class ColmapPose:
-    """COLMAP's cam2_from_cam1, ``x2 = R x1 + T``: R (3, 3), T (3,) unit; inliers (N,) bool over
+    """COLMAP's cam2_from_cam1, ``x2 = R x1 + T``: R (3, 3), T (3,) unit (None: a rotation
+    homography's, homography_pose.py); inliers (N,) bool over
     the matches it was given; camera_models: the COLMAP model of each camera
     ("PINHOLE", "OPENCV", ...; "PINHOLE (undistorted by twoview)" when COLMAP cannot represent
     the calibration)."""
 
     R: np.ndarray
-    T: np.ndarray
+    T: "np.ndarray | None"
     inliers: np.ndarray
     camera_models: tuple[str, str]
 

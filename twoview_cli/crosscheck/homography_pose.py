@@ -20,6 +20,8 @@ import numpy as np
 
 from ..calibration import Calibration
 from ..errors import EstimationError
+from ..motion.homography import project
+from ..motion.linalg import homogeneous
 from ..motion.from_homography import (motion_from_planar, motion_from_rotation, planar_errors,
                                       rotation_errors)
 from ..motion.planar import planar_covariance, planar_motion, transfer_sigma
@@ -82,16 +84,15 @@ def homography_check(matches: Matches, cal1: Calibration, cal2: Calibration,
             if k == rounds:
                 break
             H = sol.R if rotation else sol.H
-            fwd = np.linalg.norm(_transfer(x1_n, x2_n, H), axis=1) * f
+            fwd = np.linalg.norm(x2_n - project(homogeneous(x1_n), H), axis=1) * f
             keep = fwd < np.clip(trim * 1.4826 * np.median(fwd[mask]), 0.1 * max_error_px, max_error_px)
             if keep.sum() < 6:
                 break
             mask = keep
     except EstimationError:
         return None, None
-    idx = np.flatnonzero(mask)
-    sigma = transfer_sigma(sol.residuals, n_params)
-    r = sol.residuals
+    idx, r = np.flatnonzero(mask), sol.residuals
+    sigma = transfer_sigma(r, n_params)
     inflation = 0.5 * sum(scattered_inflation(r[:, c], matches.x1_px[idx], cal1.width / GRID_COLUMNS,
                                               (cal1.width, cal1.height)) for c in (0, 1))
     s = sigma * np.sqrt(inflation)
@@ -102,8 +103,3 @@ def homography_check(matches: Matches, cal1: Calibration, cal2: Calibration,
     return pose, CheckErrors(covariance=cov, sigma_px=sigma * f, correlation_inflation=inflation,
                              n=len(idx))
 
-
-def _transfer(x1_n: np.ndarray, x2_n: np.ndarray, H: np.ndarray) -> np.ndarray:
-    """x2_n minus H applied to x1_n (N, 2), calibrated."""
-    X = np.column_stack([x1_n, np.ones(len(x1_n))]) @ H.T
-    return x2_n - X[:, :2] / X[:, 2:]

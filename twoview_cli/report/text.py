@@ -93,7 +93,8 @@ def _check_lines(report: dict) -> list[str]:
     """The cross-check: what it used, the differences, the chi-square test, the verdict."""
     x, lines = report["crosscheck"], []
     if x is not None:
-        lines.append(f"cross-check        {x['tool']} on {x['correspondences']}, {x['inliers']} inliers")
+        via = "" if x.get("geometry", "essential") == "essential" else f" ({x['geometry'].replace('_', ' ')})"
+        lines.append(f"cross-check        {x['tool']}{via} on {x['correspondences']}, {x['inliers']} inliers")
     if x is not None and x["rotation_diff_deg"] is not None:
         td, chi2 = x["translation_diff_deg"], x["chi2"]
         lines.append(f"                   rotation {x['rotation_diff_deg']:.4f} deg, translation "

@@ -31,7 +31,7 @@ from twoview_cli.pipeline import run_pair
 from twoview_cli.run_options import RunOptions
 from twoview_cli.synthetic import rotation_matrix
 
-from planar_scenes import render_plane_pair  # noqa: E402
+from planar_scenes import render_board_and_room, render_plane_pair  # noqa: E402
 
 
 #: (name, rotation axis, angle deg, T, plane normal, plane distance d, noise grey levels, JPEG q)
@@ -76,28 +76,9 @@ def bench_renders(tmp):
               f"{et:6.3f} | {rotation_error_deg(linear.R, R):9.4f} | {dt:4.2f}")
 
 
-def _board_and_room(tex, K, R, T, n, rng):
-    """Image 2 of a chessboard view whose bright board region (blurred grey > 90) is a plane
-    at distance 1 (normal n) and the rest a fronto-parallel background plane at distance 3."""
-    g = cv2.GaussianBlur(cv2.cvtColor(tex, cv2.COLOR_BGR2GRAY), (31, 31), 0)
-    board = (g > 90).astype(np.uint8)
-    h, w = board.shape
-    Hb = K @ (R + np.outer(T, n)) @ np.linalg.inv(K)
-    Hg = K @ (R + np.outer(T, (0.0, 0.0, 1.0)) / 3.0) @ np.linalg.inv(K)
-    mb = cv2.warpPerspective(board, Hb, (w, h), flags=cv2.INTER_NEAREST)[..., None]
-    im2 = np.where(mb > 0, cv2.warpPerspective(tex, Hb, (w, h), flags=cv2.INTER_CUBIC),
-                   cv2.warpPerspective(tex, Hg, (w, h), flags=cv2.INTER_CUBIC))
-    out = []
-    for im in (tex, im2):
-        noisy = np.clip(im + rng.normal(0, 2.0, im.shape), 0, 255).astype(np.uint8)
-        out.append(cv2.imdecode(cv2.imencode(".jpg", noisy, [cv2.IMWRITE_JPEG_QUALITY, 90])[1],
-                                cv2.IMREAD_COLOR))
-    return out
-
-
 def _chessboard_pair(tex, K, R, T, n, rng, seed, render):
     if render == "room":
-        return _board_and_room(tex, K, R, T, n / np.linalg.norm(n), rng)
+        return render_board_and_room(tex, K, R, T, n / np.linalg.norm(n), rng)
     return render_plane_pair(tex, K, R, T, n, 1.0, 2.0, 90, seed=seed,
                              supersample=4 if render == "area" else 1)
 

@@ -115,3 +115,23 @@ def render_plane_pair(texture, K, R, T, normal, d, noise, quality, seed=0, super
         out.append(cv2.imdecode(cv2.imencode(".jpg", noisy, [cv2.IMWRITE_JPEG_QUALITY, quality])[1],
                                 cv2.IMREAD_COLOR))
     return out
+
+
+def render_board_and_room(tex, K, R, T, n, rng):
+    """Both views (uint8 BGR, Gaussian noise of 2 grey levels, JPEG 90) of a scene whose
+    bright board region of the chessboard view ``tex`` (blurred grey > 90) is a plane at
+    distance 1 (normal n) and the rest a fronto-parallel background plane at distance 3."""
+    g = cv2.GaussianBlur(cv2.cvtColor(tex, cv2.COLOR_BGR2GRAY), (31, 31), 0)
+    board = (g > 90).astype(np.uint8)
+    h, w = board.shape
+    Hb = K @ (R + np.outer(T, n)) @ np.linalg.inv(K)
+    Hg = K @ (R + np.outer(T, (0.0, 0.0, 1.0)) / 3.0) @ np.linalg.inv(K)
+    mb = cv2.warpPerspective(board, Hb, (w, h), flags=cv2.INTER_NEAREST)[..., None]
+    im2 = np.where(mb > 0, cv2.warpPerspective(tex, Hb, (w, h), flags=cv2.INTER_CUBIC),
+                   cv2.warpPerspective(tex, Hg, (w, h), flags=cv2.INTER_CUBIC))
+    out = []
+    for im in (tex, im2):
+        noisy = np.clip(im + rng.normal(0, 2.0, im.shape), 0, 255).astype(np.uint8)
+        out.append(cv2.imdecode(cv2.imencode(".jpg", noisy, [cv2.IMWRITE_JPEG_QUALITY, 90])[1],
+                                cv2.IMREAD_COLOR))
+    return out

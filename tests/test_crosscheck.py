@@ -91,6 +91,9 @@ class TestMatches:
         assert m is not None and m.side_px == 640
         assert np.allclose(np.median(m.x2_px - m.x1_px, axis=0), [12.0, -7.0], atol=0.3)
         assert matches_from_guidance(corr.guidance, 641, g1.shape[1]) is None          # found on a smaller copy
+        every = matches_from_guidance(corr.guidance, 640, g1.shape[1], mutual=False)
+        assert m.method == "sift+mutual" and every.method == "sift"
+        assert len(every.x1_px) == len(corr.guidance.sift1_px) > len(m.x1_px) > 0.8 * len(every.x1_px)
 
 
 class TestColmapRelativePose:
@@ -199,6 +202,35 @@ class TestHomographyCheck:
         assert rotation_error_deg(cv2.Rodrigues(np.array(x.check_rotation_vector_rad))[0], R) < 0.3
 
 
+class TestRepeatedPattern:
+    def test_mutual_matches_keep_the_check_within_its_error_bars(self):
+        """A chessboard before a room (planar_scenes.render_board_and_room, views left02,
+        left03, left06 with the motions of bench_planar's room render): most ratio-test
+        matches on the repeated squares are wrong and COLMAP's pose on them is 3.9-6 of its
+        own std off on two of the three; on the mutual nearest neighbours, within 3 on all."""
+        from planar_scenes import render_board_and_room
+        from twoview_cli.crosscheck.check import check_pose
+        from twoview_cli.synthetic import rotation_matrix
+        c = read_calibration(ROOT / "calib" / "chessboard.yaml")
+        cal = Calibration(c.K, np.zeros(5), c.width, c.height)
+        rng = np.random.default_rng(0)
+        views = sorted((ROOT / "calib" / "chessboard").glob("*.jpg"))[:6]
+        z = {}
+        for i, path in enumerate(views):
+            R = rotation_matrix(rng.normal(size=3), rng.uniform(0.5, 3.0))
+            T = np.array([rng.uniform(0.05, 0.15), *rng.normal(scale=0.02, size=2)])
+            n = np.array([*rng.normal(scale=0.3, size=2), 1.0])
+            im1, im2 = render_board_and_room(cv2.imread(str(path)), cal.K, R, T, n / np.linalg.norm(n), rng)
+            if i not in (1, 2, 5):
+                continue
+            g1, g2 = (cv2.cvtColor(im, cv2.COLOR_BGR2GRAY) for im in (im1, im2))
+            for mutual in (False, True):
+                p = check_pose(g1, g2, cal, cal, matches=sift_matches(g1, g2, mutual=mutual))
+                z[i, mutual] = rotation_error_deg(p.pose.R, R) / p.errors.covariance.rotation_std_deg
+        assert all(z[i, True] < 3 for i in (1, 2, 5))
+        assert sum(z[i, False] > 3 for i in (1, 2, 5)) >= 2
+
+
 def _cov(std_r_deg, std_t_deg, R=np.eye(3), T=np.array([1.0, 0, 0])):
     """An isotropic MotionCovariance of (omega, T-hat tangent) with these stds."""
     p = np.diag(np.radians([std_r_deg] * 3 + [std_t_deg] * 2)) ** 2
@@ -279,8 +311,8 @@ class TestCrossCheck:
         few = Matches(m.x1_px[:100], m.x2_px[:100], m.method, m.side_px, m.features)
         shared = cross_check(g1, g2, cal, cal, truth, None, True, matches=m)
         own = cross_check(g1, g2, cal, cal, truth, None, True, matches=few)
-        assert shared.correspondences.startswith("SIFT (ratio test) at 640 px") and shared.inliers >= 150
-        assert own.correspondences.startswith("SIFT (ratio test) at 1024 px") and own.inliers > 150
+        assert shared.correspondences.startswith("SIFT (ratio test, mutual) at 640 px") and shared.inliers >= 150
+        assert own.correspondences.startswith("SIFT (ratio test, mutual) at 1024 px") and own.inliers > 150
         # without twoview's error estimate the limit is 1 degree: the truth agrees
         assert not shared.disagrees and not own.disagrees and shared.chi2 is None
 

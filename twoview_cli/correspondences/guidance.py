@@ -27,8 +27,9 @@ class Guidance:
     the fundamental matrix's inliers that the homography explains (NaN without matches);
     followed: {kind tried: samples that passed the flow's checks with it}.
     sift1_px, sift2_px (M, 2): the ratio-test SIFT matches in each image's full-size pixels,
-    sift_inliers (M,) bool: those MAGSAC++ keeps for one fundamental matrix (None when no SIFT
-    ran): shared with whoever wants sparse matches of the pair (the cross-check); sift_scale:
+    sift_inliers (M,) bool: those MAGSAC++ keeps for one fundamental matrix, sift_mutual (M,)
+    bool: those that are mutual nearest neighbours (None when no SIFT ran): shared with
+    whoever wants sparse matches of the pair (the cross-check takes the mutual); sift_scale:
     pixels of the copies SIFT ran on per full-size pixel of image 1 (0 without SIFT);
     mirror: the mirror test on the same features (mirror.MirrorEvidence; None without SIFT).
     """
@@ -44,6 +45,7 @@ class Guidance:
     sift1_px: "np.ndarray | None" = None
     sift2_px: "np.ndarray | None" = None
     sift_inliers: "np.ndarray | None" = None
+    sift_mutual: "np.ndarray | None" = None
     sift_scale: float = 0.0
     mirror: "MirrorEvidence | None" = None
 
@@ -107,7 +109,8 @@ class SiftFeatures:
 class SiftMatches:
     """Ratio-test SIFT matches on reduced copies: r1, r2 uint8 the copies, A1, A2 (3, 3)
     input -> reduced pixels, p1, p2 (M, 2) the matches in the copies' pixels; f1, f2 the
-    copies' features (None when not kept)."""
+    copies' features (None when not kept); mutual (M,) bool: which matches are also mutual
+    nearest neighbours (None when not computed)."""
 
     r1: np.ndarray
     r2: np.ndarray
@@ -117,6 +120,7 @@ class SiftMatches:
     p2: np.ndarray
     f1: "SiftFeatures | None" = None
     f2: "SiftFeatures | None" = None
+    mutual: "np.ndarray | None" = None
 
 
 def texture_box(grey: np.ndarray, side: int = 256, quality: float = 0.01,
@@ -159,8 +163,8 @@ def sift_matches(grey1: np.ndarray, grey2: np.ndarray, max_side: int = 640,
     r1, A1 = _reduce_box(grey1, max_side)
     r2, A2 = _reduce_box(grey2, max_side)
     f1, f2 = sift_pair(r1, r2, n_features)
-    i, j = ratio_pairs(f1.desc, f2.desc, ratio)
-    return SiftMatches(r1, r2, A1, A2, f1.pts[i], f2.pts[j], f1, f2)
+    i, j, mutual = ratio_mutual_pairs(f1.desc, f2.desc, ratio)
+    return SiftMatches(r1, r2, A1, A2, f1.pts[i], f2.pts[j], f1, f2, mutual)
 
 
 def sift_pair(r1: np.ndarray, r2: np.ndarray, n_features: int) -> tuple[SiftFeatures, SiftFeatures]:
@@ -188,12 +192,21 @@ def ratio_pairs(d1: np.ndarray, d2: np.ndarray, ratio: float, mutual: bool = Fal
                 block: int = 1024) -> tuple[np.ndarray, np.ndarray]:
     """Brute-force L2 matching of descriptors d1 (M1, D) to d2 (M2, D) with Lowe's ratio test
     at ``ratio`` (nearest over second-nearest distance); with ``mutual``, only pairs that are
-    also d2's nearest neighbour in d1.  Squared distances |a|^2 + |b|^2 - 2 a.b in float32,
-    ``block`` rows of d1 at a time (one matrix product each: ~3x OpenCV's BFMatcher, the same
-    matches).  -> (i, j) (M,) int indices into d1 and d2 (empty with fewer than 2 each)."""
-    none = (np.zeros(0, int), np.zeros(0, int))
+    also d2's nearest neighbour in d1.  -> (i, j) (M,) int indices into d1 and d2 (empty
+    with fewer than 2 each).  ratio_mutual_pairs gives both at once."""
+    i, j, both = ratio_mutual_pairs(d1, d2, ratio, block)
+    return (i[both], j[both]) if mutual else (i, j)
+
+
+def ratio_mutual_pairs(d1: np.ndarray, d2: np.ndarray, ratio: float,
+                       block: int = 1024) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """ratio_pairs' matches (i, j) and which of them are mutual (M,) bool: d1[i] is also
+    d2[j]'s nearest neighbour in d1 (a repeated pattern's wrong matches rarely are: bench/README.md,
+    the chessboard renders).  Squared distances |a|^2 + |b|^2 - 2 a.b in float32, ``block``
+    rows of d1 at a time (one matrix product each: ~3x OpenCV's BFMatcher, the same matches)."""
+    none = np.zeros(0, int)
     if len(d1) < 2 or len(d2) < 2:
-        return none
+        return none, none, np.zeros(0, bool)
     a, b = np.asarray(d1, np.float32), np.asarray(d2, np.float32)
     bb = np.einsum("ij,ij->i", b, b)
     best, second = np.empty(len(a), np.float32), np.empty(len(a), np.float32)
@@ -208,17 +221,13 @@ def ratio_pairs(d1: np.ndarray, d2: np.ndarray, ratio: float, mutual: bool = Fal
         nn[s0:s0 + block] = np.where(first, two[:, 0], two[:, 1])
         best[s0:s0 + block] = np.where(first, dd[:, 0], dd[:, 1])
         second[s0:s0 + block] = np.where(first, dd[:, 1], dd[:, 0])
-        if mutual:
-            r = np.argmin(D, axis=0)
-            v = D[r, np.arange(len(b))]
-            better = v < col_min
-            col_min[better], col_arg[better] = v[better], r[better] + s0
+        r = np.argmin(D, axis=0)
+        v = D[r, np.arange(len(b))]
+        better = v < col_min
+        col_min[better], col_arg[better] = v[better], r[better] + s0
     d_best, d_second = np.sqrt(np.maximum(best, 0)), np.sqrt(np.maximum(second, 0))
-    good = d_best < ratio * d_second
-    if mutual:
-        good &= col_arg[nn] == np.arange(len(a))
-    i = np.nonzero(good)[0]
-    return i, nn[i]
+    i = np.nonzero(d_best < ratio * d_second)[0]
+    return i, nn[i], col_arg[nn[i]] == i
 
 
 def ratio_matches(r1: np.ndarray, r2: np.ndarray, n_features: int, ratio: float,

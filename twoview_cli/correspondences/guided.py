@@ -52,7 +52,7 @@ def _to_full(g: Guidance, m, A1, A2, f_inl) -> Guidance:
     """g with the SIFT matches in full-size pixels (A1, A2: full -> flow-res)."""
     B1, B2 = np.linalg.inv(m.A1 @ A1), np.linalg.inv(m.A2 @ A2)
     return replace(g, sift1_px=apply_homography(B1, m.p1), sift2_px=apply_homography(B2, m.p2),
-                   sift_inliers=f_inl, sift_scale=float((m.A1 @ A1)[0, 0]))
+                   sift_inliers=f_inl, sift_mutual=m.mutual, sift_scale=float((m.A1 @ A1)[0, 0]))
 
 
 def _unguided(g1, r2, A1, A2, full_shapes, track, timing):

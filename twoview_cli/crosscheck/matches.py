@@ -18,6 +18,12 @@ DEFAULT_SIDE = 1024
 DEFAULT_FEATURES = 4000
 #: The guidance's SIFT budget (correspondences/guidance.py), recorded with its matches.
 GUIDANCE_FEATURES = 2000
+#: The check keeps only mutual nearest neighbours among the ratio test's matches: on a
+#: chessboard's repeated pattern 75-85 % of the ratio test's matches were wrong and COLMAP's
+#: pose 1.5-173 deg off (0.01-0.65 with mutual matches); on fountain-P11 mutual matching keeps
+#: 90-95 % of the matches and 99 % of COLMAP's inliers, the check's error and sensitivity equal
+#: or better (bench/README.md, bench_crosscheck.py).
+MUTUAL = True
 
 
 @dataclass(frozen=True)
@@ -69,7 +75,7 @@ def _to_full(pts: np.ndarray, reduced_shape: tuple, full_shape: tuple) -> np.nda
 
 def sift_matches(grey1: np.ndarray, grey2: np.ndarray, max_side: int | None = DEFAULT_SIDE,
                  features: int = DEFAULT_FEATURES, ratio: float = 0.8,
-                 mutual: bool = False, full_shapes: tuple | None = None) -> Matches:
+                 mutual: bool = MUTUAL, full_shapes: tuple | None = None) -> Matches:
     """SIFT matches between grey1 (H1, W1) and grey2 (H2, W2) uint8 (sizes may differ).
 
     Both images are reduced by the same factor so that image 1's longest side is max_side
@@ -90,16 +96,19 @@ def sift_matches(grey1: np.ndarray, grey2: np.ndarray, max_side: int | None = DE
                    method, side, int(features))
 
 
-def matches_from_guidance(guidance: "Guidance | None", min_side: int,
-                          full_side: int) -> Matches | None:
-    """The guidance stage's ratio-test SIFT matches as Matches (full-size pixels), when it kept
-    them and found them on copies of at least min_side px for image 1's full_side px (its
-    sift_scale times full_side; a flow run at a reduced --max-side runs its guidance smaller);
-    else None."""
+def matches_from_guidance(guidance: "Guidance | None", min_side: int, full_side: int,
+                          mutual: bool = MUTUAL) -> Matches | None:
+    """The guidance stage's ratio-test SIFT matches as Matches (full-size pixels; with
+    ``mutual``, those that are mutual nearest neighbours), when it kept them and found them on
+    copies of at least min_side px for image 1's full_side px (its sift_scale times
+    full_side; a flow run at a reduced --max-side runs its guidance smaller); else None."""
     if guidance is None or guidance.sift1_px is None:
         return None
     side = int(round(guidance.sift_scale * full_side))
     if side < min_side:
         return None
-    return Matches(np.asarray(guidance.sift1_px, float), np.asarray(guidance.sift2_px, float),
-                   "sift", side, GUIDANCE_FEATURES)
+    mutual = mutual and guidance.sift_mutual is not None
+    keep = (np.asarray(guidance.sift_mutual, bool) if mutual
+            else np.ones(len(guidance.sift1_px), bool))
+    return Matches(np.asarray(guidance.sift1_px, float)[keep], np.asarray(guidance.sift2_px, float)[keep],
+                   "sift+mutual" if mutual else "sift", side, GUIDANCE_FEATURES)

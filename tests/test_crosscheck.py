@@ -163,6 +163,19 @@ class TestHomographyCheck:
         p, _ = homography_check(m, cal, cal, 1.0, rotation=True)
         assert p.T is None and rotation_error_deg(p.R, R_TRUE) < 1e-6
 
+    def test_noise_free_plane_seen_by_two_cameras(self):
+        """A stereo pair: camera 2 with its own K and distortion (x2 projected with them)."""
+        K2 = np.array([[760.0, 0, 330.0], [0, 765.0, 245.0], [0, 0, 1]])
+        D2 = np.array([0.08, -0.02, -0.0005, 0.0007, 0.0])
+        m, cal = plane_scene(200, 0.0, np.random.default_rng(15))
+        P = cv2.undistortPoints(m.x1_px.reshape(-1, 1, 2), K, DIST).reshape(-1, 2)
+        u = np.column_stack([P, np.ones(len(P))])
+        z = 6.0 / (u @ np.array([0.2, 0.1, 1.0]))
+        x2, _ = cv2.projectPoints(u * z[:, None], cv2.Rodrigues(R_TRUE)[0], T_TRUE, K2, D2)
+        cal2 = Calibration(K=K2, dist=D2, width=640, height=480)
+        p, _ = homography_check(replace(m, x2_px=x2.reshape(-1, 2)), cal, cal2, 1.0, rotation=False)
+        assert rotation_error_deg(p.R, R_TRUE) < 1e-6 and translation_error_deg(p.T, T_TRUE) < 1e-5
+
     def test_plane_covariance_against_monte_carlo(self):
         # 80 trials: the RMS of a 3-dof (2-dof) error to ~4.6 % (5.6 %); limits > 4 of those.
         # Threshold 3 px: the transfer distance carries both images' noise (0.35 px per

@@ -19,7 +19,7 @@ calibration) to pinhole pixels ``K x_n``, and COLMAP's H there is ``K2 H_n K1^-1
 import numpy as np
 
 from ..calibration import Calibration
-from ..errors import EstimationError
+from ..errors import EstimationError, InputError
 from ..motion.homography import project
 from ..motion.linalg import homogeneous
 from ..motion.from_homography import (motion_from_planar, motion_from_rotation, planar_errors,
@@ -60,8 +60,8 @@ def homography_check(matches: Matches, cal1: Calibration, cal2: Calibration,
     re-fitted ``rounds`` times on the inliers whose forward transfer distance is below
     ``trim`` robust std (as colmap_pose.colmap_relative_pose trims), and its covariance.
     -> (ColmapPose (T None for a rotation), CheckErrors), or (None, None) when COLMAP finds no
-    homography, the decomposition puts no plane in front of both cameras, or fewer than 6
-    inliers remain."""
+    homography, it is singular, the decomposition puts no plane in front of both cameras, or
+    fewer than 6 inliers remain."""
     import pycolmap
     if len(matches.x1_px) < 6:
         return None, None
@@ -89,7 +89,7 @@ def homography_check(matches: Matches, cal1: Calibration, cal2: Calibration,
             if keep.sum() < 6:
                 break
             mask = keep
-    except EstimationError:
+    except (EstimationError, InputError):    # no plane in front of both, or a singular H
         return None, None
     idx, r = np.flatnonzero(mask), sol.residuals
     sigma = transfer_sigma(r, n_params)

@@ -202,8 +202,10 @@ def ratio_mutual_pairs(d1: np.ndarray, d2: np.ndarray, ratio: float,
                        block: int = 1024) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """ratio_pairs' matches (i, j) and which of them are mutual (M,) bool: d1[i] is also
     d2[j]'s nearest neighbour in d1 (a repeated pattern's wrong matches rarely are: bench/README.md,
-    the chessboard renders).  Squared distances |a|^2 + |b|^2 - 2 a.b in float32, ``block``
-    rows of d1 at a time (one matrix product each: ~3x OpenCV's BFMatcher, the same matches)."""
+    the chessboard renders; the same as OpenCV's crossCheck on the bundled pair, 490 of 525).
+    Squared distances |a|^2 + |b|^2 - 2 a.b in float32, ``block`` rows of d1 at a time (one
+    matrix product each: ~3x OpenCV's BFMatcher, the same matches); the columns' minima cost
+    ~3 ms more per 2000 x 2000."""
     none = np.zeros(0, int)
     if len(d1) < 2 or len(d2) < 2:
         return none, none, np.zeros(0, bool)
@@ -211,7 +213,7 @@ def ratio_mutual_pairs(d1: np.ndarray, d2: np.ndarray, ratio: float,
     bb = np.einsum("ij,ij->i", b, b)
     best, second = np.empty(len(a), np.float32), np.empty(len(a), np.float32)
     nn = np.empty(len(a), int)
-    col_min, col_arg = np.full(len(b), np.inf, np.float32), np.zeros(len(b), int)
+    col_min = np.full(len(b), np.inf, np.float32)
     for s0 in range(0, len(a), block):
         blk = a[s0:s0 + block]
         D = np.einsum("ij,ij->i", blk, blk)[:, None] + bb[None] - 2.0 * (blk @ b.T)
@@ -221,13 +223,11 @@ def ratio_mutual_pairs(d1: np.ndarray, d2: np.ndarray, ratio: float,
         nn[s0:s0 + block] = np.where(first, two[:, 0], two[:, 1])
         best[s0:s0 + block] = np.where(first, dd[:, 0], dd[:, 1])
         second[s0:s0 + block] = np.where(first, dd[:, 1], dd[:, 0])
-        r = np.argmin(D, axis=0)
-        v = D[r, np.arange(len(b))]
-        better = v < col_min
-        col_min[better], col_arg[better] = v[better], r[better] + s0
+        np.minimum(col_min, D.min(axis=0), out=col_min)
     d_best, d_second = np.sqrt(np.maximum(best, 0)), np.sqrt(np.maximum(second, 0))
     i = np.nonzero(d_best < ratio * d_second)[0]
-    return i, nn[i], col_arg[nn[i]] == i
+    # mutual: no row of d1 is nearer to d2[nn[i]] than d1[i] is (a tie counts as mutual)
+    return i, nn[i], best[i] <= col_min[nn[i]]
 
 
 def ratio_matches(r1: np.ndarray, r2: np.ndarray, n_features: int, ratio: float,

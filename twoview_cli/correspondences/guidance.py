@@ -204,8 +204,8 @@ def ratio_mutual_pairs(d1: np.ndarray, d2: np.ndarray, ratio: float,
     d2[j]'s nearest neighbour in d1 (a repeated pattern's wrong matches rarely are: bench/README.md,
     the chessboard renders; the same as OpenCV's crossCheck on the bundled pair, 490 of 525).
     Squared distances |a|^2 + |b|^2 - 2 a.b in float32, ``block`` rows of d1 at a time (one
-    matrix product each: ~3x OpenCV's BFMatcher, the same matches); the columns' minima cost
-    ~3 ms more per 2000 x 2000."""
+    matrix product each: ~3x OpenCV's BFMatcher, the same matches); the columns' minima add
+    nothing measurable (88.8 ms with and without them for 2000 x 2000, best of 5)."""
     none = np.zeros(0, int)
     if len(d1) < 2 or len(d2) < 2:
         return none, none, np.zeros(0, bool)

@@ -313,6 +313,23 @@ class TestCompare:
         assert x.dof == 3 and x.translation_diff_deg is None and not x.disagrees
 
 
+class TestVerdict:
+    def test_translation_compared_only_where_the_check_determines_it(self):
+        """A check whose own T-hat std exceeds 0.1 rad (5.7 deg) is compared in R alone."""
+        from twoview_cli.crosscheck.check import CheckPose, verdict
+        from twoview_cli.crosscheck.colmap_pose import ColmapPose
+        from twoview_cli.crosscheck.uncertainty import CheckErrors
+        T = np.array([1.0, 0, 0])
+        Tc = rotation_exp(np.radians([0, 0, 3.0])) @ T            # 3 deg off in T-hat only
+        for std_t, dof in ((1.0, 5), (10.0, 3)):
+            ce = CheckErrors(covariance=_cov(0.05, std_t), sigma_px=0.2, correlation_inflation=1.0, n=90)
+            check = CheckPose(ColmapPose(np.eye(3), Tc, np.ones(90, bool), ("PINHOLE",) * 2), ce,
+                              dict(RECORD))
+            x = verdict(check, _motion(np.eye(3), T), _cov(0.01, 0.05), True, inflation=1.0)
+            assert x.dof == dof
+        assert x.translation_diff_deg is None and not x.disagrees
+
+
 class TestCrossCheck:
     def test_shares_matches_only_when_colmap_keeps_enough(self):
         g1 = cv2.imread(str(SAMPLES / "0004.jpg"), cv2.IMREAD_GRAYSCALE)

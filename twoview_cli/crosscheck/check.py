@@ -9,7 +9,7 @@ import numpy as np
 
 from ..calibration import Calibration
 from ..motion import MotionResult
-from ..motion.covariance import MotionCovariance
+from ..motion.covariance import DEGENERACY_THRESHOLD, MotionCovariance
 from .colmap_pose import ColmapPose, colmap_relative_pose
 from .homography_pose import ESSENTIAL, ROTATION, homography_check
 from .matches import DEFAULT_FEATURES, DEFAULT_SIDE, Matches, sift_matches
@@ -70,10 +70,16 @@ def check_pose(grey1: np.ndarray, grey2: np.ndarray, cal1: Calibration, cal2: Ca
 def verdict(check: CheckPose, motion: MotionResult, errors: MotionCovariance | None,
             compare_translation: bool, inflation: float = INFLATION) -> CrossCheck:
     """rule.compare of twoview's ``motion`` (image-noise covariance ``errors``) against
-    ``check``, the check's covariance times inflation**2."""
+    ``check``, the check's covariance times inflation**2.  T-hat is compared only where the
+    check determines it, its own T-hat std at most covariance.DEGENERACY_THRESHOLD (0.1 rad,
+    the general configuration's rule): beyond, a first-order covariance says nothing (a weak
+    plane in a rendered room, 50 SIFT inliers: the check's T-hat std 23 deg, and chi2 237 for
+    rotations 0.9 deg apart, twoview's 0.06 deg from the truth; bench/README.md)."""
     p, ce = check.pose, check.errors
+    t_known = ce is None or bool(ce.covariance.translation_direction_std_deg
+                                 <= np.degrees(DEGENERACY_THRESHOLD))
     return compare(motion, errors, None if p is None else p.R, None if p is None else p.T,
-                   None if ce is None else ce.covariance, compare_translation,
+                   None if ce is None else ce.covariance, compare_translation and t_known,
                    inflation=float(inflation), **check.record)
 
 

@@ -22,7 +22,8 @@ THRESHOLD_PX = 1.0
 #: first-order covariance of their residuals says, even with its correlation inflation
 #: (uncertainty.py).  The smallest factor with no false alarm on fountain-P11's 40 pairs at
 #: spacings 1-5 (bench/bench_crosscheck.py, bench/README.md): 4 before the correlation
-#: inflation, 3 with it, chosen by that rule on those same pairs.
+#: inflation, 3 with it, chosen by that rule on those same pairs (3 again on mutual matches:
+#: false alarms 7 / 1 / 0 at 1 / 2 / 3).
 INFLATION = 3.0
 #: Precomputed matches (the guidance's) are used when COLMAP keeps at least this many of them;
 #: fewer (wide pairs) and the check extracts its own SIFT at DEFAULT_SIDE (bench/README.md).

@@ -37,30 +37,29 @@ R_TRUE = rotation_exp(np.radians([2.0, -6.0, 1.5]))
 T_TRUE = np.array([0.9, 0.1, 0.2]) / np.linalg.norm([0.9, 0.1, 0.2])
 
 
-def scene(n, sigma_px, rng):
-    """Points in front of both cameras, projected with distortion (OpenCV pixels, 640 x 480),
-    plus isotropic noise of sigma_px.  -> (Matches, Calibration)."""
-    P = np.column_stack([rng.uniform(-2, 2, n), rng.uniform(-1.5, 1.5, n), rng.uniform(4, 8, n)])
-    def project(X, R, t):
-        x, _ = cv2.projectPoints(X, cv2.Rodrigues(R)[0], t, K, DIST)
-        return x.reshape(-1, 2) + rng.normal(0, sigma_px, (len(X), 2)) * (sigma_px > 0)
+def _views(P, t, sigma_px, rng):
+    """Points P (n, 3) in camera 1 seen by camera 1 and by (R_TRUE, t), projected with
+    distortion (OpenCV pixels, 640 x 480), plus isotropic noise of sigma_px.
+    -> (Matches, Calibration)."""
+    def project(R, t):
+        x, _ = cv2.projectPoints(P, cv2.Rodrigues(R)[0], t, K, DIST)
+        return x.reshape(-1, 2) + rng.normal(0, sigma_px, (len(P), 2)) * (sigma_px > 0)
     cal = Calibration(K=K, dist=DIST, width=640, height=480)
-    m = Matches(project(P, np.eye(3), np.zeros(3)), project(P, R_TRUE, T_TRUE), "synthetic", 640, 0)
-    return m, cal
+    return Matches(project(np.eye(3), np.zeros(3)), project(R_TRUE, t), "synthetic", 640, 0), cal
+
+
+def scene(n, sigma_px, rng):
+    """Points in front of both cameras (_views).  -> (Matches, Calibration)."""
+    P = np.column_stack([rng.uniform(-2, 2, n), rng.uniform(-1.5, 1.5, n), rng.uniform(4, 8, n)])
+    return _views(P, T_TRUE, sigma_px, rng)
 
 
 def plane_scene(n, sigma_px, rng, rotation=False):
     """As scene, the points on the plane 0.2 x + 0.1 y + z = 6 (or T = 0: a pure rotation)."""
     u = np.column_stack([rng.uniform(-0.35, 0.35, n), rng.uniform(-0.28, 0.28, n)])
     z = 6.0 / (0.2 * u[:, 0] + 0.1 * u[:, 1] + 1.0)
-    P = np.column_stack([u * z[:, None], z])
-    t = np.zeros(3) if rotation else T_TRUE
-
-    def project(X, R, t):
-        x, _ = cv2.projectPoints(X, cv2.Rodrigues(R)[0], t, K, DIST)
-        return x.reshape(-1, 2) + rng.normal(0, sigma_px, (len(X), 2)) * (sigma_px > 0)
-    cal = Calibration(K=K, dist=DIST, width=640, height=480)
-    return Matches(project(P, np.eye(3), np.zeros(3)), project(P, R_TRUE, t), "synthetic", 640, 0), cal
+    return _views(np.column_stack([u * z[:, None], z]), np.zeros(3) if rotation else T_TRUE,
+                  sigma_px, rng)
 
 
 class TestMatches:

@@ -10,7 +10,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..calibration import Calibration
+from ..calibration import Calibration, mean_focal_px
 from ..errors import InputError
 from ..motion.linalg import homogeneous, skew
 from ..motion.refine import sampson_residuals
@@ -94,7 +94,7 @@ def colmap_relative_pose(matches: Matches, cal1: Calibration, cal2: Calibration,
     mask = np.asarray(found["inlier_mask"], bool).reshape(-1)
     pose = found["cam2_from_cam1"]
     x1_n, x2_n = cal1.undistort(matches.x1_px), cal2.undistort(matches.x2_px)
-    f = 0.25 * (sum(cal1.focal_px) + sum(cal2.focal_px))
+    f = mean_focal_px(cal1, cal2)
     for k in range(rounds + 1):
         if k:
             r = sampson_px(pose.rotation.matrix(), _unit(pose.translation), x1_n, x2_n, f)

@@ -18,7 +18,7 @@ calibration) to pinhole pixels ``K x_n``, and COLMAP's H there is ``K2 H_n K1^-1
 
 import numpy as np
 
-from ..calibration import Calibration
+from ..calibration import Calibration, mean_focal_px
 from ..errors import EstimationError, InputError
 from ..motion.homography import project
 from ..motion.linalg import homogeneous
@@ -77,7 +77,7 @@ def homography_check(matches: Matches, cal1: Calibration, cal2: Calibration,
     if mask.sum() < 6:
         return None, None
     H = np.linalg.solve(cal2.K, np.asarray(found["H"], float) @ cal1.K)
-    f = 0.25 * (sum(cal1.focal_px) + sum(cal2.focal_px))
+    f = mean_focal_px(cal1, cal2)
     try:
         for k in range(rounds + 1):
             motion, sol, n_params = _solve(x1_n[mask], x2_n[mask], H, rotation)

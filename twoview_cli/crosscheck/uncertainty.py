@@ -7,7 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..calibration import Calibration
+from ..calibration import Calibration, mean_focal_px
 from ..motion import MotionResult
 from ..motion.covariance import MotionCovariance
 from ..motion.linalg import homogeneous, skew
@@ -64,6 +64,6 @@ def check_errors(pose: ColmapPose, matches: Matches, cal1: Calibration,
     inflation = scattered_inflation(r, matches.x1_px[idx], cal1.width / GRID_COLUMNS,
                                     (cal1.width, cal1.height))
     cov = refined_covariance(x1_n, x2_n, result, sigma=sigma * np.sqrt(inflation))
-    f = 0.25 * (sum(cal1.focal_px) + sum(cal2.focal_px))
+    f = mean_focal_px(cal1, cal2)
     return CheckErrors(covariance=cov, sigma_px=sigma * f, correlation_inflation=inflation,
                        n=len(idx))
